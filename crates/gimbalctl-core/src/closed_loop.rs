@@ -1,0 +1,144 @@
+//! Closed-loop stepping: reference, measurement noise, controller and plant, one sample at a time.
+
+use crate::controller::{ControlOutput, Controller, Measurement, Reference};
+use crate::math::{Real, Vector3, ensure_step, lit};
+use crate::plant::{Plant, PlantState};
+use crate::signal::{NoiseParams, NoiseSource, Signal3};
+use crate::Error;
+
+/// Where the controller's reference derivatives come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ReferenceDerivatives {
+    /// The controller derives them itself (its tracking differentiator), as in Figure 2. Default.
+    #[default]
+    Controller,
+    /// The reference signal's exact analytic derivatives are passed to the controller.
+    Exact,
+}
+
+/// The experiment around the plant and the controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopParams<T> {
+    /// Desired angles `xd(t)`, rad.
+    pub reference: Signal3<T>,
+    /// External disturbance `d_t(t)` (read as the plant's `disturbance_input` says).
+    pub disturbance: Signal3<T>,
+    /// Measurement noise.
+    pub noise: NoiseParams<T>,
+    /// Control sample time, s (section 5: 1 kHz, 1e-3 s).
+    pub sample_time: T,
+    /// Source of `ẋd`, `ẍd`.
+    pub reference_derivatives: ReferenceDerivatives,
+}
+
+impl<T: Real> LoopParams<T> {
+    /// Validates the signals, the noise and the sample time.
+    pub fn validate(&self) -> Result<(), Error> {
+        self.reference.validate("reference")?;
+        self.disturbance.validate("disturbance")?;
+        self.noise.validate()?;
+        ensure_step(self.sample_time, "sample_time").map_err(|_| Error::invalid("sample_time", "finite and > 0"))
+    }
+}
+
+/// Everything logged at one sample `t_k = k·dt`: the state at `t_k`, what the controller saw and
+/// did, and the true friction and disturbance at `t_k`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample<T> {
+    /// `t_k`, s.
+    pub time: T,
+    /// `xd(t_k)`, rad.
+    pub reference: Vector3<T>,
+    /// Exact `ẋd(t_k)`, rad/s.
+    pub reference_rate: Vector3<T>,
+    /// True plant state at `t_k`.
+    pub state: PlantState<T>,
+    /// Measured state (with noise).
+    pub measurement: Measurement<T>,
+    /// The controller's output, applied over `[t_k, t_k + dt)`.
+    pub output: ControlOutput<T>,
+    /// True friction at `t_k` under the applied torque, N·m.
+    pub friction: Vector3<T>,
+    /// `d_t(t_k)`.
+    pub disturbance: Vector3<T>,
+}
+
+/// A plant, a controller and an experiment, stepped one control sample at a time.
+#[derive(Debug, Clone)]
+pub struct ClosedLoop<T: Real, C> {
+    plant: Plant<T>,
+    controller: C,
+    params: LoopParams<T>,
+    noise: NoiseSource,
+    index: u64,
+}
+
+impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
+    /// A loop after validating `params` (the plant and controller validated at their construction).
+    pub fn new(plant: Plant<T>, controller: C, params: LoopParams<T>) -> Result<Self, Error> {
+        params.validate()?;
+        let noise = NoiseSource::new(params.noise.kind, params.noise.seed);
+        Ok(Self { plant, controller, params, noise, index: 0 })
+    }
+
+    /// Time of the next sample, s.
+    pub fn time(&self) -> T {
+        // k·dt rather than a running sum, so long runs do not accumulate rounding.
+        self.params.sample_time * lit::<T>(self.index as f64)
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &Plant<T> {
+        &self.plant
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &C {
+        &self.controller
+    }
+
+    /// Back to `t = 0`: plant, controller and noise generator restart.
+    pub fn reset(&mut self) {
+        self.plant.reset();
+        self.controller.reset();
+        self.noise = NoiseSource::new(self.params.noise.kind, self.params.noise.seed);
+        self.index = 0;
+    }
+
+    /// One control sample: measure, control, advance the plant by `sample_time`.
+    /// On error (gimbal lock in the plant or the controller's model) the loop stays where it was.
+    pub fn step(&mut self) -> Result<Sample<T>, Error> {
+        let p = &self.params;
+        let t = self.time();
+        let dt = p.sample_time;
+        let state = *self.plant.state();
+        let measurement = Measurement {
+            angles: state.angles + self.noise.sample3(p.noise.angle_amplitude),
+            rates: state.rates + self.noise.sample3(p.noise.rate_amplitude),
+        };
+        let reference_angles = p.reference.value(t);
+        let reference_rate = p.reference.derivative(t, 1);
+        let reference = match p.reference_derivatives {
+            ReferenceDerivatives::Controller => Reference::angles(reference_angles),
+            ReferenceDerivatives::Exact => Reference::with_derivatives(
+                reference_angles,
+                reference_rate,
+                p.reference.derivative(t, 2),
+            ),
+        };
+        let output = self.controller.update(&measurement, &reference, dt)?;
+        let disturbance = p.disturbance;
+        let friction = self.plant.step(&output.torque, t, dt, |time| disturbance.value(time))?;
+        self.index += 1;
+        Ok(Sample {
+            time: t,
+            reference: reference_angles,
+            reference_rate,
+            state,
+            measurement,
+            output,
+            friction,
+            disturbance: disturbance.value(t),
+        })
+    }
+}

@@ -1,0 +1,28 @@
+#![cfg_attr(not(feature = "std"), no_std)]
+#![doc = include_str!("../README.md")]
+
+pub mod closed_loop;
+pub mod controller;
+pub mod error;
+pub mod friction;
+pub mod math;
+pub mod pid;
+pub mod plant;
+pub mod platform;
+pub mod rbf;
+pub mod signal;
+pub mod sliding;
+pub mod td;
+
+pub use closed_loop::{ClosedLoop, LoopParams, ReferenceDerivatives, Sample};
+pub use controller::{AnyController, ControlOutput, Controller, Measurement, Reference, TorqueLimit};
+pub use error::Error;
+pub use friction::{FrictionModel, FrictionParams, StribeckForm};
+pub use math::{Matrix3, Real, Vector3};
+pub use pid::{DerivativeOn, Pid, PidParams};
+pub use plant::{Derivative, Integrator, Plant, PlantParams, PlantState};
+pub use platform::{DisturbanceInput, Dynamics, G32Reading, PlatformParams};
+pub use rbf::{RbfNetwork, RbfParams};
+pub use signal::{AxisSignal, NoiseKind, NoiseParams, NoiseSource, Signal3, SineTerm, Waveform};
+pub use sliding::{ErrorReference, ReachingParams, SlidingMode, SlidingModeParams, SurfaceParams};
+pub use td::{Derivatives, TdParams, TrackingDifferentiator, TwoStageDifferentiator, TwoStageParams, fhan};

@@ -1,0 +1,330 @@
+//! The simulated plant: platform dynamics (eq. 10) with friction (eqs. 1-2), integrated at a
+//! fixed step with the motor torque held over each control sample.
+
+use crate::friction::{FrictionModel, FrictionParams};
+use crate::math::{Matrix3, Real, Vector3, all_finite, ensure_finite, ensure_step, sign};
+use crate::platform::{Dynamics, PlatformParams};
+use crate::Error;
+
+/// Fixed-step integration method of the plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// Classical fourth-order Runge-Kutta (default).
+    #[default]
+    Rk4,
+    /// Explicit (forward) Euler.
+    Euler,
+}
+
+/// Everything that defines the simulated plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantParams<T> {
+    /// The true platform (inertias and model readings).
+    pub platform: PlatformParams<T>,
+    /// The true friction.
+    pub friction: FrictionParams<T>,
+    /// Integration method.
+    pub integrator: Integrator,
+    /// Plant sub-steps per control sample (≥ 1); the torque is held over the sample
+    /// (zero-order hold) while the plant takes `substeps` steps of `dt / substeps`.
+    /// Default 10.
+    pub substeps: u32,
+}
+
+impl<T: Real> Default for PlantParams<T> {
+    fn default() -> Self {
+        Self {
+            platform: PlatformParams::default(),
+            friction: FrictionParams::default(),
+            integrator: Integrator::Rk4,
+            substeps: 10,
+        }
+    }
+}
+
+impl<T: Real> PlantParams<T> {
+    /// Validates the platform, the friction and `substeps ≥ 1`.
+    pub fn validate(&self) -> Result<(), Error> {
+        self.platform.validate()?;
+        self.friction.validate()?;
+        if self.substeps == 0 {
+            return Err(Error::invalid("substeps", ">= 1"));
+        }
+        Ok(())
+    }
+}
+
+/// Angles (rad) and rates (rad/s) of the platform: `x1` and `x2` of eq. (10).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantState<T> {
+    /// `x1 = [θR, θP, θY]`, rad.
+    pub angles: Vector3<T>,
+    /// `x2 = [ωR, ωP, ωY]`, rad/s.
+    pub rates: Vector3<T>,
+}
+
+impl<T: Real> PlantState<T> {
+    /// The platform at rest at the given angles.
+    pub fn at_rest(angles: Vector3<T>) -> Self {
+        Self { angles, rates: Vector3::zeros() }
+    }
+}
+
+impl<T: Real> Default for PlantState<T> {
+    fn default() -> Self {
+        Self::at_rest(Vector3::zeros())
+    }
+}
+
+/// Time derivative of the state and the friction that produced it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Derivative<T> {
+    /// `ẋ1 = x2`, rad/s.
+    pub angles: Vector3<T>,
+    /// `ẋ2`, rad/s².
+    pub rates: Vector3<T>,
+    /// Friction torque δ on each axis, N·m.
+    pub friction: Vector3<T>,
+    /// Axes held by static friction (eq. 1), whose acceleration is exactly zero.
+    pub held: [bool; 3],
+}
+
+/// Friction on every axis and which axes static friction holds, given the dynamics.
+///
+/// `candidates` are the axes to which eq. (1) may apply. For each of them the "driving force" of
+/// eq. (1) is the friction torque that keeps that axis's acceleration at zero given every other
+/// torque (motor, disturbance, velocity coupling and the other axes' friction): for an uncoupled
+/// axis that is exactly its net non-friction torque. An axis whose holding torque exceeds `Fm`
+/// slips with `Fm` against it, and the others are solved again (at most three passes).
+fn friction_torque<T: Real>(
+    friction: &FrictionParams<T>,
+    dynamics: &Dynamics<T>,
+    rates: &Vector3<T>,
+    applied: &Vector3<T>,
+    candidates: [bool; 3],
+) -> (Vector3<T>, [bool; 3]) {
+    let mut delta = Vector3::from_fn(|i, _| {
+        if friction.model == FrictionModel::Smooth {
+            friction.smooth(i, rates[i])
+        } else {
+            friction.slip(i, rates[i])
+        }
+    });
+    let mut held = candidates;
+    if friction.model == FrictionModel::Smooth {
+        return (delta, [false; 3]);
+    }
+    // Net non-friction generalised torque; ẋ2 = B (f - δ).
+    let f = applied - dynamics.h * rates;
+    let bf = dynamics.b * f;
+    for _ in 0..3 {
+        if !held.iter().any(|h| *h) {
+            break;
+        }
+        // Unknowns: δ_j on held axes, ẋ2_i on the others; held axes have ẋ2_i = 0.
+        let mut m = Matrix3::identity();
+        let mut rhs = bf;
+        for j in 0..3 {
+            if held[j] {
+                m.set_column(j, &dynamics.b.column(j));
+            } else {
+                rhs -= dynamics.b.column(j) * delta[j];
+            }
+        }
+        let Some(z) = m.lu().solve(&rhs).filter(all_finite) else {
+            // Singular principal minor of B (θP at ±90°): fall back to the axis's own torque.
+            for i in 0..3 {
+                if held[i] {
+                    let limit = friction.max_static[i];
+                    delta[i] = f[i].clamp(-limit, limit);
+                    held[i] = f[i].abs() <= limit;
+                }
+            }
+            return (delta, held);
+        };
+        let mut released = false;
+        for i in 0..3 {
+            if held[i] && z[i].abs() > friction.max_static[i] {
+                held[i] = false;
+                delta[i] = friction.max_static[i] * sign(z[i]);
+                released = true;
+            }
+        }
+        if !released {
+            for i in 0..3 {
+                if held[i] {
+                    delta[i] = z[i];
+                }
+            }
+            break;
+        }
+    }
+    (delta, held)
+}
+
+impl<T: Real> PlantParams<T> {
+    /// State derivative of eq. (10) with the friction of eqs. (1)-(2).
+    ///
+    /// `torque` is the motor torque T_M (N·m), `disturbance` the external `d_t` (read as
+    /// [`crate::DisturbanceInput`] says). Errors for gimbal lock or non-finite inputs.
+    pub fn derivative(
+        &self,
+        state: &PlantState<T>,
+        torque: &Vector3<T>,
+        disturbance: &Vector3<T>,
+    ) -> Result<Derivative<T>, Error> {
+        let candidates = state.rates.map(|r| self.friction.in_stick_band(r));
+        self.derivative_with(state, torque, disturbance, [candidates.x, candidates.y, candidates.z])
+    }
+
+    fn derivative_with(
+        &self,
+        state: &PlantState<T>,
+        torque: &Vector3<T>,
+        disturbance: &Vector3<T>,
+        candidates: [bool; 3],
+    ) -> Result<Derivative<T>, Error> {
+        ensure_finite(*torque, "torque")?;
+        ensure_finite(*disturbance, "disturbance")?;
+        let dynamics = self.platform.dynamics(&state.angles, &state.rates)?;
+        let input = self.platform.disturbance_input;
+        let applied = dynamics.applied_torque(torque, disturbance, input);
+        let (friction, held) =
+            friction_torque(&self.friction, &dynamics, &state.rates, &applied, candidates);
+        let mut rates = dynamics.a * state.rates + dynamics.b * (applied - friction);
+        for i in 0..3 {
+            if held[i] {
+                rates[i] = T::zero();
+            }
+        }
+        Ok(Derivative { angles: state.rates, rates, friction, held })
+    }
+}
+
+/// One plant: its parameters and its current state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plant<T> {
+    params: PlantParams<T>,
+    state: PlantState<T>,
+    initial: PlantState<T>,
+}
+
+impl<T: Real> Plant<T> {
+    /// A plant after validating `params` and the initial state.
+    pub fn new(params: PlantParams<T>, initial: PlantState<T>) -> Result<Self, Error> {
+        params.validate()?;
+        ensure_finite(initial.angles, "initial.angles")?;
+        ensure_finite(initial.rates, "initial.rates")?;
+        params.platform.dynamics(&initial.angles, &initial.rates)?;
+        Ok(Self { params, state: initial, initial })
+    }
+
+    /// The plant's parameters.
+    pub fn params(&self) -> &PlantParams<T> {
+        &self.params
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &PlantState<T> {
+        &self.state
+    }
+
+    /// Returns to the initial state.
+    pub fn reset(&mut self) {
+        self.state = self.initial;
+    }
+
+    /// Advances one control sample of length `dt` from time `t` with the motor torque held,
+    /// taking `substeps` integrator steps; the disturbance is evaluated as `disturbance(time)` at
+    /// every stage. Returns the friction at the start of the sample.
+    ///
+    /// On error (non-finite input, `dt ≤ 0`, gimbal lock) the state is left unchanged.
+    pub fn step<F: Fn(T) -> Vector3<T>>(
+        &mut self,
+        torque: &Vector3<T>,
+        t: T,
+        dt: T,
+        disturbance: F,
+    ) -> Result<Vector3<T>, Error> {
+        ensure_step(dt, "dt")?;
+        ensure_finite(*torque, "torque")?;
+        let h = dt / nalgebra::convert::<f64, T>(f64::from(self.params.substeps));
+        let mut state = self.state;
+        let mut previous_rates = state.rates;
+        let mut first_friction = None;
+        for k in 0..self.params.substeps {
+            let time = t + h * nalgebra::convert::<f64, T>(f64::from(k));
+            if self.params.friction.model == FrictionModel::StickSlip {
+                self.stick(&mut state, &previous_rates, torque, &disturbance(time))?;
+            }
+            previous_rates = state.rates;
+            let (next, friction) = self.integrate(&state, torque, time, h, &disturbance)?;
+            first_friction.get_or_insert(friction);
+            state = next;
+        }
+        if !(all_finite(&state.angles) && all_finite(&state.rates)) {
+            return Err(Error::NonFinite { name: "plant state" });
+        }
+        self.state = state;
+        Ok(first_friction.unwrap_or_else(Vector3::zeros))
+    }
+
+    /// Stick events of [`FrictionModel::StickSlip`]: an axis in the band, or whose rate changed
+    /// sign over the last sub-step, that static friction can hold, is set exactly at rest.
+    fn stick(
+        &self,
+        state: &mut PlantState<T>,
+        previous_rates: &Vector3<T>,
+        torque: &Vector3<T>,
+        disturbance: &Vector3<T>,
+    ) -> Result<(), Error> {
+        let band = self.params.friction.stick_band;
+        let candidates: [bool; 3] = core::array::from_fn(|i| {
+            let (now, before) = (state.rates[i], previous_rates[i]);
+            now.abs() < band || now * before < T::zero()
+        });
+        if candidates.iter().any(|c| *c) {
+            let derivative = self.params.derivative_with(state, torque, disturbance, candidates)?;
+            for i in 0..3 {
+                if derivative.held[i] {
+                    state.rates[i] = T::zero();
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn integrate<F: Fn(T) -> Vector3<T>>(
+        &self,
+        state: &PlantState<T>,
+        torque: &Vector3<T>,
+        time: T,
+        h: T,
+        disturbance: &F,
+    ) -> Result<(PlantState<T>, Vector3<T>), Error> {
+        let p = &self.params;
+        let advance = |s: &PlantState<T>, d: &Derivative<T>, f: T| PlantState {
+            angles: s.angles + d.angles * f,
+            rates: s.rates + d.rates * f,
+        };
+        let k1 = p.derivative(state, torque, &disturbance(time))?;
+        match p.integrator {
+            Integrator::Euler => Ok((advance(state, &k1, h), k1.friction)),
+            Integrator::Rk4 => {
+                let two: T = nalgebra::convert(2.0);
+                let half = h / two;
+                let mid = disturbance(time + half);
+                let k2 = p.derivative(&advance(state, &k1, half), torque, &mid)?;
+                let k3 = p.derivative(&advance(state, &k2, half), torque, &mid)?;
+                let k4 = p.derivative(&advance(state, &k3, h), torque, &disturbance(time + h))?;
+                let sixth = h / nalgebra::convert(6.0);
+                let next = PlantState {
+                    angles: state.angles
+                        + (k1.angles + (k2.angles + k3.angles) * two + k4.angles) * sixth,
+                    rates: state.rates + (k1.rates + (k2.rates + k3.rates) * two + k4.rates) * sixth,
+                };
+                Ok((next, k1.friction))
+            }
+        }
+    }
+}

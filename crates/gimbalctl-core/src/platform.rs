@@ -1,0 +1,198 @@
+//! Coupled three-axis platform dynamics, eqs. (3)-(10) and Table 1 of Feng & Zhang (2021).
+//!
+//! The state is `x1 = [θR, θP, θY]` (roll, pitch, yaw platform angles, rad) and
+//! `x2 = [ωR, ωP, ωY]` (their rates, rad/s). As in the paper, the frame angles that enter
+//! G(θ) and H(θ, θ̇) are the platform angles themselves: `θR = x1[0]`, `θP = x1[1]`,
+//! `θ̇R = x2[0]`, `θ̇P = x2[1]` (eq. 10 identifies the platform rates with ω_P).
+//!
+//! # Signs restored from the extracted text
+//! The extraction lost minus signs but kept plus signs, so a missing operator between two
+//! terms is read as a minus, and a leading sign is fixed by the identities the paper states:
+//! - `g31 = -JYzz cos θR sin θP`: the only sign for which det G = JRxx·JPyy·JYzz·cos θR (eq. 9).
+//! - `g13 = +JRxx sin θP` (eq. 6, printed with `+`).
+//! - `h11 = θ̇P (JRyy - JRzz) sin θP`, `h13 = θ̇P (JRyy - JRzz) cos θP`: eq. (6) subtracts
+//!   `θ̇P (JRzz - JRyy)(sin θP ωPx + cos θP ωPz)`; the list under eq. (8) agrees for h13.
+//! - `h31 = (JYyy - JYxx)(θ̇R sin θR sin θP - θ̇P cos θR cos θP)`,
+//!   `h33 = (JYyy - JYxx)(θ̇P cos θR sin θP - θ̇R sin θR cos θP)`: the lost operator inside each
+//!   bracket is a minus; these are the time derivatives of the yaw row of G up to the factor,
+//!   which is the structure of a gyroscopic term.
+//! - `g32`: the list prints `JYzz cos θR`, eq. (5) prints `ω̇Py JYzz sin θR`; see [`G32Reading`].
+
+use crate::math::{Matrix3, Real, Vector3, ensure_finite, ensure_positive, lit};
+use crate::Error;
+
+/// The open reading of `g32` (NOTES: printed `JYzz cos θR` in the list, `JYzz sin θR` in eq. 5).
+/// It does not enter det G.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum G32Reading {
+    /// `g32 = JYzz sin θR`, as eq. (5) writes the `ω̇Py` term. Default: the equation is the
+    /// derivation, the list a transcription of it; `h32 = (JYyy - JYxx) θ̇R cos θR` is also the
+    /// derivative of `sin θR`, which supports this reading.
+    #[default]
+    SinRoll,
+    /// `g32 = JYzz cos θR`, as printed in the list under eq. (8).
+    CosRoll,
+}
+
+/// How the external disturbance `d_t` of eq. (10) enters the plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DisturbanceInput {
+    /// `ẋ2 = A x2 + B (T_M - δ) + d_t`: `d_t` is an angular acceleration (rad/s²), exactly as the
+    /// state equation (10) is written. Default.
+    #[default]
+    Acceleration,
+    /// `ẋ2 = A x2 + B (T_M - δ + d_t)`: `d_t` is a torque (N·m) acting beside the motor.
+    Torque,
+}
+
+/// Physical parameters of the platform: the diagonal frame inertias of Table 1 and the model
+/// readings that the paper leaves open.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlatformParams<T> {
+    /// Roll frame inertia `diag(JRxx, JRyy, JRzz)`, kg·m² (Table 1, items 1-3).
+    pub roll_inertia: Vector3<T>,
+    /// Pitch frame inertia `diag(JPxx, JPyy, JPzz)`, kg·m² (Table 1, items 4-6).
+    pub pitch_inertia: Vector3<T>,
+    /// Yaw frame inertia `diag(JYxx, JYyy, JYzz)`, kg·m² (Table 1, items 7-9).
+    pub yaw_inertia: Vector3<T>,
+    /// Reading of `g32`, see [`G32Reading`].
+    pub g32: G32Reading,
+    /// How `d_t` enters, see [`DisturbanceInput`].
+    pub disturbance_input: DisturbanceInput,
+    /// Smallest admitted `|cos θR|`; below it the dynamics return [`Error::GimbalLock`]
+    /// instead of inverting a near-singular G. Default `1e-4` (θR within 0.006° of ±90°).
+    pub gimbal_lock_margin: T,
+}
+
+impl<T: Real> Default for PlatformParams<T> {
+    /// Table 1 of the paper. The extracted `1.579 × 10 2` is `1.579e-2` kg·m² (NOTES).
+    fn default() -> Self {
+        Self {
+            roll_inertia: Vector3::new(lit(1.579e-2), lit(5.125e-2), lit(1.980e-2)),
+            pitch_inertia: Vector3::new(lit(1.794e-2), lit(1.112e-2), lit(2.482e-2)),
+            yaw_inertia: Vector3::new(lit(4.763e-2), lit(5.929e-2), lit(4.297e-2)),
+            g32: G32Reading::SinRoll,
+            disturbance_input: DisturbanceInput::Acceleration,
+            gimbal_lock_margin: lit(1e-4),
+        }
+    }
+}
+
+/// G(θ), H(θ, θ̇) and the state-space matrices of eq. (10) at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dynamics<T> {
+    /// Inertia matrix G(θ) of eq. (8)-(9).
+    pub g: Matrix3<T>,
+    /// Velocity matrix H(θ, θ̇) of eq. (8)-(9).
+    pub h: Matrix3<T>,
+    /// `B = G⁻¹` (eq. 10).
+    pub b: Matrix3<T>,
+    /// `A = -G⁻¹ H` (eq. 10).
+    pub a: Matrix3<T>,
+}
+
+impl<T: Real> PlatformParams<T> {
+    /// Checks that every inertia is finite and positive and the gimbal-lock margin is in (0, 1).
+    pub fn validate(&self) -> Result<(), Error> {
+        ensure_positive(&self.roll_inertia, "roll_inertia")?;
+        ensure_positive(&self.pitch_inertia, "pitch_inertia")?;
+        ensure_positive(&self.yaw_inertia, "yaw_inertia")?;
+        let m = self.gimbal_lock_margin;
+        if !(m.is_finite() && m > T::zero() && m < T::one()) {
+            return Err(Error::invalid("gimbal_lock_margin", "in (0, 1)"));
+        }
+        Ok(())
+    }
+
+    /// The diagonal of G at θ = 0, `[JRxx, JPyy, JYzz]`: the inertia each motor sees at rest.
+    pub fn axis_inertia(&self) -> Vector3<T> {
+        Vector3::new(self.roll_inertia.x, self.pitch_inertia.y, self.yaw_inertia.z)
+    }
+
+    /// Inertia matrix G(θ), eqs. (8)-(9), with the signs restored as the module docs say.
+    pub fn g_matrix(&self, angles: &Vector3<T>) -> Matrix3<T> {
+        let (s_r, c_r) = angles.x.sin_cos();
+        let (s_p, c_p) = angles.y.sin_cos();
+        let j_rxx = self.roll_inertia.x;
+        let j_pyy = self.pitch_inertia.y;
+        let j_yzz = self.yaw_inertia.z;
+        let g32 = match self.g32 {
+            G32Reading::SinRoll => j_yzz * s_r,
+            G32Reading::CosRoll => j_yzz * c_r,
+        };
+        #[rustfmt::skip]
+        let g = Matrix3::new(
+            j_rxx * c_p,          T::zero(), j_rxx * s_p,
+            T::zero(),            j_pyy,     T::zero(),
+            -j_yzz * c_r * s_p,   g32,       j_yzz * c_r * c_p,
+        );
+        g
+    }
+
+    /// Velocity matrix H(θ, θ̇), eqs. (8)-(9), with the signs restored as the module docs say.
+    pub fn h_matrix(&self, angles: &Vector3<T>, rates: &Vector3<T>) -> Matrix3<T> {
+        let (s_r, c_r) = angles.x.sin_cos();
+        let (s_p, c_p) = angles.y.sin_cos();
+        let (rate_r, rate_p) = (rates.x, rates.y);
+        let roll_diff = self.roll_inertia.y - self.roll_inertia.z; // JRyy - JRzz
+        let yaw_diff = self.yaw_inertia.y - self.yaw_inertia.x; // JYyy - JYxx
+        #[rustfmt::skip]
+        let h = Matrix3::new(
+            rate_p * roll_diff * s_p, T::zero(), rate_p * roll_diff * c_p,
+            T::zero(),                T::zero(), T::zero(),
+            yaw_diff * (rate_r * s_r * s_p - rate_p * c_r * c_p),
+            yaw_diff * rate_r * c_r,
+            yaw_diff * (rate_p * c_r * s_p - rate_r * s_r * c_p),
+        );
+        h
+    }
+
+    /// G, H, `B = G⁻¹` and `A = -G⁻¹H` (eq. 10) at one state.
+    ///
+    /// Returns [`Error::GimbalLock`] when `|cos θR| < gimbal_lock_margin` (det G =
+    /// JRxx·JPyy·JYzz·cos θR vanishes there) and [`Error::NonFinite`] for non-finite inputs, so
+    /// the result never holds NaN or inf.
+    pub fn dynamics(&self, angles: &Vector3<T>, rates: &Vector3<T>) -> Result<Dynamics<T>, Error> {
+        ensure_finite(*angles, "angles")?;
+        ensure_finite(*rates, "rates")?;
+        if angles.x.cos().abs() < self.gimbal_lock_margin {
+            return Err(Error::GimbalLock);
+        }
+        let g = self.g_matrix(angles);
+        let h = self.h_matrix(angles, rates);
+        let b = g.try_inverse().ok_or(Error::GimbalLock)?;
+        let a = -(b * h);
+        Ok(Dynamics { g, h, b, a })
+    }
+}
+
+impl<T: Real> Dynamics<T> {
+    /// Angular acceleration of eq. (10) for motor torque `torque` (N·m), friction `friction`
+    /// (N·m, acting against the motor) and external disturbance `disturbance` (read as
+    /// [`DisturbanceInput`] says).
+    pub fn acceleration(
+        &self,
+        rates: &Vector3<T>,
+        torque: &Vector3<T>,
+        friction: &Vector3<T>,
+        disturbance: &Vector3<T>,
+        input: DisturbanceInput,
+    ) -> Vector3<T> {
+        let net = self.b * (self.applied_torque(torque, disturbance, input) - friction);
+        self.a * rates + net
+    }
+
+    /// The generalised torque that is not friction, `T_M (+ d_t)` in torque space: what the
+    /// stick branch of eq. (1) compares with the static friction limit.
+    pub fn applied_torque(
+        &self,
+        torque: &Vector3<T>,
+        disturbance: &Vector3<T>,
+        input: DisturbanceInput,
+    ) -> Vector3<T> {
+        match input {
+            DisturbanceInput::Acceleration => torque + self.g * disturbance,
+            DisturbanceInput::Torque => torque + disturbance,
+        }
+    }
+}

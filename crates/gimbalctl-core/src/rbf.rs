@@ -1,0 +1,142 @@
+//! RBF neural-network friction estimator, eqs. (30)-(34).
+//!
+//! `h_j(x) = exp(-‖x - c_j‖² / (2 b_j²))` (eq. 31) on the platform rates `x = x2`; the estimate is
+//! `δ̂ = Ŵᵀ h(x)` (eq. 32) with `Ŵ` of size `N × 3`. The adaptive law (eq. 33) is
+//! `Ŵ̇ = -h(x) sᵀ B Γ`: with `W̃ = Ŵ - W*` and `L = ½ sᵀs + ½ tr(W̃ Γ⁻¹ W̃ᵀ)` (eq. 35), the term
+//! `sᵀ B W̃ᵀ h = tr(h sᵀ B W̃ᵀ)` of L̇ (eq. 37) cancels only with this minus sign; the printed law
+//! (no sign, one was lost in extraction) makes the closed loop diverge (NOTES).
+
+use nalgebra::{SMatrix, SVector};
+
+use crate::math::{Matrix3, Real, Vector3, ensure_positive, lit};
+use crate::Error;
+
+/// Parameters of the network and its adaptation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RbfParams<T, const N: usize> {
+    /// Centres `c_j`, one column per neuron over the three rate inputs (rad/s). Default: the
+    /// paper's `c_j = -4.5 : 1.5 : 4.5` on each input for N = 7, evenly spread over the same
+    /// span for other N.
+    pub centres: SMatrix<T, 3, N>,
+    /// Widths `b_j` (rad/s). Default 4 (section 5).
+    pub widths: SVector<T, N>,
+    /// Adaptation gain `Γ = diag(...)`. Default `diag(0.02, 0.01, 0.02)` (section 5).
+    pub gain: Vector3<T>,
+    /// σ-modification leakage (1/s): adds `-σ Ŵ` to the adaptive law against weight drift.
+    /// Default 0 (off, the paper's law).
+    pub leakage: T,
+    /// Projection bound on the Frobenius norm of `Ŵ` (N·m); 0 disables it. Default 0 (off).
+    pub weight_bound: T,
+}
+
+impl<T: Real, const N: usize> Default for RbfParams<T, N> {
+    fn default() -> Self {
+        let span = lit::<T>(4.5);
+        let centres = SMatrix::from_fn(|_, j| {
+            if N == 1 {
+                T::zero()
+            } else {
+                -span + span * lit(2.0 * j as f64 / (N - 1) as f64)
+            }
+        });
+        Self {
+            centres,
+            widths: SVector::repeat(lit(4.0)),
+            gain: Vector3::new(lit(0.02), lit(0.01), lit(0.02)),
+            leakage: T::zero(),
+            weight_bound: T::zero(),
+        }
+    }
+}
+
+impl<T: Real, const N: usize> RbfParams<T, N> {
+    /// Checks finite centres, positive widths and gains, and non-negative leakage and bound.
+    pub fn validate(&self) -> Result<(), Error> {
+        if N == 0 {
+            return Err(Error::invalid("neurons", ">= 1"));
+        }
+        if !self.centres.iter().all(|c| c.is_finite()) {
+            return Err(Error::invalid("centres", "finite"));
+        }
+        ensure_positive(&self.widths, "widths")?;
+        ensure_positive(&self.gain, "gain")?;
+        for (value, name) in [(self.leakage, "leakage"), (self.weight_bound, "weight_bound")] {
+            if !(value.is_finite() && value >= T::zero()) {
+                return Err(Error::invalid(name, "finite and >= 0"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The network: parameters and adapted weights `Ŵ` (N × 3, initially zero).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RbfNetwork<T, const N: usize> {
+    params: RbfParams<T, N>,
+    weights: SMatrix<T, N, 3>,
+}
+
+impl<T: Real, const N: usize> RbfNetwork<T, N> {
+    /// A network with zero weights after validating `params`.
+    pub fn new(params: RbfParams<T, N>) -> Result<Self, Error> {
+        params.validate()?;
+        Ok(Self { params, weights: SMatrix::zeros() })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &RbfParams<T, N> {
+        &self.params
+    }
+
+    /// The current weights `Ŵ`.
+    pub fn weights(&self) -> &SMatrix<T, N, 3> {
+        &self.weights
+    }
+
+    /// Sets the weights to zero.
+    pub fn reset(&mut self) {
+        self.weights = SMatrix::zeros();
+    }
+
+    /// Gaussian basis `h(x)` of eq. (31).
+    pub fn basis(&self, input: &Vector3<T>) -> SVector<T, N> {
+        SVector::from_fn(|j, _| {
+            let distance2 = (input - self.params.centres.column(j)).norm_squared();
+            let b = self.params.widths[j];
+            (-distance2 / (lit::<T>(2.0) * b * b)).exp()
+        })
+    }
+
+    /// Estimate `δ̂ = Ŵᵀ h` of eq. (32), N·m.
+    pub fn estimate(&self, basis: &SVector<T, N>) -> Vector3<T> {
+        self.weights.tr_mul(basis)
+    }
+
+    /// One forward-Euler step of the adaptive law over `dt`:
+    /// `Ŵ ← Ŵ + dt (-h sᵀ B Γ - σ Ŵ)`, then projection onto `‖Ŵ‖_F ≤ weight_bound` if set.
+    /// Columns of axes with `frozen[k]` (torque saturated) do not adapt, so they cannot wind up.
+    pub fn adapt(
+        &mut self,
+        basis: &SVector<T, N>,
+        surface: &Vector3<T>,
+        b: &Matrix3<T>,
+        dt: T,
+        frozen: [bool; 3],
+    ) {
+        let row = (surface.transpose() * b).component_mul(&self.params.gain.transpose());
+        let step = -(basis * row) - self.weights * self.params.leakage;
+        for k in 0..3 {
+            if !frozen[k] {
+                let updated = self.weights.column(k) + step.column(k) * dt;
+                self.weights.set_column(k, &updated);
+            }
+        }
+        let bound = self.params.weight_bound;
+        if bound > T::zero() {
+            let norm = self.weights.norm();
+            if norm > bound {
+                self.weights *= bound / norm;
+            }
+        }
+    }
+}

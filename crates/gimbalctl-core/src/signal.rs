@@ -1,0 +1,238 @@
+//! Reference and disturbance signals of section 5, and seeded measurement noise, so that whole
+//! runs stay in Rust without allocation.
+
+use crate::math::{Real, Vector3, lit};
+use crate::Error;
+
+/// Most sine terms a [`Waveform`] holds.
+pub const MAX_TERMS: usize = 3;
+
+/// One term `amplitude · sin(2π · frequency · t + phase)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SineTerm<T> {
+    /// Amplitude (unit of the signal).
+    pub amplitude: T,
+    /// Frequency, Hz (`sin(πt)` is 0.5 Hz).
+    pub frequency: T,
+    /// Phase, rad.
+    pub phase: T,
+}
+
+impl<T: Real> SineTerm<T> {
+    /// `amplitude · sin(2π frequency t)`.
+    pub fn new(amplitude: T, frequency: T) -> Self {
+        Self { amplitude, frequency, phase: T::zero() }
+    }
+
+    fn zero() -> Self {
+        Self::new(T::zero(), T::zero())
+    }
+
+    /// The `order`-th time derivative at `t` (order 0 is the value).
+    fn derivative(&self, t: T, order: u32) -> T {
+        let w = T::two_pi() * self.frequency;
+        let arg = w * t + self.phase + T::frac_pi_2() * lit(f64::from(order % 4));
+        self.amplitude * w.powi(order as i32) * arg.sin()
+    }
+}
+
+/// An offset plus up to [`MAX_TERMS`] sine terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Waveform<T> {
+    /// Constant part.
+    pub offset: T,
+    /// Sine terms; unused ones have zero amplitude.
+    pub terms: [SineTerm<T>; MAX_TERMS],
+}
+
+impl<T: Real> Waveform<T> {
+    /// The zero signal.
+    pub fn zero() -> Self {
+        Self::constant(T::zero())
+    }
+
+    /// A constant.
+    pub fn constant(offset: T) -> Self {
+        Self { offset, terms: [SineTerm::zero(); MAX_TERMS] }
+    }
+
+    /// `amplitude · sin(2π frequency t)`.
+    pub fn sine(amplitude: T, frequency: T) -> Self {
+        Self::zero().with_term(0, SineTerm::new(amplitude, frequency))
+    }
+
+    /// This waveform with term `index` replaced (indices past [`MAX_TERMS`] are ignored).
+    pub fn with_term(mut self, index: usize, term: SineTerm<T>) -> Self {
+        if let Some(slot) = self.terms.get_mut(index) {
+            *slot = term;
+        }
+        self
+    }
+
+    /// The `order`-th time derivative at `t` (order 0 is the value).
+    pub fn derivative(&self, t: T, order: u32) -> T {
+        let base = if order == 0 { self.offset } else { T::zero() };
+        self.terms.iter().fold(base, |acc, term| acc + term.derivative(t, order))
+    }
+
+    fn validate(&self, name: &'static str) -> Result<(), Error> {
+        let finite = self.offset.is_finite()
+            && self.terms.iter().all(|s| {
+                s.amplitude.is_finite() && s.frequency.is_finite() && s.phase.is_finite()
+            });
+        if finite { Ok(()) } else { Err(Error::invalid(name, "finite")) }
+    }
+}
+
+/// One axis of a signal: `inside` on the closed window `[start, end]`, `outside` elsewhere.
+/// With `start > end` the window is empty and the signal is `outside` everywhere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisSignal<T> {
+    /// Signal outside the window.
+    pub outside: Waveform<T>,
+    /// Signal on the window.
+    pub inside: Waveform<T>,
+    /// Window start, s.
+    pub start: T,
+    /// Window end, s.
+    pub end: T,
+}
+
+impl<T: Real> AxisSignal<T> {
+    /// The same waveform at all times.
+    pub fn always(waveform: Waveform<T>) -> Self {
+        Self { outside: waveform, inside: waveform, start: T::one(), end: T::zero() }
+    }
+
+    /// `inside` on `[start, end]`, `outside` elsewhere.
+    pub fn windowed(outside: Waveform<T>, inside: Waveform<T>, start: T, end: T) -> Self {
+        Self { outside, inside, start, end }
+    }
+
+    /// The `order`-th time derivative at `t` (piecewise: the window edges are not smoothed).
+    pub fn derivative(&self, t: T, order: u32) -> T {
+        if t >= self.start && t <= self.end {
+            self.inside.derivative(t, order)
+        } else {
+            self.outside.derivative(t, order)
+        }
+    }
+}
+
+/// A signal on the three axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Signal3<T> {
+    /// Roll, pitch and yaw components.
+    pub axes: [AxisSignal<T>; 3],
+}
+
+impl<T: Real> Signal3<T> {
+    /// The zero signal on every axis.
+    pub fn zero() -> Self {
+        Self::uniform(AxisSignal::always(Waveform::zero()))
+    }
+
+    /// The same axis signal on all three axes.
+    pub fn uniform(axis: AxisSignal<T>) -> Self {
+        Self { axes: [axis; 3] }
+    }
+
+    /// Value at `t`.
+    pub fn value(&self, t: T) -> Vector3<T> {
+        self.derivative(t, 0)
+    }
+
+    /// The `order`-th time derivative at `t`.
+    pub fn derivative(&self, t: T, order: u32) -> Vector3<T> {
+        Vector3::from_fn(|i, _| self.axes[i].derivative(t, order))
+    }
+
+    /// Checks that every number is finite.
+    pub fn validate(&self, name: &'static str) -> Result<(), Error> {
+        for axis in &self.axes {
+            axis.outside.validate(name)?;
+            axis.inside.validate(name)?;
+            if !(axis.start.is_finite() && axis.end.is_finite()) {
+                return Err(Error::invalid(name, "finite window bounds"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Distribution of the measurement noise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NoiseKind {
+    /// Uniform on `[-amplitude, amplitude]` (the paper's "random signal with an amplitude").
+    #[default]
+    Uniform,
+    /// Gaussian with standard deviation `amplitude` (Box-Muller).
+    Gaussian,
+}
+
+/// Additive measurement noise on the angles and the rates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NoiseParams<T> {
+    /// Amplitude on each measured angle, rad.
+    pub angle_amplitude: T,
+    /// Amplitude on each measured rate, rad/s.
+    pub rate_amplitude: T,
+    /// Distribution.
+    pub kind: NoiseKind,
+    /// Seed of the generator; the same seed gives the same sequence bit for bit.
+    pub seed: u64,
+}
+
+impl<T: Real> Default for NoiseParams<T> {
+    /// No noise.
+    fn default() -> Self {
+        Self { angle_amplitude: T::zero(), rate_amplitude: T::zero(), kind: NoiseKind::Uniform, seed: 0 }
+    }
+}
+
+impl<T: Real> NoiseParams<T> {
+    /// Checks that both amplitudes are finite and non-negative.
+    pub fn validate(&self) -> Result<(), Error> {
+        for (value, name) in
+            [(self.angle_amplitude, "noise.angle_amplitude"), (self.rate_amplitude, "noise.rate_amplitude")]
+        {
+            if !(value.is_finite() && value >= T::zero()) {
+                return Err(Error::invalid(name, "finite and >= 0"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Seeded noise generator (PCG, via `oorandom`), no allocation.
+#[derive(Debug, Clone)]
+pub struct NoiseSource {
+    rng: oorandom::Rand64,
+    kind: NoiseKind,
+}
+
+impl NoiseSource {
+    /// A generator for `kind`, seeded with `seed`.
+    pub fn new(kind: NoiseKind, seed: u64) -> Self {
+        Self { rng: oorandom::Rand64::new(u128::from(seed)), kind }
+    }
+
+    /// One sample of unit scale: uniform on [-1, 1) or standard normal.
+    pub fn sample<T: Real>(&mut self) -> T {
+        match self.kind {
+            NoiseKind::Uniform => lit(2.0 * self.rng.rand_float() - 1.0),
+            NoiseKind::Gaussian => {
+                // Box-Muller; 1 - u lies in (0, 1], so the logarithm is finite.
+                let u1: T = lit(1.0 - self.rng.rand_float());
+                let u2: T = lit(self.rng.rand_float());
+                let two: T = lit(2.0);
+                (-two * u1.ln()).sqrt() * (T::two_pi() * u2).cos()
+            }
+        }
+    }
+
+    /// A 3-vector of samples scaled by `amplitude`.
+    pub fn sample3<T: Real>(&mut self, amplitude: T) -> Vector3<T> {
+        Vector3::from_fn(|_, _| self.sample::<T>() * amplitude)
+    }
+}
