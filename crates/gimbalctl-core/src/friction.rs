@@ -156,8 +156,7 @@ mod tests {
             f.validate(),
             Err(Error::invalid("coulomb", "<= max_static on every axis"))
         );
-        let mut f = FrictionParams::<f32>::default();
-        f.stick_band = 0.0;
+        let f = FrictionParams::<f32> { stick_band: 0.0, ..Default::default() };
         assert_eq!(f.validate(), Err(Error::invalid("stick_band", "finite and > 0")));
     }
 }

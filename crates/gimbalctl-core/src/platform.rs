@@ -37,11 +37,15 @@ pub enum G32Reading {
 /// How the external disturbance `d_t` of eq. (10) enters the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum DisturbanceInput {
-    /// `ẋ2 = A x2 + B (T_M - δ) + d_t`: `d_t` is an angular acceleration (rad/s²), exactly as the
-    /// state equation (10) is written. Default.
-    #[default]
+    /// `ẋ2 = A x2 + B (T_M - δ) + d_t`: `d_t` is an angular acceleration (rad/s²), as the state
+    /// equation (10) is printed.
     Acceleration,
-    /// `ẋ2 = A x2 + B (T_M - δ + d_t)`: `d_t` is a torque (N·m) acting beside the motor.
+    /// `ẋ2 = A x2 + B (T_M - δ + d_t)`: `d_t` is a torque (N·m) acting beside the motor. Default:
+    /// read as an acceleration, the attitude-locking disturbance of section 5.3 (`J·0.5 rad/s²`,
+    /// 0.008-0.02 N·m) never exceeds the static friction `Fm = 0.06 N·m`, so the platform never
+    /// leaves rest and every controller scores exactly zero, while Figures 11-15 show motion.
+    /// As a torque (0.5-1 N·m) it breaks the platform loose, as the figures show.
+    #[default]
     Torque,
 }
 
@@ -72,7 +76,7 @@ impl<T: Real> Default for PlatformParams<T> {
             pitch_inertia: Vector3::new(lit(1.794e-2), lit(1.112e-2), lit(2.482e-2)),
             yaw_inertia: Vector3::new(lit(4.763e-2), lit(5.929e-2), lit(4.297e-2)),
             g32: G32Reading::SinRoll,
-            disturbance_input: DisturbanceInput::Acceleration,
+            disturbance_input: DisturbanceInput::Torque,
             gimbal_lock_margin: lit(1e-4),
         }
     }
