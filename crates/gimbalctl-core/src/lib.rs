@@ -1,6 +1,9 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![doc = include_str!("../README.md")]
 
+/// The nalgebra version the core is built on, for naming its matrix types.
+pub use nalgebra;
+
 pub mod closed_loop;
 pub mod controller;
 pub mod error;

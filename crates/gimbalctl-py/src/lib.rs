@@ -1,1 +1,286 @@
-//! placeholder
+//! Python bindings of `gimbalctl-core`, built by maturin as `gimbalctl._core`.
+//!
+//! Configuration arrives as dictionaries (the tables of a scenario file) and is read by
+//! [`config`], which names the field of every error. Whole runs execute in Rust with the GIL
+//! released and return numpy arrays, signal-major: shape `(3, n)` for per-axis signals.
+
+mod config;
+mod record;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+mod _core {
+    use super::config::{self, Section, field_error};
+    use super::record::{Recording, columns, into_dict, vector3};
+    use gimbalctl_core as gc;
+    use gc::{Controller as _, Vector3};
+    use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+    use pyo3::exceptions::PyValueError;
+    use pyo3::prelude::*;
+    use pyo3::types::PyDict;
+
+    #[pymodule_init]
+    fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
+        m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        Ok(())
+    }
+
+    fn to_py_err(error: gc::Error) -> PyErr {
+        PyValueError::new_err(error.to_string())
+    }
+
+    fn matrix<'py>(py: Python<'py>, m: &gc::Matrix3<f64>) -> Bound<'py, PyArray2<f64>> {
+        numpy::ndarray::Array2::from_shape_fn((3, 3), |(i, j)| m[(i, j)]).into_pyarray(py)
+    }
+
+    /// G, H, A = -G⁻¹H and B = G⁻¹ of eqs. (8)-(10) at one state, as 3×3 arrays.
+    #[pyfunction]
+    #[pyo3(signature = (angles, rates, platform=None))]
+    fn dynamics<'py>(
+        py: Python<'py>,
+        angles: [f64; 3],
+        rates: [f64; 3],
+        platform: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let section = platform.map(|p| Section::new(p, "platform", config::PLATFORM_KEYS)).transpose()?;
+        let params = config::platform(section)?;
+        let d = params.dynamics(&vector3(angles), &vector3(rates)).map_err(to_py_err)?;
+        let out = PyDict::new(py);
+        out.set_item("G", matrix(py, &d.g))?;
+        out.set_item("H", matrix(py, &d.h))?;
+        out.set_item("A", matrix(py, &d.a))?;
+        out.set_item("B", matrix(py, &d.b))?;
+        Ok(out)
+    }
+
+    /// State derivative of eq. (10) with the friction of eqs. (1)-(2): `angles` (= rates),
+    /// `rates` (accelerations), `friction` and `held` (axes held by static friction).
+    #[pyfunction]
+    #[pyo3(signature = (angles, rates, torque, disturbance=[0.0; 3], plant=None))]
+    fn derivative<'py>(
+        py: Python<'py>,
+        angles: [f64; 3],
+        rates: [f64; 3],
+        torque: [f64; 3],
+        disturbance: [f64; 3],
+        plant: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let plant = config::plant(plant, "plant")?;
+        let state = gc::PlantState { angles: vector3(angles), rates: vector3(rates) };
+        let d = plant
+            .params
+            .derivative(&state, &vector3(torque), &vector3(disturbance))
+            .map_err(to_py_err)?;
+        let out = PyDict::new(py);
+        out.set_item("angles", d.angles.as_slice().to_vec().into_pyarray(py))?;
+        out.set_item("rates", d.rates.as_slice().to_vec().into_pyarray(py))?;
+        out.set_item("friction", d.friction.as_slice().to_vec().into_pyarray(py))?;
+        out.set_item("held", d.held.to_vec())?;
+        Ok(out)
+    }
+
+    /// Open-loop run: the torque rows `torques[k]` (shape `(n, 3)`, N·m) are held over samples of
+    /// `sample_time` s. Returns `time` (n + 1), `angles`, `rates` (3, n + 1) and `friction` (3, n).
+    /// The whole loop runs in Rust with the GIL released.
+    #[pyfunction]
+    #[pyo3(signature = (torques, sample_time, *, plant=None, disturbance=None))]
+    fn simulate_open_loop<'py>(
+        py: Python<'py>,
+        torques: PyReadonlyArray2<'py, f64>,
+        sample_time: f64,
+        plant: Option<&Bound<'py, PyAny>>,
+        disturbance: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let config = config::plant(plant, "plant")?;
+        let signal = config::signal(disturbance, "disturbance")?;
+        let torques = torques.as_array();
+        if torques.ncols() != 3 {
+            return Err(field_error("torques", "must have shape (n, 3)"));
+        }
+        let rows: Vec<Vector3<f64>> =
+            torques.rows().into_iter().map(|r| Vector3::new(r[0], r[1], r[2])).collect();
+        let mut model = gc::Plant::new(config.params, config.initial).map_err(to_py_err)?;
+        let result = py.detach(move || {
+            let mut angles = vec![model.state().angles];
+            let mut rates = vec![model.state().rates];
+            let mut friction = Vec::with_capacity(rows.len());
+            for (k, torque) in rows.iter().enumerate() {
+                let t = sample_time * k as f64;
+                friction.push(model.step(torque, t, sample_time, |time| signal.value(time))?);
+                angles.push(model.state().angles);
+                rates.push(model.state().rates);
+            }
+            Ok::<_, gc::Error>((angles, rates, friction))
+        });
+        let (angles, rates, friction) = result.map_err(to_py_err)?;
+        let out = PyDict::new(py);
+        let time: Vec<f64> = (0..angles.len()).map(|k| sample_time * k as f64).collect();
+        out.set_item("time", time.into_pyarray(py))?;
+        out.set_item("angles", columns(py, &angles))?;
+        out.set_item("rates", columns(py, &rates))?;
+        out.set_item("friction", columns(py, &friction))?;
+        Ok(out)
+    }
+
+    /// Closed-loop run of one plant, one controller and one experiment (the tables of a scenario:
+    /// `plant`, `controller`, `loop`), entirely in Rust with the GIL released.
+    ///
+    /// Returns a dict of numpy arrays, signal-major (`(3, n)` per-axis signals, `time` of length n)
+    /// and `stopped`: `None`, or the error message if the run ended early (the arrays then hold
+    /// the samples before it).
+    #[pyfunction]
+    #[pyo3(signature = (controller, r#loop, plant=None))]
+    fn simulate<'py>(
+        py: Python<'py>,
+        controller: &Bound<'py, PyAny>,
+        r#loop: &Bound<'py, PyAny>,
+        plant: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let plant_config = config::plant(plant, "plant")?;
+        let controller = config::controller(controller, "controller")?;
+        let (loop_params, samples) = config::loop_params(r#loop, "loop")?;
+        let model = gc::Plant::new(plant_config.params, plant_config.initial).map_err(to_py_err)?;
+        let mut closed = gc::ClosedLoop::new(model, controller, loop_params).map_err(to_py_err)?;
+        let recording = py.detach(move || Recording::run(&mut closed, samples));
+        into_dict(py, &recording)
+    }
+
+    /// Runs the two-stage tracking differentiator (eqs. 26-27) over a sampled signal `samples`
+    /// (1-D) at step `sample_time`. Returns `value`, `rate` and `acceleration` (1-D).
+    #[pyfunction]
+    #[pyo3(signature = (samples, sample_time, *, speed_first=40.0, speed_second=100.0, filter_factor_first=1.0, filter_factor_second=1.0))]
+    fn differentiate<'py>(
+        py: Python<'py>,
+        samples: PyReadonlyArray1<'py, f64>,
+        sample_time: f64,
+        speed_first: f64,
+        speed_second: f64,
+        filter_factor_first: f64,
+        filter_factor_second: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let params = gc::TwoStageParams {
+            first: gc::TdParams { speed: speed_first, filter_factor: filter_factor_first },
+            second: gc::TdParams { speed: speed_second, filter_factor: filter_factor_second },
+        };
+        let mut td = gc::TwoStageDifferentiator::new(params).map_err(to_py_err)?;
+        let input: Vec<f64> = samples.as_array().iter().copied().collect();
+        let result = py.detach(move || {
+            let mut out = (Vec::new(), Vec::new(), Vec::new());
+            for v in input {
+                let d = td.update(&Vector3::repeat(v), sample_time)?;
+                out.0.push(d.value.x);
+                out.1.push(d.rate.x);
+                out.2.push(d.acceleration.x);
+            }
+            Ok::<_, gc::Error>(out)
+        });
+        let (value, rate, acceleration) = result.map_err(to_py_err)?;
+        let out = PyDict::new(py);
+        out.set_item("value", value.into_pyarray(py))?;
+        out.set_item("rate", rate.into_pyarray(py))?;
+        out.set_item("acceleration", acceleration.into_pyarray(py))?;
+        Ok(out)
+    }
+
+    /// Han's `fhan(x1, x2, r, h0)` (eqs. 28-29).
+    #[pyfunction]
+    fn fhan(x1: f64, x2: f64, r: f64, h0: f64) -> f64 {
+        gc::fhan(x1, x2, r, h0)
+    }
+
+    /// One controller for step-by-step use (hardware in the loop): built from a controller table.
+    #[pyclass(name = "Controller")]
+    struct PyController {
+        inner: gc::AnyController<f64, { config::NEURONS }>,
+    }
+
+    #[pymethods]
+    impl PyController {
+        #[new]
+        fn new(config: &Bound<'_, PyAny>) -> PyResult<Self> {
+            Ok(Self { inner: config::controller(config, "controller")? })
+        }
+
+        /// One sample: returns the torque and its named terms as arrays of 3.
+        #[pyo3(signature = (angles, rates, reference, dt, *, reference_rate=None, reference_acceleration=None))]
+        fn update<'py>(
+            &mut self,
+            py: Python<'py>,
+            angles: [f64; 3],
+            rates: [f64; 3],
+            reference: [f64; 3],
+            dt: f64,
+            reference_rate: Option<[f64; 3]>,
+            reference_acceleration: Option<[f64; 3]>,
+        ) -> PyResult<Bound<'py, PyDict>> {
+            let measurement = gc::Measurement { angles: vector3(angles), rates: vector3(rates) };
+            let reference = gc::Reference {
+                angles: vector3(reference),
+                rates: reference_rate.map(vector3),
+                accelerations: reference_acceleration.map(vector3),
+            };
+            let out = self.inner.update(&measurement, &reference, dt).map_err(to_py_err)?;
+            let dict = PyDict::new(py);
+            for (name, value) in super::record::output_terms(&out) {
+                dict.set_item(name, value.as_slice().to_vec().into_pyarray(py))?;
+            }
+            dict.set_item("saturated", out.saturated.to_vec())?;
+            Ok(dict)
+        }
+
+        /// Back to the state right after construction.
+        fn reset(&mut self) {
+            self.inner.reset();
+        }
+    }
+
+    /// One plant for step-by-step use: built from a plant table.
+    #[pyclass(name = "Plant")]
+    struct PyPlant {
+        inner: gc::Plant<f64>,
+    }
+
+    #[pymethods]
+    impl PyPlant {
+        #[new]
+        #[pyo3(signature = (config=None))]
+        fn new(config: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+            let c = config::plant(config, "plant")?;
+            Ok(Self { inner: gc::Plant::new(c.params, c.initial).map_err(to_py_err)? })
+        }
+
+        /// Advances one sample of `dt` s from time `t` with `torque` held and a constant
+        /// `disturbance`; returns the friction at the start of the sample.
+        #[pyo3(signature = (torque, dt, *, t=0.0, disturbance=[0.0; 3]))]
+        fn step<'py>(
+            &mut self,
+            py: Python<'py>,
+            torque: [f64; 3],
+            dt: f64,
+            t: f64,
+            disturbance: [f64; 3],
+        ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let d = vector3(disturbance);
+            let friction = self.inner.step(&vector3(torque), t, dt, |_| d).map_err(to_py_err)?;
+            Ok(friction.as_slice().to_vec().into_pyarray(py))
+        }
+
+        /// Current angles, rad.
+        #[getter]
+        fn angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            self.inner.state().angles.as_slice().to_vec().into_pyarray(py)
+        }
+
+        /// Current rates, rad/s.
+        #[getter]
+        fn rates<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            self.inner.state().rates.as_slice().to_vec().into_pyarray(py)
+        }
+
+        /// Back to the initial state.
+        fn reset(&mut self) {
+            self.inner.reset();
+        }
+    }
+}

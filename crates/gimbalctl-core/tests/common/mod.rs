@@ -1,0 +1,134 @@
+//! Scenario builders and small numeric helpers shared by the integration tests.
+//!
+//! Every test crate that declares `mod common;` compiles this file on its own and uses only part
+//! of it, hence the `dead_code` allowance.
+#![allow(dead_code)]
+
+use gimbalctl_core::math::lit;
+use gimbalctl_core::{
+    AnyController, AxisSignal, ClosedLoop, Controller, LoopParams, NoiseParams, Pid, PidParams,
+    Plant, PlantParams, PlantState, Real, ReferenceDerivatives, Sample, Signal3, SineTerm,
+    SlidingMode, SlidingModeParams, Vector3, Waveform,
+};
+
+/// Control sample time of section 5 (1 kHz), s.
+pub const SAMPLE_TIME: f64 = 1e-3;
+
+/// Length of the section-5 runs, s.
+pub const RUN_TIME: f64 = 5.0;
+
+/// `sin(πt)`: a 0.5 Hz unit sine.
+pub fn sin_pi_t<T: Real>(amplitude: f64) -> Waveform<T> {
+    Waveform::sine(lit(amplitude), lit(0.5))
+}
+
+/// Section 5.2 reference: `xd = sin(πt)` on each axis, rad.
+pub fn sine_reference<T: Real>() -> Signal3<T> {
+    Signal3::uniform(AxisSignal::always(sin_pi_t(1.0)))
+}
+
+/// Section 5.2 disturbance: `d_t = sin(πt) + 0.1 sin(20πt)` on each axis.
+pub fn sine_disturbance<T: Real>() -> Signal3<T> {
+    let waveform = sin_pi_t(1.0).with_term(1, SineTerm::new(lit(0.1), lit(10.0)));
+    Signal3::uniform(AxisSignal::always(waveform))
+}
+
+/// Section 5.3 disturbance: `0.5 sin(πt)` on every axis outside `3 ≤ t ≤ 3.2`; inside it
+/// `d_tx = d_ty = sin(5πt)`, `d_tz = 0.5 sin(πt)`.
+pub fn locking_disturbance<T: Real>() -> Signal3<T> {
+    let base = sin_pi_t(0.5);
+    let burst = Waveform::sine(lit(1.0), lit(2.5));
+    let windowed = AxisSignal::windowed(base, burst, lit(3.0), lit(3.2));
+    Signal3 { axes: [windowed, windowed, AxisSignal::always(base)] }
+}
+
+/// Loop parameters at 1 kHz, no noise, the controller deriving the reference derivatives.
+pub fn loop_params<T: Real>(reference: Signal3<T>, disturbance: Signal3<T>) -> LoopParams<T> {
+    LoopParams {
+        reference,
+        disturbance,
+        noise: NoiseParams::default(),
+        sample_time: lit(SAMPLE_TIME),
+        reference_derivatives: ReferenceDerivatives::Controller,
+    }
+}
+
+/// Section 5.2: sine tracking.
+pub fn sine_tracking<T: Real>() -> LoopParams<T> {
+    loop_params(sine_reference(), sine_disturbance())
+}
+
+/// Section 5.3: attitude locking.
+pub fn attitude_locking<T: Real>() -> LoopParams<T> {
+    loop_params(Signal3::zero(), locking_disturbance())
+}
+
+/// The default plant (Table 1, stick-slip friction, RK4, 10 sub-steps) at rest at zero.
+pub fn default_plant<T: Real>() -> Plant<T> {
+    plant_with(PlantParams::default(), PlantState::default())
+}
+
+/// A plant from `params` and `initial`, which must be valid.
+pub fn plant_with<T: Real>(params: PlantParams<T>, initial: PlantState<T>) -> Plant<T> {
+    Plant::new(params, initial).expect("valid plant")
+}
+
+/// The SMC baseline of the comparison: `c = 10`, `K = 10`, boundary layer 0.05.
+pub fn smc_params<T: Real>() -> SlidingModeParams<T> {
+    SlidingModeParams::smc(Vector3::repeat(lit(10.0)), Vector3::repeat(lit(10.0)), lit(0.05))
+}
+
+/// The FTSMC baseline of the comparison: `β = 10`, `K = 10`, boundary layer 0.05.
+pub fn ftsmc_params<T: Real>() -> SlidingModeParams<T> {
+    SlidingModeParams::ftsmc(Vector3::repeat(lit(10.0)), Vector3::repeat(lit(10.0)), lit(0.05))
+}
+
+/// The five controllers of the comparison with their names: PID, SMC, FTSMC, GFTSMC, NNFTSMC.
+pub fn all_controllers<T: Real>() -> [(&'static str, AnyController<T>); 5] {
+    let sliding = |p: SlidingModeParams<T>| {
+        AnyController::SlidingMode(SlidingMode::new(p).expect("valid sliding-mode params"))
+    };
+    [
+        ("PID", AnyController::Pid(Pid::new(PidParams::default()).expect("valid PID params"))),
+        ("SMC", sliding(smc_params())),
+        ("FTSMC", sliding(ftsmc_params())),
+        ("GFTSMC", sliding(SlidingModeParams::gftsmc())),
+        ("NNFTSMC", sliding(SlidingModeParams::nnftsmc())),
+    ]
+}
+
+/// Steps `closed_loop` `samples` times and returns every sample; panics on a loop error.
+pub fn run<T: Real, C: Controller<T>>(
+    closed_loop: &mut ClosedLoop<T, C>,
+    samples: usize,
+) -> Vec<Sample<T>> {
+    (0..samples)
+        .map(|k| closed_loop.step().unwrap_or_else(|e| panic!("loop failed at sample {k}: {e}")))
+        .collect()
+}
+
+/// Number of samples in `seconds` at [`SAMPLE_TIME`].
+pub fn samples_in(seconds: f64) -> usize {
+    (seconds / SAMPLE_TIME).round() as usize
+}
+
+/// The scalar as an `f64` (exact for both `f32` and `f64`).
+pub fn f64_of<T: Real>(value: T) -> f64 {
+    nalgebra::try_convert::<T, f64>(value).expect("f32 and f64 convert to f64")
+}
+
+/// Largest absolute entry of a 3-vector, as `f64`.
+pub fn max_abs<T: Real>(v: &Vector3<T>) -> f64 {
+    v.iter().map(|x| f64_of(*x).abs()).fold(0.0, f64::max)
+}
+
+/// Largest `|xd - x1|` over the samples, rad.
+pub fn max_angle_error<T: Real>(samples: &[Sample<T>]) -> f64 {
+    samples.iter().map(|s| max_abs(&(s.reference - s.state.angles))).fold(0.0, f64::max)
+}
+
+/// Root mean square of a sequence.
+pub fn rms(values: impl IntoIterator<Item = f64>) -> f64 {
+    let (sum, count) = values.into_iter().fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+    (sum / count as f64).sqrt()
+}

@@ -1,0 +1,494 @@
+//! Python dictionaries → core parameter structs, with errors that name the field and the
+//! allowed values. Keys that are missing take the core's defaults; unknown keys are errors.
+
+use gimbalctl_core as gc;
+use gc::{Vector3, Waveform};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// A dictionary being read, with the dotted path of where it sits in the configuration.
+pub struct Section<'py> {
+    dict: Bound<'py, PyDict>,
+    path: String,
+}
+
+/// `ValueError("<path>: <message>")`.
+pub fn field_error(path: &str, message: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(format!("{path}: {message}"))
+}
+
+impl<'py> Section<'py> {
+    /// Reads `object` as a dictionary at `path`, rejecting keys outside `allowed`.
+    pub fn new(object: &Bound<'py, PyAny>, path: &str, allowed: &[&str]) -> PyResult<Self> {
+        let dict = object
+            .cast::<PyDict>()
+            .map_err(|_| field_error(path, "must be a table (dict)"))?
+            .clone();
+        for key in dict.keys() {
+            let key: String = key.extract().map_err(|_| field_error(path, "keys must be strings"))?;
+            if !allowed.contains(&key.as_str()) {
+                return Err(field_error(
+                    &join(path, &key),
+                    format!("unknown key; allowed: {}", allowed.join(", ")),
+                ));
+            }
+        }
+        Ok(Self { dict, path: path.to_owned() })
+    }
+
+    fn path_of(&self, key: &str) -> String {
+        join(&self.path, key)
+    }
+
+    fn get(&self, key: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.dict.get_item(key)
+    }
+
+    /// A sub-table, if present.
+    pub fn section(&self, key: &str, allowed: &[&str]) -> PyResult<Option<Section<'py>>> {
+        self.get(key)?.map(|v| Section::new(&v, &self.path_of(key), allowed)).transpose()
+    }
+
+    /// A float, or `default`.
+    pub fn float(&self, key: &str, default: f64) -> PyResult<f64> {
+        match self.get(key)? {
+            None => Ok(default),
+            Some(v) => {
+                let x: f64 = v.extract().map_err(|_| field_error(&self.path_of(key), "must be a number"))?;
+                if x.is_finite() { Ok(x) } else { Err(field_error(&self.path_of(key), "must be finite")) }
+            }
+        }
+    }
+
+    /// An unsigned integer, or `default`.
+    pub fn uint(&self, key: &str, default: u64) -> PyResult<u64> {
+        match self.get(key)? {
+            None => Ok(default),
+            Some(v) => v.extract().map_err(|_| field_error(&self.path_of(key), "must be a non-negative integer")),
+        }
+    }
+
+    /// A 3-vector given as a number (all axes) or three numbers, or `default`.
+    pub fn vector(&self, key: &str, default: Vector3<f64>) -> PyResult<Vector3<f64>> {
+        match self.get(key)? {
+            None => Ok(default),
+            Some(v) => vector_from(&v, &self.path_of(key)),
+        }
+    }
+
+    /// One of `choices` (by name), or `default`.
+    pub fn choice<T: Copy>(&self, key: &str, choices: &[(&str, T)], default: T) -> PyResult<T> {
+        match self.get(key)? {
+            None => Ok(default),
+            Some(v) => {
+                let names: Vec<&str> = choices.iter().map(|(n, _)| *n).collect();
+                let allowed = format!("must be one of {}", names.join(", "));
+                let name: String = v.extract().map_err(|_| field_error(&self.path_of(key), &allowed))?;
+                choices
+                    .iter()
+                    .find(|(n, _)| *n == name)
+                    .map(|(_, value)| *value)
+                    .ok_or_else(|| field_error(&self.path_of(key), &allowed))
+            }
+        }
+    }
+
+    /// The raw value at `key`.
+    pub fn raw(&self, key: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.get(key)
+    }
+
+    /// The dotted path of this section.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+}
+
+fn join(path: &str, key: &str) -> String {
+    if path.is_empty() { key.to_owned() } else { format!("{path}.{key}") }
+}
+
+/// A 3-vector from a number (repeated) or a sequence of three numbers.
+pub fn vector_from(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Vector3<f64>> {
+    let values: Vec<f64> = if let Ok(x) = v.extract::<f64>() {
+        vec![x; 3]
+    } else {
+        v.extract().map_err(|_| field_error(path, "must be a number or a list of 3 numbers"))?
+    };
+    if values.len() != 3 {
+        return Err(field_error(path, "must be a number or a list of 3 numbers"));
+    }
+    if values.iter().any(|x| !x.is_finite()) {
+        return Err(field_error(path, "must be finite"));
+    }
+    Ok(Vector3::new(values[0], values[1], values[2]))
+}
+
+/// Maps a core validation error onto the configuration path it came from.
+pub fn core_error(path: &str, error: gc::Error) -> PyErr {
+    match error {
+        gc::Error::InvalidParameter { name, allowed } => field_error(&join(path, name), format!("must be {allowed}")),
+        other => field_error(path, other),
+    }
+}
+
+pub const PLATFORM_KEYS: &[&str] =
+    &["roll_inertia", "pitch_inertia", "yaw_inertia", "g32", "disturbance_input", "gimbal_lock_margin"];
+
+/// `[plant.platform]` or a controller's `nominal` table.
+pub fn platform(section: Option<Section<'_>>) -> PyResult<gc::PlatformParams<f64>> {
+    let d = gc::PlatformParams::<f64>::default();
+    let Some(s) = section else { return Ok(d) };
+    let p = gc::PlatformParams {
+        roll_inertia: s.vector("roll_inertia", d.roll_inertia)?,
+        pitch_inertia: s.vector("pitch_inertia", d.pitch_inertia)?,
+        yaw_inertia: s.vector("yaw_inertia", d.yaw_inertia)?,
+        g32: s.choice("g32", &[("sin", gc::G32Reading::SinRoll), ("cos", gc::G32Reading::CosRoll)], d.g32)?,
+        disturbance_input: s.choice(
+            "disturbance_input",
+            &[("torque", gc::DisturbanceInput::Torque), ("acceleration", gc::DisturbanceInput::Acceleration)],
+            d.disturbance_input,
+        )?,
+        gimbal_lock_margin: s.float("gimbal_lock_margin", d.gimbal_lock_margin)?,
+    };
+    p.validate().map_err(|e| core_error(s.path(), e))?;
+    Ok(p)
+}
+
+const FRICTION_KEYS: &[&str] =
+    &["max_static", "coulomb", "viscous", "stick_band", "stribeck", "form", "model", "smoothing"];
+
+fn friction(section: Option<Section<'_>>) -> PyResult<gc::FrictionParams<f64>> {
+    let d = gc::FrictionParams::<f64>::default();
+    let Some(s) = section else { return Ok(d) };
+    let f = gc::FrictionParams {
+        max_static: s.vector("max_static", d.max_static)?,
+        coulomb: s.vector("coulomb", d.coulomb)?,
+        viscous: s.vector("viscous", d.viscous)?,
+        stick_band: s.float("stick_band", d.stick_band)?,
+        stribeck: s.float("stribeck", d.stribeck)?,
+        form: s.choice(
+            "form",
+            &[("product", gc::StribeckForm::Product), ("quotient", gc::StribeckForm::Quotient)],
+            d.form,
+        )?,
+        model: s.choice(
+            "model",
+            &[
+                ("stick_slip", gc::FrictionModel::StickSlip),
+                ("karnopp", gc::FrictionModel::Karnopp),
+                ("smooth", gc::FrictionModel::Smooth),
+            ],
+            d.model,
+        )?,
+        smoothing: s.float("smoothing", d.smoothing)?,
+    };
+    f.validate().map_err(|e| core_error(s.path(), e))?;
+    Ok(f)
+}
+
+/// The plant table: platform, friction, integrator, sub-steps and the initial state.
+pub struct PlantConfig {
+    /// Plant parameters.
+    pub params: gc::PlantParams<f64>,
+    /// Initial state.
+    pub initial: gc::PlantState<f64>,
+}
+
+/// Keys of the plant table.
+pub const PLANT_KEYS: &[&str] = &["platform", "friction", "integrator", "substeps", "initial_angles", "initial_rates"];
+
+/// Reads a plant table (`None`: every default).
+pub fn plant(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<PlantConfig> {
+    let d = gc::PlantParams::<f64>::default();
+    let Some(object) = object else {
+        return Ok(PlantConfig { params: d, initial: gc::PlantState::default() });
+    };
+    let s = Section::new(object, path, PLANT_KEYS)?;
+    let substeps = s.uint("substeps", u64::from(d.substeps))?;
+    let params = gc::PlantParams {
+        platform: platform(s.section("platform", PLATFORM_KEYS)?)?,
+        friction: friction(s.section("friction", FRICTION_KEYS)?)?,
+        integrator: s.choice("integrator", &[("rk4", gc::Integrator::Rk4), ("euler", gc::Integrator::Euler)], d.integrator)?,
+        substeps: u32::try_from(substeps).map_err(|_| field_error(&join(path, "substeps"), "too large"))?,
+    };
+    params.validate().map_err(|e| core_error(path, e))?;
+    let initial = gc::PlantState {
+        angles: s.vector("initial_angles", Vector3::zeros())?,
+        rates: s.vector("initial_rates", Vector3::zeros())?,
+    };
+    Ok(PlantConfig { params, initial })
+}
+
+fn torque_limit(s: &Section<'_>) -> PyResult<gc::TorqueLimit<f64>> {
+    Ok(match s.raw("torque_limit")? {
+        None => gc::TorqueLimit::none(),
+        Some(v) if v.is_none() => gc::TorqueLimit::none(),
+        Some(v) => gc::TorqueLimit(Some(vector_from(&v, &join(s.path(), "torque_limit"))?)),
+    })
+}
+
+const PID_KEYS: &[&str] = &["kind", "kp", "ki", "kd", "derivative_filter", "derivative_on", "torque_limit", "bandwidth"];
+const SLIDING_KEYS: &[&str] = &[
+    "kind", "alpha", "beta", "q", "p", "singularity_band", "psi", "phi", "n", "m", "switching",
+    "boundary_layer", "network", "nominal", "differentiator", "error_reference", "torque_limit",
+];
+const NETWORK_KEYS: &[&str] = &["centres", "widths", "gain", "leakage", "weight_bound"];
+const TD_KEYS: &[&str] = &["speed_first", "speed_second", "filter_factor_first", "filter_factor_second"];
+
+/// Neurons of the network in the bindings (the paper's seven).
+pub const NEURONS: usize = 7;
+
+/// Reads a controller table. `kind` is one of pid, smc, ftsmc, gftsmc, nnftsmc; missing keys take
+/// the core's preset for that kind (the paper's gains for gftsmc and nnftsmc).
+pub fn controller(object: &Bound<'_, PyAny>, path: &str) -> PyResult<gc::AnyController<f64, NEURONS>> {
+    let kind_of = Section::new(object, path, &[PID_KEYS, SLIDING_KEYS].concat())?;
+    let kind: &str = kind_of.choice(
+        "kind",
+        &[("pid", "pid"), ("smc", "smc"), ("ftsmc", "ftsmc"), ("gftsmc", "gftsmc"), ("nnftsmc", "nnftsmc")],
+        "",
+    )?;
+    let built = match kind {
+        "pid" => {
+            let s = Section::new(object, path, PID_KEYS)?;
+            let inertia = gc::PlatformParams::<f64>::default().axis_inertia();
+            let base = gc::PidParams::pole_placement(inertia, s.float("bandwidth", 20.0)?);
+            let p = gc::PidParams {
+                kp: s.vector("kp", base.kp)?,
+                ki: s.vector("ki", base.ki)?,
+                kd: s.vector("kd", base.kd)?,
+                derivative_filter: s.float("derivative_filter", base.derivative_filter)?,
+                derivative_on: s.choice(
+                    "derivative_on",
+                    &[("measurement", gc::DerivativeOn::Measurement), ("error", gc::DerivativeOn::Error)],
+                    base.derivative_on,
+                )?,
+                torque_limit: torque_limit(&s)?,
+            };
+            gc::Pid::new(p).map(gc::AnyController::Pid)
+        }
+        "" => return Err(field_error(&join(path, "kind"), "missing; must be one of pid, smc, ftsmc, gftsmc, nnftsmc")),
+        _ => {
+            let s = Section::new(object, path, SLIDING_KEYS)?;
+            let base = match kind {
+                "smc" => gc::SlidingModeParams::smc(Vector3::repeat(10.0), Vector3::repeat(10.0), 0.05),
+                "ftsmc" => gc::SlidingModeParams::ftsmc(Vector3::repeat(10.0), Vector3::repeat(10.0), 0.05),
+                "gftsmc" => gc::SlidingModeParams::gftsmc(),
+                _ => gc::SlidingModeParams::nnftsmc(),
+            };
+            let sliding = sliding_mode(&s, base)?;
+            gc::SlidingMode::new(sliding).map(gc::AnyController::SlidingMode)
+        }
+    };
+    built.map_err(|e| core_error(path, e))
+}
+
+fn small_int(s: &Section<'_>, key: &str, default: u32) -> PyResult<u32> {
+    u32::try_from(s.uint(key, u64::from(default))?).map_err(|_| field_error(&join(s.path(), key), "too large"))
+}
+
+fn sliding_mode(
+    s: &Section<'_>,
+    base: gc::SlidingModeParams<f64, NEURONS>,
+) -> PyResult<gc::SlidingModeParams<f64, NEURONS>> {
+    let (sf, rl) = (base.surface, base.reaching);
+    let network = match (s.raw("network")?, base.network) {
+        (Some(v), _) if v.is_none() => None,
+        (Some(v), defaults) => Some(network(&Section::new(&v, &join(s.path(), "network"), NETWORK_KEYS)?, defaults.unwrap_or_default())?),
+        (None, defaults) => defaults,
+    };
+    let td = base.differentiator;
+    let differentiator = match s.section("differentiator", TD_KEYS)? {
+        None => td,
+        Some(t) => gc::TwoStageParams {
+            first: gc::TdParams {
+                speed: t.float("speed_first", td.first.speed)?,
+                filter_factor: t.float("filter_factor_first", td.first.filter_factor)?,
+            },
+            second: gc::TdParams {
+                speed: t.float("speed_second", td.second.speed)?,
+                filter_factor: t.float("filter_factor_second", td.second.filter_factor)?,
+            },
+        },
+    };
+    Ok(gc::SlidingModeParams {
+        surface: gc::SurfaceParams {
+            linear: s.vector("alpha", sf.linear)?,
+            terminal: s.vector("beta", sf.terminal)?,
+            q: small_int(s, "q", sf.q)?,
+            p: small_int(s, "p", sf.p)?,
+            singularity_band: s.float("singularity_band", sf.singularity_band)?,
+        },
+        reaching: gc::ReachingParams {
+            proportional: s.vector("psi", rl.proportional)?,
+            power: s.vector("phi", rl.power)?,
+            n: small_int(s, "n", rl.n)?,
+            m: small_int(s, "m", rl.m)?,
+            switching: s.vector("switching", rl.switching)?,
+            boundary_layer: s.float("boundary_layer", rl.boundary_layer)?,
+        },
+        network,
+        nominal: platform(s.section("nominal", PLATFORM_KEYS)?)?,
+        differentiator,
+        error_reference: s.choice(
+            "error_reference",
+            &[("signal", gc::ErrorReference::Signal), ("differentiator", gc::ErrorReference::Differentiator)],
+            base.error_reference,
+        )?,
+        torque_limit: torque_limit(s)?,
+    })
+}
+
+fn network(
+    s: &Section<'_>,
+    d: gc::RbfParams<f64, NEURONS>,
+) -> PyResult<gc::RbfParams<f64, NEURONS>> {
+    let centres = match s.raw("centres")? {
+        None => d.centres,
+        Some(v) => {
+            let path = join(s.path(), "centres");
+            let rows: Vec<Vec<f64>> = if let Ok(row) = v.extract::<Vec<f64>>() {
+                vec![row.clone(), row.clone(), row]
+            } else {
+                v.extract().map_err(|_| field_error(&path, "must be 7 numbers or 3 rows of 7"))?
+            };
+            if rows.len() != 3 || rows.iter().any(|r| r.len() != NEURONS) {
+                return Err(field_error(&path, "must be 7 numbers or 3 rows of 7"));
+            }
+            nalgebra_matrix(&rows)
+        }
+    };
+    let widths = match s.raw("widths")? {
+        None => d.widths,
+        Some(v) => {
+            let path = join(s.path(), "widths");
+            let values: Vec<f64> = if let Ok(x) = v.extract::<f64>() {
+                vec![x; NEURONS]
+            } else {
+                v.extract().map_err(|_| field_error(&path, "must be a number or 7 numbers"))?
+            };
+            if values.len() != NEURONS {
+                return Err(field_error(&path, "must be a number or 7 numbers"));
+            }
+            gc::nalgebra::SVector::<f64, NEURONS>::from_fn(|j, _| values[j])
+        }
+    };
+    Ok(gc::RbfParams {
+        centres,
+        widths,
+        gain: s.vector("gain", d.gain)?,
+        leakage: s.float("leakage", d.leakage)?,
+        weight_bound: s.float("weight_bound", d.weight_bound)?,
+    })
+}
+
+fn nalgebra_matrix(rows: &[Vec<f64>]) -> gc::nalgebra::SMatrix<f64, 3, NEURONS> {
+    gc::nalgebra::SMatrix::from_fn(|i, j| rows[i][j])
+}
+
+const AXIS_KEYS: &[&str] = &["offset", "terms", "window"];
+const WINDOW_KEYS: &[&str] = &["start", "end", "offset", "terms"];
+
+fn waveform(s: &Section<'_>) -> PyResult<Waveform<f64>> {
+    let mut w = Waveform::constant(s.float("offset", 0.0)?);
+    if let Some(terms) = s.raw("terms")? {
+        let path = join(s.path(), "terms");
+        let message = "must be a list of [amplitude, frequency_hz] or [amplitude, frequency_hz, phase_rad]";
+        let rows: Vec<Vec<f64>> = terms.extract().map_err(|_| field_error(&path, message))?;
+        if rows.len() > gc::signal::MAX_TERMS {
+            return Err(field_error(&path, format!("at most {} terms", gc::signal::MAX_TERMS)));
+        }
+        for (i, row) in rows.iter().enumerate() {
+            let term = match row.as_slice() {
+                [a, f] => gc::SineTerm::new(*a, *f),
+                [a, f, phase] => gc::SineTerm { amplitude: *a, frequency: *f, phase: *phase },
+                _ => return Err(field_error(&path, message)),
+            };
+            w = w.with_term(i, term);
+        }
+    }
+    Ok(w)
+}
+
+fn axis_signal(object: &Bound<'_, PyAny>, path: &str) -> PyResult<gc::AxisSignal<f64>> {
+    let s = Section::new(object, path, AXIS_KEYS)?;
+    let outside = waveform(&s)?;
+    Ok(match s.section("window", WINDOW_KEYS)? {
+        None => gc::AxisSignal::always(outside),
+        Some(w) => {
+            let start = w.float("start", 0.0)?;
+            let end = w.float("end", 0.0)?;
+            if end < start {
+                return Err(field_error(&join(w.path(), "end"), "must be >= start"));
+            }
+            gc::AxisSignal::windowed(outside, waveform(&w)?, start, end)
+        }
+    })
+}
+
+/// A signal: one axis table used for all three axes, or a list of three.
+pub fn signal(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<gc::Signal3<f64>> {
+    let Some(object) = object else { return Ok(gc::Signal3::zero()) };
+    if object.cast::<PyDict>().is_ok() {
+        return Ok(gc::Signal3::uniform(axis_signal(object, path)?));
+    }
+    let items: Vec<Bound<'_, PyAny>> =
+        object.extract().map_err(|_| field_error(path, "must be a table or a list of 3 tables"))?;
+    if items.len() != 3 {
+        return Err(field_error(path, "must be a table or a list of 3 tables"));
+    }
+    let mut axes = [gc::AxisSignal::always(Waveform::zero()); 3];
+    for (i, item) in items.iter().enumerate() {
+        axes[i] = axis_signal(item, &format!("{path}[{i}]"))?;
+    }
+    Ok(gc::Signal3 { axes })
+}
+
+const NOISE_KEYS: &[&str] = &["angle_amplitude", "rate_amplitude", "kind", "seed"];
+
+/// The noise table.
+pub fn noise(section: Option<Section<'_>>) -> PyResult<gc::NoiseParams<f64>> {
+    let d = gc::NoiseParams::<f64>::default();
+    let Some(s) = section else { return Ok(d) };
+    let n = gc::NoiseParams {
+        angle_amplitude: s.float("angle_amplitude", d.angle_amplitude)?,
+        rate_amplitude: s.float("rate_amplitude", d.rate_amplitude)?,
+        kind: s.choice("kind", &[("uniform", gc::NoiseKind::Uniform), ("gaussian", gc::NoiseKind::Gaussian)], d.kind)?,
+        seed: s.uint("seed", d.seed)?,
+    };
+    n.validate().map_err(|e| core_error(s.path(), e))?;
+    Ok(n)
+}
+
+/// Keys of the loop table.
+pub const LOOP_KEYS: &[&str] =
+    &["reference", "disturbance", "noise", "sample_time", "duration", "reference_derivatives"];
+
+/// The loop table and the number of samples it asks for.
+pub fn loop_params(object: &Bound<'_, PyAny>, path: &str) -> PyResult<(gc::LoopParams<f64>, usize)> {
+    let s = Section::new(object, path, LOOP_KEYS)?;
+    let sample_time = s.float("sample_time", 1e-3)?;
+    let duration = s.float("duration", 5.0)?;
+    if sample_time <= 0.0 {
+        return Err(field_error(&join(path, "sample_time"), "must be > 0"));
+    }
+    if duration <= 0.0 {
+        return Err(field_error(&join(path, "duration"), "must be > 0"));
+    }
+    let params = gc::LoopParams {
+        reference: signal(s.raw("reference")?.as_ref(), &join(path, "reference"))?,
+        disturbance: signal(s.raw("disturbance")?.as_ref(), &join(path, "disturbance"))?,
+        noise: noise(s.section("noise", NOISE_KEYS)?)?,
+        sample_time,
+        reference_derivatives: s.choice(
+            "reference_derivatives",
+            &[("controller", gc::ReferenceDerivatives::Controller), ("exact", gc::ReferenceDerivatives::Exact)],
+            gc::ReferenceDerivatives::Controller,
+        )?,
+    };
+    params.validate().map_err(|e| core_error(path, e))?;
+    // Samples t_k = k·dt for t_k < duration (5 s at 1 kHz: the paper's 5000 samples).
+    let samples = (duration / sample_time - 1e-9).ceil() as usize;
+    Ok((params, samples))
+}

@@ -1,0 +1,94 @@
+//! Logged signals of a closed-loop run and their conversion to numpy arrays.
+
+use gimbalctl_core as gc;
+use gc::{ClosedLoop, ControlOutput, Controller, Vector3};
+use numpy::{IntoPyArray, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// `[f64; 3]` → core vector.
+pub fn vector3(v: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(v[0], v[1], v[2])
+}
+
+/// A sequence of 3-vectors as a signal-major `(3, n)` array.
+pub fn columns<'py>(py: Python<'py>, values: &[Vector3<f64>]) -> Bound<'py, PyArray2<f64>> {
+    numpy::ndarray::Array2::from_shape_fn((3, values.len()), |(i, k)| values[k][i]).into_pyarray(py)
+}
+
+/// The named per-axis terms of a controller output, in a fixed order.
+pub fn output_terms(out: &ControlOutput<f64>) -> [(&'static str, Vector3<f64>); 10] {
+    [
+        ("torque", out.torque),
+        ("surface", out.surface),
+        ("equivalent", out.equivalent),
+        ("reaching", out.reaching),
+        ("compensation", out.compensation),
+        ("proportional", out.proportional),
+        ("integral", out.integral),
+        ("derivative", out.derivative),
+        ("reference_rate_used", out.reference_rate),
+        ("reference_acceleration_used", out.reference_acceleration),
+    ]
+}
+
+/// Every signal of a run, sample by sample.
+pub struct Recording {
+    time: Vec<f64>,
+    signals: Vec<(&'static str, Vec<Vector3<f64>>)>,
+    saturated: Vec<[bool; 3]>,
+    stopped: Option<String>,
+}
+
+impl Recording {
+    /// Steps `closed` for `samples` samples (or until it fails) and records everything.
+    pub fn run<C: Controller<f64>>(closed: &mut ClosedLoop<f64, C>, samples: usize) -> Self {
+        let names = [
+            "reference", "reference_rate", "angles", "rates", "measured_angles", "measured_rates",
+            "friction", "disturbance",
+        ];
+        let mut signals: Vec<(&'static str, Vec<Vector3<f64>>)> = names
+            .iter()
+            .chain(output_terms(&ControlOutput::zero()).iter().map(|(n, _)| n))
+            .map(|n| (*n, Vec::with_capacity(samples)))
+            .collect();
+        let mut time = Vec::with_capacity(samples);
+        let mut saturated = Vec::with_capacity(samples);
+        let mut stopped = None;
+        for _ in 0..samples {
+            match closed.step() {
+                Ok(s) => {
+                    time.push(s.time);
+                    let fixed = [
+                        s.reference, s.reference_rate, s.state.angles, s.state.rates,
+                        s.measurement.angles, s.measurement.rates, s.friction, s.disturbance,
+                    ];
+                    let terms = output_terms(&s.output);
+                    let values = fixed.iter().copied().chain(terms.iter().map(|(_, v)| *v));
+                    for ((_, column), value) in signals.iter_mut().zip(values) {
+                        column.push(value);
+                    }
+                    saturated.push(s.output.saturated);
+                }
+                Err(e) => {
+                    stopped = Some(format!("t = {:.6} s: {e}", closed.time()));
+                    break;
+                }
+            }
+        }
+        Self { time, signals, saturated, stopped }
+    }
+}
+
+/// The recording as a dict of numpy arrays (see `simulate`).
+pub fn into_dict<'py>(py: Python<'py>, r: &Recording) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("time", r.time.clone().into_pyarray(py))?;
+    for (name, values) in &r.signals {
+        out.set_item(*name, columns(py, values))?;
+    }
+    let saturated = numpy::ndarray::Array2::from_shape_fn((3, r.saturated.len()), |(i, k)| r.saturated[k][i]);
+    out.set_item("saturated", saturated.into_pyarray(py))?;
+    out.set_item("stopped", r.stopped.clone())?;
+    Ok(out)
+}

@@ -1,0 +1,26 @@
+"""gimbalctl: sliding-mode stabilization control of three-axis gimbals.
+
+After Feng & Zhang, "Controller Design for Three-Axis Stabilized Platform Using Adaptive Global
+Fast Terminal Sliding Mode Control with Non-Linear Differentiator", Energies 2021, 14(20), 6532.
+The dynamics, friction, differentiator and controllers live in a Rust core (``gimbalctl._core``);
+this package holds scenarios, metrics, plots, the report and the ``gimbalctl`` command.
+"""
+
+from __future__ import annotations
+
+from . import metrics
+from ._core import __version__
+from .errors import ScenarioError
+from .scenario import Scenario, from_dict, load
+from .simulate import SimulationResult, simulate
+
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "SimulationResult",
+    "__version__",
+    "from_dict",
+    "load",
+    "metrics",
+    "simulate",
+]

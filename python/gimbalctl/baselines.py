@@ -1,0 +1,93 @@
+"""The one tuning rule of the baselines (PID, SMC, FTSMC).
+
+The paper gives no gains for its baselines. Here each baseline family has a single free
+parameter, a bandwidth ``ω`` (rad/s), and the same rule maps it onto every family:
+
+- PID: the three closed-loop poles of each axis ``J_i θ̈ = u`` at ``-ω`` (``Kp = 3Jω²``,
+  ``Ki = Jω³``, ``Kd = 3Jω``; done in the core, :func:`gimbalctl-core PidParams::pole_placement`).
+- SMC: surface ``s = ė + ω e``; switching gain ``K_i = ρ_i``, the bound of the unmodelled
+  acceleration on axis ``i`` (static friction plus viscous friction at the largest reference
+  rate plus the largest disturbance, over the axis inertia at θ = 0); one boundary layer
+  ``φ = min_i ρ_i / ω``, so that inside it the reaching dynamics ``ṡ = -(K_i/φ) s`` are at least
+  as fast as ``ω`` on every axis.
+- FTSMC: surface ``s = ė + ω sig^(q/p)(e)`` (eq. 11, the paper's q/p = 5/9), same reaching rule.
+
+A controller table of kind ``pid``, ``smc`` or ``ftsmc`` may give ``bandwidth`` instead of
+gains; :func:`resolve` expands it for the scenario it runs in. ``gimbalctl reproduce`` picks ``ω``
+for each family by the same search (see :mod:`gimbalctl.reproduce`).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from . import _core
+
+#: Table 1 friction defaults mirrored for the bound ρ when the plant table leaves them out.
+_DEFAULT_FRICTION = {"max_static": 0.06, "viscous": 0.5}
+
+
+def _axis_values(value: Any, default: float) -> np.ndarray:
+    if value is None:
+        return np.full(3, default)
+    return np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
+
+
+def _signal_bound(signal: Any, order: int) -> float:
+    """Bound on |value| (order 0) or |rate| (order 1) of a signal table: the sum of its term
+    amplitudes (times (2πf)^order), plus the offset for order 0; the largest over axes and window."""
+    if signal is None:
+        return 0.0
+    axes = signal if isinstance(signal, list) else [signal] * 3
+    bound = 0.0
+    for axis in axes:
+        for table in (axis, axis.get("window", {})):
+            total = abs(float(table.get("offset", 0.0))) if order == 0 else 0.0
+            for term in table.get("terms", []):
+                total += abs(float(term[0])) * (2 * np.pi * float(term[1])) ** order
+            bound = max(bound, total)
+    return bound
+
+
+def uncertainty_bound(plant: Mapping[str, Any], loop: Mapping[str, Any]) -> np.ndarray:
+    """``ρ_i`` (rad/s²): the bound of the acceleration the sliding-mode baselines do not model."""
+    friction = plant.get("friction", {})
+    fm = _axis_values(friction.get("max_static"), _DEFAULT_FRICTION["max_static"])
+    kv = _axis_values(friction.get("viscous"), _DEFAULT_FRICTION["viscous"])
+    rate = _signal_bound(loop.get("reference"), 1)
+    disturbance = _signal_bound(loop.get("disturbance"), 0)
+    platform = plant.get("platform", {})
+    matrices = _core.dynamics([0.0] * 3, [0.0] * 3, platform=platform)
+    inertia = np.diag(matrices["G"])
+    reading = platform.get("disturbance_input", "torque")
+    disturbance_torque = disturbance if reading == "torque" else disturbance * inertia
+    return np.asarray((fm + kv * rate + disturbance_torque) / inertia)
+
+
+def resolve(
+    table: Mapping[str, Any], plant: Mapping[str, Any], loop: Mapping[str, Any]
+) -> dict[str, Any]:
+    """The controller table with ``bandwidth`` expanded into gains (other tables unchanged)."""
+    resolved = copy.deepcopy(dict(table))
+    kind = resolved.get("kind")
+    if kind not in ("smc", "ftsmc") or "bandwidth" not in resolved:
+        return resolved
+    omega = resolved.pop("bandwidth")
+    if not isinstance(omega, (int, float)) or isinstance(omega, bool) or not omega > 0:
+        raise ValueError("controller.bandwidth: must be a number > 0")
+    rho = uncertainty_bound(plant, loop)
+    gains: dict[str, Any] = {
+        "switching": rho.tolist(),
+        "boundary_layer": float(np.min(rho) / omega),
+    }
+    if kind == "smc":
+        gains["alpha"] = float(omega)
+    else:
+        gains["beta"] = float(omega)
+    for key, value in gains.items():
+        resolved.setdefault(key, value)
+    return resolved

@@ -1,0 +1,67 @@
+"""Performance metrics of a run, per axis.
+
+The paper's Tables 2-5 cannot be time integrals (PID roll: IAE 492.2 with ISE 59.85, while over
+5 s any signal has IAE ≤ sqrt(5·ISE) = 17.3); they are plain sums over the 5000 samples. Both
+conventions are given here, labelled: ``iae_sum``/``ise_sum`` (the paper's tables) and
+``iae``/``ise`` (time integrals, rectangle rule ``Σ · dt`` on the samples).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from .simulate import SimulationResult
+
+Array = npt.NDArray[np.float64]
+
+#: Metric name → (description, unit).
+DESCRIPTIONS: dict[str, tuple[str, str]] = {
+    "iae_sum": ("Σ|e_k| over the samples (the paper's IAE of Tables 2 and 4)", "rad"),
+    "ise_sum": ("Σe_k² over the samples (the paper's ISE of Tables 3 and 5)", "rad²"),
+    "iae": ("∫|e|dt (rectangle rule)", "rad·s"),
+    "ise": ("∫e²dt (rectangle rule)", "rad²·s"),
+    "itae": ("∫t|e|dt (rectangle rule)", "rad·s²"),
+    "rms": ("root mean square of e", "rad"),
+    "max_error_settled": ("max |e| after the settling time", "rad"),
+    "effort": ("∫|u|dt", "N·m·s"),
+    "peak_torque": ("max |u|", "N·m"),
+    "chattering": ("Σ|u_k - u_(k-1)|", "N·m"),
+}
+
+
+def compute(
+    time: Array, error: Array, torque: Array, settling_time: float = 1.0
+) -> dict[str, Array]:
+    """Every metric for signal-major ``error`` and ``torque`` of shape ``(3, n)`` sampled at
+    ``time`` (uniform step). Returns metric name → array of 3 (roll, pitch, yaw).
+
+    ``max_error_settled`` is taken over ``t ≥ settling_time`` (NaN if no sample is that late).
+    """
+    time = np.asarray(time, dtype=float)
+    error = np.atleast_2d(np.asarray(error, dtype=float))
+    torque = np.atleast_2d(np.asarray(torque, dtype=float))
+    dt = float(time[1] - time[0]) if time.size > 1 else 0.0
+    abs_error = np.abs(error)
+    settled = time >= settling_time
+    max_settled = abs_error[:, settled].max(axis=1) if settled.any() else np.full(error.shape[0], np.nan)
+    return {
+        "iae_sum": abs_error.sum(axis=1),
+        "ise_sum": (error**2).sum(axis=1),
+        "iae": abs_error.sum(axis=1) * dt,
+        "ise": (error**2).sum(axis=1) * dt,
+        "itae": (time * abs_error).sum(axis=1) * dt,
+        "rms": np.sqrt((error**2).mean(axis=1)),
+        "max_error_settled": max_settled,
+        "effort": np.abs(torque).sum(axis=1) * dt,
+        "peak_torque": np.abs(torque).max(axis=1),
+        "chattering": np.abs(np.diff(torque, axis=1)).sum(axis=1),
+    }
+
+
+def of_result(result: SimulationResult, settling_time: float = 1.0) -> dict[str, Array]:
+    """:func:`compute` on a simulation result."""
+    return compute(result.time, result.signals["error"], result.signals["torque"], settling_time)

@@ -1,0 +1,120 @@
+"""Figures: per-run plots and the comparisons of section 5. Functions return the figure and its
+axes and never call ``show()``."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+from matplotlib.figure import Figure
+
+from .simulate import AXES, SIGNALS
+
+if TYPE_CHECKING:
+    from .simulate import SimulationResult
+
+Array = npt.NDArray[np.float64]
+
+
+def _label(signal: str) -> str:
+    return f"{signal.replace('_', ' ')} [{SIGNALS.get(signal, '')}]"
+
+
+def plot_result(result: SimulationResult, signals: Sequence[str]) -> tuple[Figure, Any]:
+    """One row per signal, one column per axis."""
+    fig = Figure(figsize=(11, 2.4 * len(signals)), layout="constrained")
+    axes = fig.subplots(len(signals), 3, squeeze=False, sharex=True)
+    for row, name in enumerate(signals):
+        values = result.signals[name]
+        for col, axis in enumerate(AXES):
+            ax = axes[row, col]
+            ax.plot(result.time, values[col], lw=0.9)
+            if name == "angles":
+                ax.plot(result.time, result.signals["reference"][col], "k--", lw=0.8, label="reference")
+                ax.legend(loc="upper right", fontsize=7)
+            ax.set_title(f"{axis}", fontsize=9)
+            ax.set_ylabel(_label(name), fontsize=8)
+            ax.grid(alpha=0.3)
+        for ax in axes[-1]:
+            ax.set_xlabel("time [s]")
+    fig.suptitle(f"{result.label}")
+    return fig, axes
+
+
+def compare(
+    results: Sequence[SimulationResult],
+    signal: str,
+    title: str,
+    reference: bool = False,
+) -> tuple[Figure, Any]:
+    """One panel per axis, one line per controller (one legend entry each)."""
+    fig = Figure(figsize=(8, 7), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    for col, (ax, axis) in enumerate(zip(axes, AXES, strict=True)):
+        if reference and results:
+            ax.plot(results[0].time, results[0].signals["reference"][col], "k--", lw=1.0,
+                    label="reference")
+        for result in results:
+            ax.plot(result.time, result.signals[signal][col], lw=0.9, label=result.label)
+        ax.set_ylabel(f"{axis}\n{_label(signal)}", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    return fig, axes
+
+
+def signals_panel(
+    time: Array, series: Sequence[tuple[str, Array, str]], title: str
+) -> tuple[Figure, Any]:
+    """One panel per axis with several named ``(3, n)`` series ``(label, values, unit)``."""
+    fig = Figure(figsize=(8, 7), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    for col, (ax, axis) in enumerate(zip(axes, AXES, strict=True)):
+        for label, values, unit in series:
+            ax.plot(time, values[col], lw=0.9, label=f"{label} [{unit}]")
+        ax.set_ylabel(axis)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    return fig, axes
+
+
+def differentiator(
+    time: Array, true_rate: Array, td_rate: Array, quotient_rate: Array, title: str
+) -> tuple[Figure, Any]:
+    """Figures 4 and 5: (a) the tracking differentiator, (b) the difference quotient, each against
+    the true derivative."""
+    fig = Figure(figsize=(8, 6), layout="constrained")
+    axes = fig.subplots(2, 1, sharex=True)
+    for ax, estimate, name in (
+        (axes[0], td_rate, "(a) nonlinear tracking differentiator"),
+        (axes[1], quotient_rate, "(b) difference quotient"),
+    ):
+        ax.plot(time, estimate, lw=0.9, label="estimate")
+        ax.plot(time, true_rate, "k--", lw=1.0, label="true derivative π cos(πt)")
+        ax.set_title(name, fontsize=9)
+        ax.set_ylabel("rate [rad/s]")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    return fig, axes
+
+
+def boxplot(
+    values: dict[str, Array], ylabel: str, title: str
+) -> tuple[Figure, Any]:
+    """One box per label (Monte Carlo distributions)."""
+    fig = Figure(figsize=(8, 4.5), layout="constrained")
+    ax = fig.subplots()
+    labels = list(values)
+    ax.boxplot([values[k] for k in labels], tick_labels=labels)
+    ax.set_ylabel(ylabel)
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.set_title(title)
+    return fig, ax

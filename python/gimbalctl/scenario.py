@@ -1,0 +1,224 @@
+"""Scenario files: TOML descriptions of one experiment and the controllers run in it.
+
+A scenario has four tables, each passed to the Rust core as it is:
+
+``[plant]``
+    ``platform`` (inertias, model readings), ``friction``, ``integrator``, ``substeps``,
+    ``initial_angles``, ``initial_rates``.
+``[loop]``
+    ``reference``, ``disturbance`` (signals), ``noise``, ``sample_time``, ``duration``,
+    ``reference_derivatives``.
+``[controllers.<label>]``
+    one table per controller, with ``kind`` one of ``pid``, ``smc``, ``ftsmc``, ``gftsmc``,
+    ``nnftsmc`` and its gains (missing gains take the core's presets: the paper's for gftsmc and
+    nnftsmc).
+``name``, ``description``
+    free text.
+
+A signal is ``{offset, terms = [[amplitude, frequency_hz(, phase_rad)], ...], window = {start,
+end, offset, terms}}`` for all three axes, or a list of three such tables. Every field is checked
+when the scenario is loaded; mistakes raise :class:`ScenarioError` naming the file, the field and
+what is allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import _core, baselines
+from .errors import ScenarioError
+
+TOP_LEVEL_KEYS = ("name", "description", "plant", "loop", "controllers", "differentiator")
+
+#: Fields of a ``[differentiator]`` table (section 5.1): name → (default, lower bound, strict).
+DIFFERENTIATOR_FIELDS: dict[str, tuple[float, float, bool]] = {
+    "frequency": (0.5, 0.0, True),
+    "sample_time": (0.002, 0.0, True),
+    "duration": (5.0, 0.0, True),
+    "noise_amplitude": (0.01, 0.0, False),
+    "seed": (1, 0.0, False),
+    "speed_first": (40.0, 0.0, True),
+    "speed_second": (100.0, 0.0, True),
+    "filter_factor_first": (1.0, 1.0, False),
+    "filter_factor_second": (1.0, 1.0, False),
+    "settling_time": (1.0, 0.0, False),
+}
+CONTROLLER_KINDS = ("pid", "smc", "ftsmc", "gftsmc", "nnftsmc")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment: a plant, a loop (reference, disturbance, noise, timing) and controllers.
+
+    ``plant``, ``loop`` and each entry of ``controllers`` are the plain tables of the file.
+    """
+
+    name: str
+    plant: dict[str, Any]
+    loop: dict[str, Any]
+    controllers: dict[str, dict[str, Any]]
+    description: str = ""
+    source: str = "<scenario>"
+    differentiator: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def sample_time(self) -> float:
+        """Control sample time, s."""
+        return float(self.loop.get("sample_time", 1e-3))
+
+    @property
+    def duration(self) -> float:
+        """Run length, s."""
+        return float(self.loop.get("duration", 5.0))
+
+    def with_changes(
+        self,
+        plant: Mapping[str, Any] | None = None,
+        loop: Mapping[str, Any] | None = None,
+        controllers: Mapping[str, Mapping[str, Any]] | None = None,
+    ) -> Scenario:
+        """A copy with tables merged in (nested tables merge key by key)."""
+        new_controllers = copy.deepcopy(self.controllers)
+        for label, table in (controllers or {}).items():
+            new_controllers[label] = _merge(new_controllers.get(label, {}), table)
+        return Scenario(
+            name=self.name,
+            plant=_merge(self.plant, plant or {}),
+            loop=_merge(self.loop, loop or {}),
+            controllers=new_controllers,
+            description=self.description,
+            source=self.source,
+            differentiator=dict(self.differentiator),
+        )
+
+
+def _merge(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
+    merged = copy.deepcopy(dict(base))
+    for key, value in changes.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = copy.deepcopy(value)
+    return merged
+
+
+def _table(value: Any, source: str, field_name: str) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ScenarioError(source, f"{field_name}: must be a table, got {type(value).__name__}")
+    return value
+
+
+def from_dict(data: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
+    """Builds and fully validates a scenario from a mapping (the parsed TOML)."""
+    for key in data:
+        if key not in TOP_LEVEL_KEYS:
+            raise ScenarioError(
+                source, f"{key}: unknown key; allowed: {', '.join(TOP_LEVEL_KEYS)}"
+            )
+    name = data.get("name", Path(source).stem)
+    if not isinstance(name, str):
+        raise ScenarioError(source, "name: must be a string")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ScenarioError(source, "description: must be a string")
+    plant = _table(data.get("plant", {}), source, "plant")
+    loop = _table(data.get("loop", {}), source, "loop")
+    differentiator = _differentiator(data.get("differentiator"), source)
+    if differentiator and "controllers" not in data:
+        return Scenario(name, {}, {}, {}, description, source, differentiator)
+    if "controllers" not in data:
+        raise ScenarioError(source, "controllers: missing; add at least one [controllers.<label>]")
+    controllers = _table(data["controllers"], source, "controllers")
+    if not controllers:
+        raise ScenarioError(source, "controllers: must hold at least one controller table")
+    for label, table in controllers.items():
+        table = _table(table, source, f"controllers.{label}")
+        if "kind" not in table:
+            raise ScenarioError(
+                source, f"controllers.{label}.kind: missing; allowed: {', '.join(CONTROLLER_KINDS)}"
+            )
+    scenario = Scenario(
+        name=name,
+        plant=copy.deepcopy(plant),
+        loop=copy.deepcopy(loop),
+        controllers={k: copy.deepcopy(v) for k, v in controllers.items()},
+        description=description,
+        source=source,
+        differentiator=differentiator,
+    )
+    validate(scenario)
+    return scenario
+
+
+def _differentiator(value: Any, source: str) -> dict[str, float]:
+    """Checks a ``[differentiator]`` table and fills in its defaults."""
+    if value is None:
+        return {}
+    table = _table(value, source, "differentiator")
+    checked: dict[str, float] = {}
+    for key in table:
+        if key not in DIFFERENTIATOR_FIELDS:
+            allowed = ", ".join(DIFFERENTIATOR_FIELDS)
+            raise ScenarioError(source, f"differentiator.{key}: unknown key; allowed: {allowed}")
+    for key, (default, lower, strict) in DIFFERENTIATOR_FIELDS.items():
+        item = table.get(key, default)
+        bound = f"> {lower:g}" if strict else f">= {lower:g}"
+        if isinstance(item, bool) or not isinstance(item, (int, float)):
+            raise ScenarioError(source, f"differentiator.{key}: must be a number {bound}")
+        if not (item > lower if strict else item >= lower):
+            raise ScenarioError(source, f"differentiator.{key}: must be {bound}, got {item}")
+        checked[key] = item
+    if not float(checked["seed"]).is_integer():
+        raise ScenarioError(source, "differentiator.seed: must be an integer >= 0")
+    return checked
+
+
+def validate(scenario: Scenario) -> None:
+    """Checks every table against the core (types, ranges, unknown keys) without running it."""
+    try:
+        _core.derivative([0.0] * 3, [0.0] * 3, [0.0] * 3, plant=scenario.plant)
+    except ValueError as error:
+        raise ScenarioError(scenario.source, str(error)) from None
+    for label, table in scenario.controllers.items():
+        try:
+            _core.Controller(baselines.resolve(table, scenario.plant, scenario.loop))
+        except ValueError as error:
+            message = str(error).replace("controller", f"controllers.{label}", 1)
+            raise ScenarioError(scenario.source, message) from None
+    try:
+        # A zero-length run still reads and checks every loop field.
+        probe = _merge(scenario.loop, {"duration": scenario.sample_time})
+        _core.simulate({"kind": "pid"}, probe, plant=scenario.plant)
+    except ValueError as error:
+        raise ScenarioError(scenario.source, str(error)) from None
+    except OverflowError:
+        raise ScenarioError(scenario.source, "loop: a value is out of range") from None
+
+
+def load(path: str | Path) -> Scenario:
+    """Loads and validates a scenario file."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ScenarioError(source, f"cannot read file: {error.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(source, f"not valid TOML: {error}") from None
+    return from_dict(data, source)
+
+
+def bundled_dir() -> Path:
+    """The folder of the scenario files that reproduce section 5."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "scenarios", here.parent.parent / "scenarios"):
+        if candidate.is_dir():
+            return candidate
+    raise FileNotFoundError("the bundled scenarios folder is missing")

@@ -1,0 +1,189 @@
+"""Closed-loop simulation from Python; the loop itself runs in Rust in one call.
+
+Arrays follow python-control and ``scipy.integrate.solve_ivp``: time first, signals
+signal-major, shape ``(3, n)`` for per-axis signals (rows roll, pitch, yaw), ``n`` samples at
+``t_k = k·dt``. The state at ``t_k`` is logged with the torque applied over ``[t_k, t_k + dt)``.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core, baselines
+from .errors import ScenarioError
+from .scenario import Scenario
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+Array = npt.NDArray[np.float64]
+
+AXES = ("roll", "pitch", "yaw")
+
+#: Per-axis signals of a result, with their units.
+SIGNALS: dict[str, str] = {
+    "reference": "rad",
+    "reference_rate": "rad/s",
+    "angles": "rad",
+    "rates": "rad/s",
+    "measured_angles": "rad",
+    "measured_rates": "rad/s",
+    "error": "rad",
+    "torque": "N·m",
+    "friction": "N·m",
+    "disturbance": "(torque N·m or acceleration rad/s²)",
+    "surface": "rad/s",
+    "equivalent": "N·m",
+    "reaching": "N·m",
+    "compensation": "N·m",
+    "proportional": "N·m",
+    "integral": "N·m",
+    "derivative": "N·m",
+    "reference_rate_used": "rad/s",
+    "reference_acceleration_used": "rad/s²",
+}
+
+
+@dataclass
+class SimulationResult:
+    """Every logged signal of one closed-loop run.
+
+    ``time`` has shape ``(n,)``; every per-axis signal ``(3, n)``. ``error = angles - reference``
+    (the paper's e of eq. 17). ``estimated_friction`` is the network's compensation
+    ``Ŵᵀh`` (zero without a network). Unpacks as ``t, y = result`` with ``y = angles``.
+    """
+
+    time: Array
+    signals: dict[str, Array]
+    saturated: npt.NDArray[np.bool_]
+    label: str = ""
+    stopped: str | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __getattr__(self, name: str) -> Array:
+        signals = self.__dict__.get("signals", {})
+        if name in signals:
+            return signals[name]  # type: ignore[no-any-return]
+        raise AttributeError(name)
+
+    def __iter__(self) -> Iterator[Array]:
+        return iter((self.time, self.signals["angles"]))
+
+    @property
+    def states(self) -> Array:
+        """Angles and rates stacked, shape ``(6, n)``."""
+        return np.vstack([self.signals["angles"], self.signals["rates"]])
+
+    @property
+    def inputs(self) -> Array:
+        """Motor torque, shape ``(3, n)``."""
+        return self.signals["torque"]
+
+    @property
+    def estimated_friction(self) -> Array:
+        """Network friction estimate ``Ŵᵀh``, shape ``(3, n)``."""
+        return self.signals["compensation"]
+
+    @property
+    def true_friction(self) -> Array:
+        """True friction in the plant, shape ``(3, n)``."""
+        return self.signals["friction"]
+
+    def plot(
+        self, signals: tuple[str, ...] = ("angles", "error", "torque")
+    ) -> tuple[Figure, Any]:
+        """One row per signal, one column per axis; returns ``(figure, axes)``, never shows."""
+        from .plots import plot_result
+
+        return plot_result(self, signals)
+
+    def to_npz(self, path: str | Path) -> None:
+        """Writes every array to a NumPy ``.npz`` file."""
+        arrays: dict[str, Any] = {"time": self.time, "saturated": self.saturated}
+        arrays.update(self.signals)
+        np.savez_compressed(Path(path), **arrays)  # type: ignore[arg-type]
+
+    def to_csv(self, path: str | Path) -> None:
+        """Writes one row per sample: ``time`` then ``<signal>_<axis>`` columns."""
+        names = list(self.signals)
+        header = ["time"] + [f"{n}_{a}" for n in names for a in AXES]
+        with Path(path).open("w", newline="", encoding="utf-8") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(header)
+            stacked = np.vstack([self.time[None, :]] + [self.signals[n] for n in names])
+            writer.writerows(stacked.T.tolist())
+
+
+def _result(raw: Mapping[str, Any], label: str) -> SimulationResult:
+    signals = {k: np.asarray(v) for k, v in raw.items() if k not in ("time", "saturated", "stopped")}
+    signals["error"] = signals["angles"] - signals["reference"]
+    return SimulationResult(
+        time=np.asarray(raw["time"]),
+        signals=signals,
+        saturated=np.asarray(raw["saturated"]),
+        label=label,
+        stopped=raw["stopped"],
+    )
+
+
+def simulate(
+    scenario: Scenario | None = None,
+    controller: str | Mapping[str, Any] | None = None,
+    *,
+    plant: Mapping[str, Any] | None = None,
+    reference: Any = None,
+    disturbance: Any = None,
+    noise: Mapping[str, Any] | None = None,
+    sample_time: float | None = None,
+    substeps: int | None = None,
+    duration: float | None = None,
+) -> SimulationResult:
+    """Runs one closed loop in Rust and returns every logged signal.
+
+    Either pass a :class:`Scenario` and the label of one of its controllers (or a controller
+    table), or build the run from its parts: ``controller`` a table such as
+    ``{"kind": "nnftsmc"}``, ``plant`` a plant table, ``reference`` and ``disturbance`` signal
+    tables, ``noise`` a noise table, ``sample_time`` (s), ``substeps`` and ``duration`` (s).
+    Keyword arguments override the scenario's values.
+    """
+    base = scenario or Scenario(name="custom", plant={}, loop={}, controllers={})
+    if controller is None:
+        if len(base.controllers) != 1:
+            raise ValueError("controller: pass the label of one of the scenario's controllers")
+        controller = next(iter(base.controllers))
+    if isinstance(controller, str):
+        if controller not in base.controllers:
+            known = ", ".join(base.controllers) or "none"
+            raise ValueError(f"controller: unknown label {controller!r}; known: {known}")
+        label, table = controller, base.controllers[controller]
+    else:
+        label, table = str(controller.get("kind", "controller")), dict(controller)
+    plant_table = dict(base.plant) if plant is None else dict(plant)
+    if substeps is not None:
+        plant_table["substeps"] = substeps
+    loop = dict(base.loop)
+    for key, value in (
+        ("reference", reference),
+        ("disturbance", disturbance),
+        ("noise", noise),
+        ("sample_time", sample_time),
+        ("duration", duration),
+    ):
+        if value is not None:
+            loop[key] = value
+    try:
+        table = baselines.resolve(table, plant_table, loop)
+        raw = _core.simulate(table, loop, plant=plant_table)
+    except ValueError as error:
+        raise ScenarioError(base.source, str(error)) from None
+    result = _result(raw, label)
+    result.meta.update(scenario=base.name, controller=table, sample_time=loop.get("sample_time", 1e-3))
+    return result
