@@ -39,7 +39,8 @@ def _axis_values(value: Any, default: float) -> np.ndarray:
 
 def _signal_bound(signal: Any, order: int) -> float:
     """Bound on |value| (order 0) or |rate| (order 1) of a signal table: the sum of its term
-    amplitudes (times (2πf)^order), plus the offset for order 0; the largest over axes and window."""
+    amplitudes (times (2πf)^order), plus the offset for order 0; the largest over axes and
+    window."""
     if signal is None:
         return 0.0
     axes = signal if isinstance(signal, list) else [signal] * 3

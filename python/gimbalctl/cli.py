@@ -42,24 +42,42 @@ def _parser() -> argparse.ArgumentParser:
             "FTSMC, GFTSMC and NNFTSMC; writes REPORT.md, results.json, figures and run data."
         ),
     )
-    rep.add_argument("--out", type=Path, default=Path("report"), help="output folder (default: report/)")
-    rep.add_argument("--scenarios", type=Path, default=None,
-                     help="folder holding differentiator.toml, sine_tracking.toml, attitude_locking.toml")
-    rep.add_argument("--duration", type=float, default=None,
-                     help="shorten every run to this many seconds (quick checks)")
+    rep.add_argument(
+        "--out", type=Path, default=Path("report"), help="output folder (default: report/)"
+    )
+    rep.add_argument(
+        "--scenarios",
+        type=Path,
+        default=None,
+        help="folder holding differentiator.toml, sine_tracking.toml, attitude_locking.toml",
+    )
+    rep.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="shorten every run to this many seconds (quick checks)",
+    )
     rep.add_argument("--quiet", action="store_true", help="no progress bar")
 
     run = verbs.add_parser(
         "run",
         help="run one scenario file",
-        description="Runs every controller of a scenario, prints its metrics, writes plots and data.",
+        description="Runs every controller of a scenario, prints metrics, writes plots and data.",
     )
     run.add_argument("scenario", type=Path, help="scenario TOML file")
     run.add_argument("--out", type=Path, default=None, help="write plots, CSV and NPZ here")
-    run.add_argument("--controller", action="append", default=None,
-                     help="run only this controller label (repeatable)")
-    run.add_argument("--settling-time", type=float, default=1.0,
-                     help="max |e| is taken after this time, s (default 1)")
+    run.add_argument(
+        "--controller",
+        action="append",
+        default=None,
+        help="run only this controller label (repeatable)",
+    )
+    run.add_argument(
+        "--settling-time",
+        type=float,
+        default=1.0,
+        help="max |e| is taken after this time, s (default 1)",
+    )
     return parser
 
 
@@ -69,7 +87,9 @@ def _run(args: argparse.Namespace) -> int:
     for label in labels:
         if label not in scenario.controllers:
             known = ", ".join(scenario.controllers)
-            raise ScenarioError(str(args.scenario), f"controllers.{label}: no such controller; known: {known}")
+            raise ScenarioError(
+                str(args.scenario), f"controllers.{label}: no such controller; known: {known}"
+            )
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
     failed = False
@@ -83,10 +103,21 @@ def _run(args: argparse.Namespace) -> int:
             print(f"{label:<10} stopped at {result.stopped}")
             failed = True
         values = metrics.of_result(result, args.settling_time)
-        for name in ("iae_sum", "ise_sum", "iae", "ise", "rms", "max_error_settled", "peak_torque", "chattering"):
+        for name in (
+            "iae_sum",
+            "ise_sum",
+            "iae",
+            "ise",
+            "rms",
+            "max_error_settled",
+            "peak_torque",
+            "chattering",
+        ):
             cells = " ".join(f"{v:12.5g}" for v in values[name])
             print(f"{label:<10} {name:<18} {cells}")
-        if not np.all(np.isfinite(result.signals["error"])) or np.any(np.abs(result.signals["error"]) > 10):
+        if not np.all(np.isfinite(result.signals["error"])) or np.any(
+            np.abs(result.signals["error"]) > 10
+        ):
             failed = True
         if args.out is not None:
             result.to_csv(args.out / f"{scenario.name}_{label}.csv")
@@ -99,8 +130,9 @@ def _run(args: argparse.Namespace) -> int:
 def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import iter_claim_summary, reproduce
 
-    report = reproduce(args.out, args.scenarios, args.duration, show_progress=not args.quiet,
-                       write=print)
+    report = reproduce(
+        args.out, args.scenarios, args.duration, show_progress=not args.quiet, write=print
+    )
     from .reproduce import claims
 
     for line in iter_claim_summary(claims(report)):

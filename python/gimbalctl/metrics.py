@@ -47,7 +47,9 @@ def compute(
     dt = float(time[1] - time[0]) if time.size > 1 else 0.0
     abs_error = np.abs(error)
     settled = time >= settling_time
-    max_settled = abs_error[:, settled].max(axis=1) if settled.any() else np.full(error.shape[0], np.nan)
+    max_settled = (
+        abs_error[:, settled].max(axis=1) if settled.any() else np.full(error.shape[0], np.nan)
+    )
     return {
         "iae_sum": abs_error.sum(axis=1),
         "ise_sum": (error**2).sum(axis=1),

@@ -32,7 +32,9 @@ def plot_result(result: SimulationResult, signals: Sequence[str]) -> tuple[Figur
             ax = axes[row, col]
             ax.plot(result.time, values[col], lw=0.9)
             if name == "angles":
-                ax.plot(result.time, result.signals["reference"][col], "k--", lw=0.8, label="reference")
+                ax.plot(
+                    result.time, result.signals["reference"][col], "k--", lw=0.8, label="reference"
+                )
                 ax.legend(loc="upper right", fontsize=7)
             ax.set_title(f"{axis}", fontsize=9)
             ax.set_ylabel(_label(name), fontsize=8)
@@ -54,8 +56,13 @@ def compare(
     axes = fig.subplots(3, 1, sharex=True)
     for col, (ax, axis) in enumerate(zip(axes, AXES, strict=True)):
         if reference and results:
-            ax.plot(results[0].time, results[0].signals["reference"][col], "k--", lw=1.0,
-                    label="reference")
+            ax.plot(
+                results[0].time,
+                results[0].signals["reference"][col],
+                "k--",
+                lw=1.0,
+                label="reference",
+            )
         for result in results:
             ax.plot(result.time, result.signals[signal][col], lw=0.9, label=result.label)
         ax.set_ylabel(f"{axis}\n{_label(signal)}", fontsize=8)
@@ -105,9 +112,7 @@ def differentiator(
     return fig, axes
 
 
-def boxplot(
-    values: dict[str, Array], ylabel: str, title: str
-) -> tuple[Figure, Any]:
+def boxplot(values: dict[str, Array], ylabel: str, title: str) -> tuple[Figure, Any]:
     """One box per label (Monte Carlo distributions)."""
     fig = Figure(figsize=(8, 4.5), layout="constrained")
     ax = fig.subplots()

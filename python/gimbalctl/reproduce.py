@@ -15,6 +15,7 @@ import sys
 import time as clock
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -34,28 +35,65 @@ CONVERGENCE_TOLERANCE = 1e-3
 
 #: Open readings of the paper, each as (name, what changes, tables merged into the scenario).
 READINGS: tuple[tuple[str, str, dict[str, Any]], ...] = (
-    ("g32 = JYzz cos θR", "list under eq. (8) instead of eq. (5)",
-     {"plant": {"platform": {"g32": "cos"}}}),
-    ("d_t as acceleration", "d_t added to ẋ2 (rad/s²) instead of as a torque",
-     {"plant": {"platform": {"disturbance_input": "acceleration"}}}),
-    ("Karnopp stick band", "eq. (1) literally, no stuck state",
-     {"plant": {"friction": {"model": "karnopp"}}}),
-    ("smooth friction", "tanh instead of sgn, no stick branch",
-     {"plant": {"friction": {"model": "smooth"}}}),
-    ("Stribeck e^(-|θ̇|/α1)", "quotient form of the exponent",
-     {"plant": {"friction": {"form": "quotient"}}}),
-    ("Fc = 0.5 Fm", "Coulomb level 0.03 N·m instead of 0.045",
-     {"plant": {"friction": {"coulomb": 0.03}}}),
-    ("α = 0.001 rad/s", "stick band ten times narrower",
-     {"plant": {"friction": {"stick_band": 0.001}}}),
-    ("exact ẋd, ẍd", "analytic reference derivatives instead of the differentiator",
-     {"loop": {"reference_derivatives": "exact"}}),
-    ("TD h0 = 5h", "filter factor 5 in both differentiator stages",
-     {"controllers": {"differentiator": {"filter_factor_first": 5.0, "filter_factor_second": 5.0}}}),
-    ("e from xd1", "error formed with the differentiator's tracked angle",
-     {"controllers": {"error_reference": "differentiator"}}),
-    ("Euler plant", "explicit Euler instead of RK4 for the plant",
-     {"plant": {"integrator": "euler"}}),
+    (
+        "g32 = JYzz cos θR",
+        "list under eq. (8) instead of eq. (5)",
+        {"plant": {"platform": {"g32": "cos"}}},
+    ),
+    (
+        "d_t as acceleration",
+        "d_t added to ẋ2 (rad/s²) instead of as a torque",
+        {"plant": {"platform": {"disturbance_input": "acceleration"}}},
+    ),
+    (
+        "Karnopp stick band",
+        "eq. (1) literally, no stuck state",
+        {"plant": {"friction": {"model": "karnopp"}}},
+    ),
+    (
+        "smooth friction",
+        "tanh instead of sgn, no stick branch",
+        {"plant": {"friction": {"model": "smooth"}}},
+    ),
+    (
+        "Stribeck e^(-|θ̇|/α1)",
+        "quotient form of the exponent",
+        {"plant": {"friction": {"form": "quotient"}}},
+    ),
+    (
+        "Fc = 0.5 Fm",
+        "Coulomb level 0.03 N·m instead of 0.045",
+        {"plant": {"friction": {"coulomb": 0.03}}},
+    ),
+    (
+        "α = 0.001 rad/s",
+        "stick band ten times narrower",
+        {"plant": {"friction": {"stick_band": 0.001}}},
+    ),
+    (
+        "exact ẋd, ẍd",
+        "analytic reference derivatives instead of the differentiator",
+        {"loop": {"reference_derivatives": "exact"}},
+    ),
+    (
+        "TD h0 = 5h",
+        "filter factor 5 in both differentiator stages",
+        {
+            "controllers": {
+                "differentiator": {"filter_factor_first": 5.0, "filter_factor_second": 5.0}
+            }
+        },
+    ),
+    (
+        "e from xd1",
+        "error formed with the differentiator's tracked angle",
+        {"controllers": {"error_reference": "differentiator"}},
+    ),
+    (
+        "Euler plant",
+        "explicit Euler instead of RK4 for the plant",
+        {"plant": {"integrator": "euler"}},
+    ),
 )
 
 
@@ -94,6 +132,10 @@ class Run:
     def diverged(self) -> bool:
         return self.metrics is None
 
+    def value(self, metric: str, axis: int) -> float:
+        """One metric on one axis; infinite when the run diverged."""
+        return float("inf") if self.metrics is None else self.metrics[metric][axis]
+
 
 def _run(scenario: Scenario, label: str, changes: dict[str, Any] | None = None) -> Run:
     changed = scenario
@@ -107,9 +149,7 @@ def _run(scenario: Scenario, label: str, changes: dict[str, Any] | None = None) 
         changed = scenario.with_changes(changes.get("plant"), changes.get("loop"), sliding)
     result = simulate(changed, label)
     bounded = result.stopped is None and bool(np.all(np.abs(result.signals["error"]) < 10.0))
-    values = (
-        {k: v.tolist() for k, v in metrics.of_result(result).items()} if bounded else None
-    )
+    values = {k: v.tolist() for k, v in metrics.of_result(result).items()} if bounded else None
     return Run(label, result, values)
 
 
@@ -145,8 +185,10 @@ def differentiator_experiment(scenario: Scenario) -> dict[str, Any]:
     cases: dict[str, Any] = {}
     for case, signal in (("noise_free", clean), ("noisy", noisy)):
         td = _core.differentiate(
-            signal, h,
-            speed_first=p["speed_first"], speed_second=p["speed_second"],
+            signal,
+            h,
+            speed_first=p["speed_first"],
+            speed_second=p["speed_second"],
             filter_factor_first=p["filter_factor_first"],
             filter_factor_second=p["filter_factor_second"],
         )
@@ -157,14 +199,24 @@ def differentiator_experiment(scenario: Scenario) -> dict[str, Any]:
         for name, estimate in (("differentiator", td_rate), ("difference quotient", quotient)):
             err = (estimate - truth)[settled]
             rows[name] = {"rms": float(np.sqrt(np.mean(err**2))), "max": float(np.max(np.abs(err)))}
-        cases[case] = {"time": t, "truth": truth, "td": td_rate, "quotient": quotient, "errors": rows}
+        cases[case] = {
+            "time": t,
+            "truth": truth,
+            "td": td_rate,
+            "quotient": quotient,
+            "errors": rows,
+        }
     return cases
 
 
 def tune_baselines(scenario: Scenario, progress: Progress) -> dict[str, Any]:
     """The one procedure for every baseline: its bandwidth ω from :data:`BANDWIDTH_GRID` with
     the lowest total Σ|e| (three axes) on sine tracking."""
-    table: dict[str, Any] = {"grid": list(BANDWIDTH_GRID), "criterion": "total iae_sum", "scores": {}}
+    table: dict[str, Any] = {
+        "grid": list(BANDWIDTH_GRID),
+        "criterion": "total iae_sum",
+        "scores": {},
+    }
     chosen: dict[str, float] = {}
     for label in BASELINES:
         kind = scenario.controllers[label]["kind"]
@@ -185,7 +237,9 @@ def _with_bandwidths(scenario: Scenario, chosen: dict[str, float]) -> Scenario:
     )
 
 
-def run_all(scenario: Scenario, progress: Progress, changes: dict[str, Any] | None = None) -> dict[str, Run]:
+def run_all(
+    scenario: Scenario, progress: Progress, changes: dict[str, Any] | None = None
+) -> dict[str, Run]:
     runs = {}
     for label in CONTROLLERS:
         runs[label] = _run(scenario, label, changes)
@@ -199,33 +253,34 @@ def claims(report: Report) -> list[dict[str, Any]]:
     for number, (experiment, metric, published) in paper.TABLES.items():
         runs = report.runs[experiment]
         for axis_index, axis in enumerate(AXES):
-            ours = {
-                c: (float("inf") if runs[c].metrics is None else runs[c].metrics[metric][axis_index])
-                for c in paper.CONTROLLERS
-            }
+            ours = {c: runs[c].value(metric, axis_index) for c in paper.CONTROLLERS}
             theirs = {c: published[c][axis_index] for c in paper.CONTROLLERS}
             order = paper.CLAIMED_ORDER
-            rows.append({
-                "table": number,
-                "experiment": experiment,
-                "metric": metric,
-                "axis": axis,
-                "ours": ours,
-                "paper": theirs,
-                "nnftsmc_lowest": all(ours["NNFTSMC"] < ours[c] for c in order[1:]),
-                "full_order": all(ours[a] < ours[b] for a, b in zip(order, order[1:])),
-                "paper_nnftsmc_lowest": all(theirs["NNFTSMC"] < theirs[c] for c in order[1:]),
-                "paper_full_order": all(theirs[a] < theirs[b] for a, b in zip(order, order[1:])),
-            })
+            rows.append(
+                {
+                    "table": number,
+                    "experiment": experiment,
+                    "metric": metric,
+                    "axis": axis,
+                    "ours": ours,
+                    "paper": theirs,
+                    "nnftsmc_lowest": all(ours["NNFTSMC"] < ours[c] for c in order[1:]),
+                    "full_order": all(ours[a] < ours[b] for a, b in pairwise(order)),
+                    "paper_nnftsmc_lowest": all(theirs["NNFTSMC"] < theirs[c] for c in order[1:]),
+                    "paper_full_order": all(theirs[a] < theirs[b] for a, b in pairwise(order)),
+                }
+            )
     return rows
 
 
-def sensitivity(scenarios: dict[str, Scenario], base: dict[str, dict[str, Run]], progress: Progress) -> list[dict[str, Any]]:
+def sensitivity(
+    scenarios: dict[str, Scenario], base: dict[str, dict[str, Run]], progress: Progress
+) -> list[dict[str, Any]]:
     rows = []
     for name, what, changes in READINGS:
         for experiment, scenario in scenarios.items():
             runs = run_all(scenario, progress, changes)
-            change = {}
+            change: dict[str, float | None] = {}
             for label in CONTROLLERS:
                 before, after = _total(base[experiment][label]), _total(runs[label])
                 if not np.isfinite(after):
@@ -234,9 +289,16 @@ def sensitivity(scenarios: dict[str, Scenario], base: dict[str, dict[str, Run]],
                     change[label] = 0.0 if after == 0.0 else float("inf")
                 else:
                     change[label] = 100.0 * (after - before) / before
-            lowest = min(CONTROLLERS[:3] + ("NNFTSMC",), key=lambda c: _total(runs[c]))
-            rows.append({"reading": name, "what": what, "experiment": experiment,
-                         "change_percent": change, "lowest_of_paper_four": lowest})
+            lowest = min(paper.CONTROLLERS, key=lambda c: _total(runs[c]))
+            rows.append(
+                {
+                    "reading": name,
+                    "what": what,
+                    "experiment": experiment,
+                    "change_percent": change,
+                    "lowest_of_paper_four": lowest,
+                }
+            )
     return rows
 
 
@@ -252,13 +314,15 @@ def convergence(
         refined = {n: run_all(scenario, progress, {"plant": {"substeps": n}}) for n in (20, 40)}
         for label in CONTROLLERS:
             iae = [_total(base[experiment][label])] + [_total(refined[n][label]) for n in (20, 40)]
-            out["cases"].append({
-                "experiment": experiment,
-                "controller": label,
-                "iae": iae,
-                "relative_10_20": _relative(iae[0], iae[1]),
-                "relative_20_40": _relative(iae[1], iae[2]),
-            })
+            out["cases"].append(
+                {
+                    "experiment": experiment,
+                    "controller": label,
+                    "iae": iae,
+                    "relative_10_20": _relative(iae[0], iae[1]),
+                    "relative_20_40": _relative(iae[1], iae[2]),
+                }
+            )
     out["worst"] = max(c["relative_10_20"] for c in out["cases"])
     out["holds"] = out["worst"] <= CONVERGENCE_TOLERANCE
     return out
@@ -274,6 +338,56 @@ def _save(fig: Any, path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
+def _experiment_figures(
+    runs: dict[str, Run], first: int, experiment: str
+) -> list[tuple[int, str, tuple[Any, Any]]]:
+    """Figures ``first`` to ``first + 4`` of one closed-loop experiment (6-10 or 11-15)."""
+    results = [r.result for r in runs.values()]
+    nn = runs["NNFTSMC"].result
+    title = experiment.replace("_", " ")
+    disturbance = [
+        ("d_t", nn.signals["disturbance"], "N·m"),
+        ("NNFTSMC rate", nn.signals["rates"], "rad/s"),
+    ]
+    angle = [
+        ("reference", nn.signals["reference"], "rad"),
+        ("NNFTSMC angle", nn.signals["angles"], "rad"),
+    ]
+    return [
+        (
+            first,
+            "disturbance_and_rate",
+            plots.signals_panel(
+                nn.time, disturbance, f"Figure {first}: disturbance and platform rate ({title})"
+            ),
+        ),
+        (
+            first + 1,
+            "angle",
+            plots.signals_panel(
+                nn.time, angle, f"Figure {first + 1}: platform angle under NNFTSMC ({title})"
+            ),
+        ),
+        (
+            first + 2,
+            "error",
+            plots.compare(results, "error", f"Figure {first + 2}: tracking error ({title})"),
+        ),
+        (
+            first + 3,
+            "attitude",
+            plots.compare(
+                results, "angles", f"Figure {first + 3}: attitude ({title})", reference=True
+            ),
+        ),
+        (
+            first + 4,
+            "rate",
+            plots.compare(results, "rates", f"Figure {first + 4}: angular velocity ({title})"),
+        ),
+    ]
+
+
 def figures(report: Report, out: Path) -> dict[str, str]:
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
@@ -286,34 +400,18 @@ def figures(report: Report, out: Path) -> dict[str, str]:
         _save(fig, fig_dir / name)
         made[f"Figure {number}"] = f"figures/{name}"
     for first, experiment in ((6, "sine_tracking"), (11, "attitude_locking")):
-        runs = report.runs[experiment]
-        ok = [r.result for r in runs.values()]
-        nn = runs["NNFTSMC"].result
-        title = experiment.replace("_", " ")
-        specs = [
-            (first, "disturbance_and_rate", lambda: plots.signals_panel(
-                nn.time, [("d_t", nn.signals["disturbance"], "N·m"),
-                          ("NNFTSMC rate", nn.signals["rates"], "rad/s")],
-                f"Figure {first}: disturbance and platform rate ({title})")),
-            (first + 1, "angle", lambda: plots.signals_panel(
-                nn.time, [("reference", nn.signals["reference"], "rad"),
-                          ("NNFTSMC angle", nn.signals["angles"], "rad")],
-                f"Figure {first + 1}: platform angle under NNFTSMC ({title})")),
-            (first + 2, "error", lambda: plots.compare(
-                ok, "error", f"Figure {first + 2}: tracking error ({title})")),
-            (first + 3, "attitude", lambda: plots.compare(
-                ok, "angles", f"Figure {first + 3}: attitude ({title})", reference=True)),
-            (first + 4, "rate", lambda: plots.compare(
-                ok, "rates", f"Figure {first + 4}: angular velocity ({title})")),
-        ]
-        for number, suffix, make in specs:
-            fig, _ = make()
+        for number, suffix, (fig, _) in _experiment_figures(
+            report.runs[experiment], first, experiment
+        ):
             name = f"figure{number:02d}_{experiment}_{suffix}.png"
             _save(fig, fig_dir / name)
             made[f"Figure {number}"] = f"figures/{name}"
     for experiment, runs in report.runs.items():
-        fig, _ = plots.compare([r.result for r in runs.values()], "torque",
-                               f"Motor torque ({experiment.replace('_', ' ')})")
+        fig, _ = plots.compare(
+            [r.result for r in runs.values()],
+            "torque",
+            f"Motor torque ({experiment.replace('_', ' ')})",
+        )
         name = f"torque_{experiment}.png"
         _save(fig, fig_dir / name)
         made[f"torque {experiment}"] = f"figures/{name}"
@@ -327,9 +425,7 @@ def write_report(report: Report, out: Path) -> None:
 
 
 def results_json(report: Report) -> dict[str, Any]:
-    diff = {
-        case: {"errors": value["errors"]} for case, value in report.differentiator.items()
-    }
+    diff = {case: {"errors": value["errors"]} for case, value in report.differentiator.items()}
     return {
         "paper": "Feng & Zhang, Energies 2021, 14(20), 6532",
         "scenarios": report.scenarios,
@@ -380,11 +476,14 @@ def reproduce(
     closed = {name: load(folder / f"{name}.toml") for name in ("sine_tracking", "attitude_locking")}
     if duration is not None:
         closed = {k: v.with_changes(loop={"duration": duration}) for k, v in closed.items()}
-        td = Scenario(td.name, {}, {}, {}, td.description, td.source,
-                      {**td.differentiator, "duration": duration})
+        settle = min(float(td.differentiator["settling_time"]), duration / 2)
+        short = {**td.differentiator, "duration": duration, "settling_time": settle}
+        td = Scenario(td.name, {}, {}, {}, td.description, td.source, short)
     total = len(BASELINES) * len(BANDWIDTH_GRID) + len(CONTROLLERS) * 2 * (1 + len(READINGS) + 2)
     progress = Progress(total, show_progress)
-    report = Report(scenarios={k: v.source for k, v in closed.items()} | {"differentiator": td.source})
+    report = Report(
+        scenarios={k: v.source for k, v in closed.items()} | {"differentiator": td.source}
+    )
     report.differentiator = differentiator_experiment(td)
     report.tuning = tune_baselines(closed["sine_tracking"], progress)
     closed = {k: _with_bandwidths(v, report.tuning["chosen"]) for k, v in closed.items()}

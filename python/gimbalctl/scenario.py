@@ -24,11 +24,12 @@ what is allowed.
 from __future__ import annotations
 
 import copy
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from . import _core, baselines
 from .errors import ScenarioError
@@ -117,9 +118,7 @@ def from_dict(data: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
     """Builds and fully validates a scenario from a mapping (the parsed TOML)."""
     for key in data:
         if key not in TOP_LEVEL_KEYS:
-            raise ScenarioError(
-                source, f"{key}: unknown key; allowed: {', '.join(TOP_LEVEL_KEYS)}"
-            )
+            raise ScenarioError(source, f"{key}: unknown key; allowed: {', '.join(TOP_LEVEL_KEYS)}")
     name = data.get("name", Path(source).stem)
     if not isinstance(name, str):
         raise ScenarioError(source, "name: must be a string")

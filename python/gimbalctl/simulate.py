@@ -21,7 +21,6 @@ from .errors import ScenarioError
 from .scenario import Scenario
 
 if TYPE_CHECKING:
-    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 Array = npt.NDArray[np.float64]
@@ -97,9 +96,7 @@ class SimulationResult:
         """True friction in the plant, shape ``(3, n)``."""
         return self.signals["friction"]
 
-    def plot(
-        self, signals: tuple[str, ...] = ("angles", "error", "torque")
-    ) -> tuple[Figure, Any]:
+    def plot(self, signals: tuple[str, ...] = ("angles", "error", "torque")) -> tuple[Figure, Any]:
         """One row per signal, one column per axis; returns ``(figure, axes)``, never shows."""
         from .plots import plot_result
 
@@ -109,7 +106,7 @@ class SimulationResult:
         """Writes every array to a NumPy ``.npz`` file."""
         arrays: dict[str, Any] = {"time": self.time, "saturated": self.saturated}
         arrays.update(self.signals)
-        np.savez_compressed(Path(path), **arrays)  # type: ignore[arg-type]
+        np.savez_compressed(Path(path), **arrays)
 
     def to_csv(self, path: str | Path) -> None:
         """Writes one row per sample: ``time`` then ``<signal>_<axis>`` columns."""
@@ -123,7 +120,9 @@ class SimulationResult:
 
 
 def _result(raw: Mapping[str, Any], label: str) -> SimulationResult:
-    signals = {k: np.asarray(v) for k, v in raw.items() if k not in ("time", "saturated", "stopped")}
+    signals = {
+        k: np.asarray(v) for k, v in raw.items() if k not in ("time", "saturated", "stopped")
+    }
     signals["error"] = signals["angles"] - signals["reference"]
     return SimulationResult(
         time=np.asarray(raw["time"]),
@@ -185,5 +184,7 @@ def simulate(
     except ValueError as error:
         raise ScenarioError(base.source, str(error)) from None
     result = _result(raw, label)
-    result.meta.update(scenario=base.name, controller=table, sample_time=loop.get("sample_time", 1e-3))
+    result.meta.update(
+        scenario=base.name, controller=table, sample_time=loop.get("sample_time", 1e-3)
+    )
     return result

@@ -238,7 +238,8 @@ impl<T: Real> Plant<T> {
     /// taking `substeps` integrator steps; the disturbance is evaluated as `disturbance(time)` at
     /// every stage. Returns the friction at the start of the sample.
     ///
-    /// On error (non-finite input, `dt ≤ 0`, gimbal lock) the state is left unchanged.
+    /// On error (non-finite input, `dt ≤ 0`, gimbal lock: roll within `gimbal_lock_margin` of
+    /// ±90° at any stage, or stepping across it) the state is left unchanged.
     pub fn step<F: Fn(T) -> Vector3<T>>(
         &mut self,
         torque: &Vector3<T>,
@@ -259,6 +260,10 @@ impl<T: Real> Plant<T> {
             }
             previous_rates = state.rates;
             let (next, friction) = self.integrate(&state, torque, time, h, &disturbance)?;
+            // Roll stepping across ±90° within one sub-step crossed the singularity of G.
+            if next.angles.x.cos() * state.angles.x.cos() <= T::zero() {
+                return Err(Error::GimbalLock);
+            }
             first_friction.get_or_insert(friction);
             state = next;
         }

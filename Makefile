@@ -1,0 +1,60 @@
+# gimbalctl: `make test` and `make reproduce` do all set-up themselves (a .venv with the Python
+# dependencies and a release build of the extension), then run. Both are idempotent: set-up steps
+# are skipped when nothing they depend on changed.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+PYTHON_SYSTEM ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMPS := .stamps
+RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
+PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.11" "pytest>=8" "mypy>=1.10" "ruff>=0.5"
+
+.PHONY: all setup test test-rust test-python lint reproduce bench clean
+
+all: test
+
+$(BIN)/python:
+	$(PYTHON_SYSTEM) -m venv $(VENV)
+
+$(STAMPS)/python-deps: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet $(PY_DEPENDENCIES)
+	@mkdir -p $(STAMPS) && touch $@
+
+# Editable install of the package with the extension built in release mode.
+$(STAMPS)/extension: $(STAMPS)/python-deps $(RUST_SOURCES) pyproject.toml
+	VIRTUAL_ENV=$(abspath $(VENV)) $(BIN)/maturin develop --release --quiet
+	@touch $@
+
+setup: $(STAMPS)/extension
+
+lint: setup
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets -- -D warnings
+	$(BIN)/ruff check python tests benches
+	$(BIN)/mypy python/gimbalctl
+
+test-rust:
+	cargo test --workspace
+	@# The core builds as no_std, and without default features no dependency enables std.
+	cargo build -p gimbalctl-core --no-default-features
+	@if cargo tree -p gimbalctl-core --no-default-features -e normal,features --prefix none \
+	    | grep -F 'feature "std"'; then echo "a dependency of the core enables std" >&2; exit 1; fi
+
+test-python: setup
+	$(BIN)/python -m mypy.stubtest gimbalctl._core
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+
+test: lint test-rust test-python
+
+reproduce: setup
+	MPLBACKEND=Agg $(BIN)/gimbalctl reproduce --out report
+
+bench: setup
+	cargo bench -p gimbalctl-benches
+	MPLBACKEND=Agg $(BIN)/python benches/python_vs_numpy.py
+
+clean:
+	rm -rf $(STAMPS) report target $(VENV)

@@ -1,0 +1,80 @@
+"""Type stubs of the Rust extension ``gimbalctl._core`` (hand-written, checked by stubtest)."""
+
+from collections.abc import Mapping, Sequence
+from typing import Any, final
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "Controller",
+    "Plant",
+    "__version__",
+    "derivative",
+    "differentiate",
+    "dynamics",
+    "fhan",
+    "simulate",
+    "simulate_open_loop",
+]
+
+__version__: str
+
+_Vec3 = Sequence[float]
+_Table = Mapping[str, Any]
+_Signal = Mapping[str, Any] | Sequence[Mapping[str, Any]]
+_F64 = npt.NDArray[np.float64]
+
+def dynamics(angles: _Vec3, rates: _Vec3, platform: _Table | None = None) -> dict[str, _F64]: ...
+def derivative(
+    angles: _Vec3,
+    rates: _Vec3,
+    torque: _Vec3,
+    disturbance: _Vec3 = ...,
+    plant: _Table | None = None,
+) -> dict[str, Any]: ...
+def simulate_open_loop(
+    torques: npt.ArrayLike,
+    sample_time: float,
+    *,
+    plant: _Table | None = None,
+    disturbance: _Signal | None = None,
+) -> dict[str, _F64]: ...
+def simulate(controller: _Table, loop: _Table, plant: _Table | None = None) -> dict[str, Any]: ...
+def differentiate(
+    samples: npt.ArrayLike,
+    sample_time: float,
+    *,
+    speed_first: float = 40.0,
+    speed_second: float = 100.0,
+    filter_factor_first: float = 1.0,
+    filter_factor_second: float = 1.0,
+) -> dict[str, _F64]: ...
+def fhan(x1: float, x2: float, r: float, h0: float) -> float: ...
+
+@final
+class Controller:
+    def __new__(cls, config: _Table) -> Controller: ...
+    def update(
+        self,
+        angles: _Vec3,
+        rates: _Vec3,
+        reference: _Vec3,
+        dt: float,
+        *,
+        reference_rate: _Vec3 | None = None,
+        reference_acceleration: _Vec3 | None = None,
+    ) -> dict[str, Any]: ...
+    def reset(self) -> None: ...
+
+@final
+class Plant:
+    def __new__(cls, config: _Table | None = None) -> Plant: ...
+    def step(
+        self, torque: _Vec3, dt: float, *, t: float = 0.0, disturbance: _Vec3 = ...
+    ) -> _F64: ...
+    @property
+    def angles(self) -> _F64: ...
+    @property
+    def rates(self) -> _F64: ...
+    def reset(self) -> None: ...

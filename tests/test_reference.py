@@ -1,0 +1,79 @@
+"""The Rust plant and NNFTSMC against the independent NumPy reference of ``reference.py``."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from reference import NnftsmcReference, g_matrix, h_matrix, rk4_sample
+
+from gimbalctl import _core
+
+SMOOTH_PLANT = {"friction": {"model": "smooth"}, "substeps": 4}
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_matrices_match_reference(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    theta = rng.uniform(-1.2, 1.2, 3)
+    omega = rng.uniform(-3, 3, 3)
+    d = _core.dynamics(theta.tolist(), omega.tolist())
+    np.testing.assert_allclose(d["G"], g_matrix(theta), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(d["H"], h_matrix(theta, omega), rtol=0, atol=1e-15)
+    # det G = JRxx·JPyy·JYzz·cos θR (eq. 9)
+    assert np.linalg.det(d["G"]) == pytest.approx(1.579e-2 * 1.112e-2 * 4.297e-2 * np.cos(theta[0]), rel=1e-12)
+    np.testing.assert_allclose(d["G"] @ d["B"], np.eye(3), atol=1e-12)
+
+
+def test_nnftsmc_closed_loop_matches_numpy_reference() -> None:
+    """300 samples of sine tracking with the TD, the network and a smooth-friction RK4 plant:
+    angles agree to 1e-9 rad and torques to 1e-7 N·m (only rounding differs)."""
+    dt, steps = 1e-3, 300
+    loop = {
+        "reference": {"terms": [[1.0, 0.5]]},
+        "disturbance": {"terms": [[1.0, 0.5], [0.1, 10.0]]},
+        "sample_time": dt,
+        "duration": steps * dt,
+    }
+    rust = _core.simulate({"kind": "nnftsmc"}, loop, plant=SMOOTH_PLANT)
+    assert rust["stopped"] is None
+    controller = NnftsmcReference()
+    x = np.zeros(6)
+    angles, torques = [], []
+
+    def disturbance(t: float) -> np.ndarray:
+        return np.full(3, np.sin(np.pi * t) + 0.1 * np.sin(20 * np.pi * t))
+
+    for k in range(steps):
+        t = k * dt
+        angles.append(x[:3].copy())
+        xd = np.full(3, np.sin(np.pi * t))
+        torque, _ = controller.update(x[:3], x[3:], xd, dt)
+        torques.append(torque)
+        x = rk4_sample(x, torque, t, dt, 4, disturbance)
+    np.testing.assert_allclose(rust["angles"], np.array(angles).T, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(rust["torque"], np.array(torques).T, rtol=0, atol=1e-7)
+
+
+def test_open_loop_matches_scipy_solve_ivp() -> None:
+    """A held-torque open-loop run against scipy's adaptive RK45 at rtol 1e-11: 1e-8 rad.
+
+    The plant takes RK4 steps of 1e-4 s: the tanh friction has a time constant near 3 ms, and
+    RK4 error at that step is far below the tolerance."""
+    from scipy.integrate import solve_ivp
+    from reference import plant_rhs
+
+    dt, steps = 0.01, 100
+    rng = np.random.default_rng(3)
+    torques = rng.uniform(-0.5, 0.5, (steps, 3))
+    plant = {"friction": {"model": "smooth"}, "substeps": 100, "initial_rates": [0.5, -0.3, 0.2]}
+    rust = _core.simulate_open_loop(torques, dt, plant=plant)
+    x = np.array([0, 0, 0, 0.5, -0.3, 0.2], dtype=float)
+    states = [x]
+    for k in range(steps):
+        sol = solve_ivp(lambda _t, y, u=torques[k]: plant_rhs(y, u, np.zeros(3)),
+                        (0.0, dt), x, method="RK45", rtol=1e-11, atol=1e-13)
+        x = sol.y[:, -1]
+        states.append(x)
+    expected = np.array(states).T
+    np.testing.assert_allclose(rust["angles"], expected[:3], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(rust["rates"], expected[3:], rtol=0, atol=1e-7)

@@ -1,0 +1,67 @@
+"""The simulation API: shapes, unpacking, files, plots, and step-by-step use."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+import gimbalctl
+from gimbalctl import _core
+
+SINE = {"reference": {"terms": [[1.0, 0.5]]}, "disturbance": {"terms": [[1.0, 0.5], [0.1, 10.0]]}}
+
+
+def test_result_shapes_unpacking_and_files(tmp_path: Path) -> None:
+    result = gimbalctl.simulate(controller={"kind": "nnftsmc"}, reference=SINE["reference"],
+                                disturbance=SINE["disturbance"], duration=0.2, substeps=4)
+    t, y = result
+    assert t.shape == (200,) and y.shape == (3, 200)
+    assert np.allclose(np.diff(t), 1e-3)
+    assert result.states.shape == (6, 200)
+    for name in ("torque", "surface", "equivalent", "reaching", "compensation", "friction", "error"):
+        assert result.signals[name].shape == (3, 200)
+    np.testing.assert_array_equal(result.error, result.angles - result.reference)
+    result.to_csv(tmp_path / "run.csv")
+    result.to_npz(tmp_path / "run.npz")
+    rows = (tmp_path / "run.csv").read_text().splitlines()
+    assert len(rows) == 201 and rows[0].startswith("time,reference_roll")
+    with np.load(tmp_path / "run.npz") as data:
+        np.testing.assert_array_equal(data["angles"], result.angles)
+    fig, axes = result.plot()
+    assert axes.shape == (3, 3)
+    assert fig.axes[0].get_xlabel() == "" and axes[-1, 0].get_xlabel() == "time [s]"
+
+
+def test_step_by_step_equals_one_call() -> None:
+    """Hardware-in-the-loop style stepping gives the same samples as the one-call run."""
+    dt, n = 1e-3, 150
+    loop = {"reference": SINE["reference"], "sample_time": dt, "duration": n * dt}
+    whole = _core.simulate({"kind": "nnftsmc"}, loop)
+    controller = _core.Controller({"kind": "nnftsmc"})
+    plant = _core.Plant()
+    for k in range(n):
+        t = k * dt
+        np.testing.assert_array_equal(plant.angles, whole["angles"][:, k])
+        out = controller.update(plant.angles, plant.rates, [np.sin(np.pi * t)] * 3, dt)
+        plant.step(out["torque"], dt, t=t)
+
+
+def test_core_errors_become_python_exceptions() -> None:
+    import pytest
+
+    with pytest.raises(ValueError, match="gimbal lock"):
+        _core.dynamics([np.pi / 2, 0.0, 0.0], [0.0, 0.0, 0.0])
+    controller = _core.Controller({"kind": "pid"})
+    with pytest.raises(ValueError, match="invalid step `dt`"):
+        controller.update([0, 0, 0], [0, 0, 0], [0, 0, 0], 0.0)
+    with pytest.raises(ValueError, match="non-finite value in `measurement.angles`"):
+        controller.update([float("nan"), 0, 0], [0, 0, 0], [0, 0, 0], 1e-3)
+
+
+def test_run_that_hits_gimbal_lock_stops_with_a_message() -> None:
+    # A huge constant roll reference drives roll through 90°: the run stops, it does not NaN.
+    result = gimbalctl.simulate(controller={"kind": "pid", "bandwidth": 20.0},
+                                reference={"offset": 3.0}, duration=2.0)
+    assert result.stopped is not None and "gimbal lock" in result.stopped
+    assert np.all(np.isfinite(result.angles))
