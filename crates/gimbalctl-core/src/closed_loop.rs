@@ -1,10 +1,10 @@
 //! Closed-loop stepping: reference, measurement noise, controller and plant, one sample at a time.
 
+use crate::Error;
 use crate::controller::{ControlOutput, Controller, Measurement, Reference};
 use crate::math::{Real, Vector3, ensure_step, lit};
 use crate::plant::{Plant, PlantState};
 use crate::signal::{NoiseParams, NoiseSource, Signal3};
-use crate::Error;
 
 /// Where the controller's reference derivatives come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -37,7 +37,8 @@ impl<T: Real> LoopParams<T> {
         self.reference.validate("reference")?;
         self.disturbance.validate("disturbance")?;
         self.noise.validate()?;
-        ensure_step(self.sample_time, "sample_time").map_err(|_| Error::invalid("sample_time", "finite and > 0"))
+        ensure_step(self.sample_time, "sample_time")
+            .map_err(|_| Error::invalid("sample_time", "finite and > 0"))
     }
 }
 
@@ -78,7 +79,13 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
     pub fn new(plant: Plant<T>, controller: C, params: LoopParams<T>) -> Result<Self, Error> {
         params.validate()?;
         let noise = NoiseSource::new(params.noise.kind, params.noise.seed);
-        Ok(Self { plant, controller, params, noise, index: 0 })
+        Ok(Self {
+            plant,
+            controller,
+            params,
+            noise,
+            index: 0,
+        })
     }
 
     /// Time of the next sample, s.
@@ -128,7 +135,9 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         };
         let output = self.controller.update(&measurement, &reference, dt)?;
         let disturbance = p.disturbance;
-        let friction = self.plant.step(&output.torque, t, dt, |time| disturbance.value(time))?;
+        let friction = self
+            .plant
+            .step(&output.torque, t, dt, |time| disturbance.value(time))?;
         self.index += 1;
         Ok(Sample {
             time: t,

@@ -1,11 +1,11 @@
 //! The interface every controller shares: measurement and reference in, torque and its named
 //! terms out.
 
+use crate::Error;
 use crate::math::{Real, Vector3, clamp_symmetric, ensure_finite, ensure_positive, ensure_step};
 use crate::pid::Pid;
 use crate::plant::PlantState;
 use crate::sliding::SlidingMode;
-use crate::Error;
 
 /// What the controller is told about the platform: measured angles (rad) and rates (rad/s).
 pub type Measurement<T> = PlantState<T>;
@@ -24,12 +24,24 @@ pub struct Reference<T> {
 impl<T: Real> Reference<T> {
     /// Angles only: the controller derives the derivatives.
     pub fn angles(angles: Vector3<T>) -> Self {
-        Self { angles, rates: None, accelerations: None }
+        Self {
+            angles,
+            rates: None,
+            accelerations: None,
+        }
     }
 
     /// Angles with known first and second derivatives.
-    pub fn with_derivatives(angles: Vector3<T>, rates: Vector3<T>, accelerations: Vector3<T>) -> Self {
-        Self { angles, rates: Some(rates), accelerations: Some(accelerations) }
+    pub fn with_derivatives(
+        angles: Vector3<T>,
+        rates: Vector3<T>,
+        accelerations: Vector3<T>,
+    ) -> Self {
+        Self {
+            angles,
+            rates: Some(rates),
+            accelerations: Some(accelerations),
+        }
     }
 }
 

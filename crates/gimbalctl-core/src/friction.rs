@@ -5,8 +5,8 @@
 //! The stick branch needs the whole coupled plant to know `F`; [`crate::plant`] evaluates it.
 //! Here live the parameters, the slip law and the smooth law.
 
-use crate::math::{Real, Vector3, ensure_non_negative, lit, sign};
 use crate::Error;
+use crate::math::{Real, Vector3, ensure_non_negative, lit, sign};
 
 /// Form of the Stribeck exponent, an open reading of eq. (2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -91,7 +91,12 @@ impl<T: Real> FrictionParams<T> {
         ensure_non_negative(&self.max_static, "max_static")?;
         ensure_non_negative(&self.coulomb, "coulomb")?;
         ensure_non_negative(&self.viscous, "viscous")?;
-        if self.coulomb.iter().zip(self.max_static.iter()).any(|(c, m)| c > m) {
+        if self
+            .coulomb
+            .iter()
+            .zip(self.max_static.iter())
+            .any(|(c, m)| c > m)
+        {
             return Err(Error::invalid("coulomb", "<= max_static on every axis"));
         }
         for (value, name) in [
@@ -123,8 +128,7 @@ impl<T: Real> FrictionParams<T> {
 
     /// The continuous variant: eq. (2) with `sgn` replaced by `tanh(rate / smoothing)`.
     pub fn smooth(&self, axis: usize, rate: T) -> T {
-        self.viscous[axis] * rate
-            + self.stribeck_level(axis, rate) * (rate / self.smoothing).tanh()
+        self.viscous[axis] * rate + self.stribeck_level(axis, rate) * (rate / self.smoothing).tanh()
     }
 
     /// True when `rate` is inside the stick band of eq. (1).
@@ -156,7 +160,13 @@ mod tests {
             f.validate(),
             Err(Error::invalid("coulomb", "<= max_static on every axis"))
         );
-        let f = FrictionParams::<f32> { stick_band: 0.0, ..Default::default() };
-        assert_eq!(f.validate(), Err(Error::invalid("stick_band", "finite and > 0")));
+        let f = FrictionParams::<f32> {
+            stick_band: 0.0,
+            ..Default::default()
+        };
+        assert_eq!(
+            f.validate(),
+            Err(Error::invalid("stick_band", "finite and > 0"))
+        );
     }
 }

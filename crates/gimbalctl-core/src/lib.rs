@@ -9,6 +9,7 @@ pub mod controller;
 pub mod error;
 pub mod friction;
 pub mod math;
+pub mod metrics;
 pub mod pid;
 pub mod plant;
 pub mod platform;
@@ -18,14 +19,19 @@ pub mod sliding;
 pub mod td;
 
 pub use closed_loop::{ClosedLoop, LoopParams, ReferenceDerivatives, Sample};
-pub use controller::{AnyController, ControlOutput, Controller, Measurement, Reference, TorqueLimit};
+pub use controller::{
+    AnyController, ControlOutput, Controller, Measurement, Reference, TorqueLimit,
+};
 pub use error::Error;
 pub use friction::{FrictionModel, FrictionParams, StribeckForm};
 pub use math::{Matrix3, Real, Vector3};
+pub use metrics::{MetricsAccumulator, RunMetrics};
 pub use pid::{DerivativeOn, Pid, PidParams};
 pub use plant::{Derivative, Integrator, Plant, PlantParams, PlantState};
 pub use platform::{DisturbanceInput, Dynamics, G32Reading, PlatformParams};
 pub use rbf::{RbfNetwork, RbfParams};
 pub use signal::{AxisSignal, NoiseKind, NoiseParams, NoiseSource, Signal3, SineTerm, Waveform};
 pub use sliding::{ErrorReference, ReachingParams, SlidingMode, SlidingModeParams, SurfaceParams};
-pub use td::{Derivatives, TdParams, TrackingDifferentiator, TwoStageDifferentiator, TwoStageParams, fhan};
+pub use td::{
+    Derivatives, TdParams, TrackingDifferentiator, TwoStageDifferentiator, TwoStageParams, fhan,
+};

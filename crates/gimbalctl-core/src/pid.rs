@@ -3,9 +3,11 @@
 //! `u = Kp e + Ki ∫e dt + Kd ė_f` with `e = xd - x1`. The paper gives no PID gains; the default is
 //! [`PidParams::pole_placement`] on Table 1's axis inertias.
 
-use crate::controller::{ControlOutput, Controller, Measurement, Reference, TorqueLimit, check_inputs};
-use crate::math::{Real, Vector3, ensure_non_negative, lit};
 use crate::Error;
+use crate::controller::{
+    ControlOutput, Controller, Measurement, Reference, TorqueLimit, check_inputs,
+};
+use crate::math::{Real, Vector3, ensure_non_negative, lit};
 
 /// What the derivative term differentiates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -85,7 +87,12 @@ impl<T: Real> Pid<T> {
     /// A controller after validating `params`.
     pub fn new(params: PidParams<T>) -> Result<Self, Error> {
         params.validate()?;
-        Ok(Self { params, integral: Vector3::zeros(), derivative: Vector3::zeros(), previous: None })
+        Ok(Self {
+            params,
+            integral: Vector3::zeros(),
+            derivative: Vector3::zeros(),
+            previous: None,
+        })
     }
 
     /// The parameters.
@@ -111,10 +118,11 @@ impl<T: Real> Controller<T> for Pid<T> {
             DerivativeOn::Measurement => -measurement.angles,
             DerivativeOn::Error => error,
         };
-        let raw_rate = self.previous.map_or_else(Vector3::zeros, |prev| (signal - prev) / dt);
+        let raw_rate = self
+            .previous
+            .map_or_else(Vector3::zeros, |prev| (signal - prev) / dt);
         let tf = p.derivative_filter;
-        let derivative =
-            (self.derivative * tf + p.kd.component_mul(&raw_rate) * dt) / (tf + dt);
+        let derivative = (self.derivative * tf + p.kd.component_mul(&raw_rate) * dt) / (tf + dt);
         let proportional = p.kp.component_mul(&error);
         let candidate = self.integral + p.ki.component_mul(&error) * dt;
         let unlimited = proportional + candidate + derivative;

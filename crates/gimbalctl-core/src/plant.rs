@@ -1,10 +1,10 @@
 //! The simulated plant: platform dynamics (eq. 10) with friction (eqs. 1-2), integrated at a
 //! fixed step with the motor torque held over each control sample.
 
+use crate::Error;
 use crate::friction::{FrictionModel, FrictionParams};
 use crate::math::{Matrix3, Real, Vector3, all_finite, ensure_finite, ensure_step, sign};
 use crate::platform::{Dynamics, PlatformParams};
-use crate::Error;
 
 /// Fixed-step integration method of the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -66,7 +66,10 @@ pub struct PlantState<T> {
 impl<T: Real> PlantState<T> {
     /// The platform at rest at the given angles.
     pub fn at_rest(angles: Vector3<T>) -> Self {
-        Self { angles, rates: Vector3::zeros() }
+        Self {
+            angles,
+            rates: Vector3::zeros(),
+        }
     }
 }
 
@@ -174,7 +177,12 @@ impl<T: Real> PlantParams<T> {
         disturbance: &Vector3<T>,
     ) -> Result<Derivative<T>, Error> {
         let candidates = state.rates.map(|r| self.friction.in_stick_band(r));
-        self.derivative_with(state, torque, disturbance, [candidates.x, candidates.y, candidates.z])
+        self.derivative_with(
+            state,
+            torque,
+            disturbance,
+            [candidates.x, candidates.y, candidates.z],
+        )
     }
 
     fn derivative_with(
@@ -189,15 +197,25 @@ impl<T: Real> PlantParams<T> {
         let dynamics = self.platform.dynamics(&state.angles, &state.rates)?;
         let input = self.platform.disturbance_input;
         let applied = dynamics.applied_torque(torque, disturbance, input);
-        let (friction, held) =
-            friction_torque(&self.friction, &dynamics, &state.rates, &applied, candidates);
+        let (friction, held) = friction_torque(
+            &self.friction,
+            &dynamics,
+            &state.rates,
+            &applied,
+            candidates,
+        );
         let mut rates = dynamics.a * state.rates + dynamics.b * (applied - friction);
         for i in 0..3 {
             if held[i] {
                 rates[i] = T::zero();
             }
         }
-        Ok(Derivative { angles: state.rates, rates, friction, held })
+        Ok(Derivative {
+            angles: state.rates,
+            rates,
+            friction,
+            held,
+        })
     }
 }
 
@@ -216,7 +234,11 @@ impl<T: Real> Plant<T> {
         ensure_finite(initial.angles, "initial.angles")?;
         ensure_finite(initial.rates, "initial.rates")?;
         params.platform.dynamics(&initial.angles, &initial.rates)?;
-        Ok(Self { params, state: initial, initial })
+        Ok(Self {
+            params,
+            state: initial,
+            initial,
+        })
     }
 
     /// The plant's parameters.
@@ -268,7 +290,9 @@ impl<T: Real> Plant<T> {
             state = next;
         }
         if !(all_finite(&state.angles) && all_finite(&state.rates)) {
-            return Err(Error::NonFinite { name: "plant state" });
+            return Err(Error::NonFinite {
+                name: "plant state",
+            });
         }
         self.state = state;
         Ok(first_friction.unwrap_or_else(Vector3::zeros))
@@ -289,7 +313,9 @@ impl<T: Real> Plant<T> {
             now.abs() < band || now * before < T::zero()
         });
         if candidates.iter().any(|c| *c) {
-            let derivative = self.params.derivative_with(state, torque, disturbance, candidates)?;
+            let derivative = self
+                .params
+                .derivative_with(state, torque, disturbance, candidates)?;
             for i in 0..3 {
                 if derivative.held[i] {
                     state.rates[i] = T::zero();
@@ -326,7 +352,8 @@ impl<T: Real> Plant<T> {
                 let next = PlantState {
                     angles: state.angles
                         + (k1.angles + (k2.angles + k3.angles) * two + k4.angles) * sixth,
-                    rates: state.rates + (k1.rates + (k2.rates + k3.rates) * two + k4.rates) * sixth,
+                    rates: state.rates
+                        + (k1.rates + (k2.rates + k3.rates) * two + k4.rates) * sixth,
                 };
                 Ok((next, k1.friction))
             }

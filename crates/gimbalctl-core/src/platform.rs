@@ -18,8 +18,8 @@
 //!   which is the structure of a gyroscopic term.
 //! - `g32`: the list prints `JYzz cos θR`, eq. (5) prints `ω̇Py JYzz sin θR`; see [`G32Reading`].
 
-use crate::math::{Matrix3, Real, Vector3, ensure_finite, ensure_positive, lit};
 use crate::Error;
+use crate::math::{Matrix3, Real, Vector3, ensure_finite, ensure_positive, lit};
 
 /// The open reading of `g32` (NOTES: printed `JYzz cos θR` in the list, `JYzz sin θR` in eq. 5).
 /// It does not enter det G.
@@ -110,7 +110,11 @@ impl<T: Real> PlatformParams<T> {
 
     /// The diagonal of G at θ = 0, `[JRxx, JPyy, JYzz]`: the inertia each motor sees at rest.
     pub fn axis_inertia(&self) -> Vector3<T> {
-        Vector3::new(self.roll_inertia.x, self.pitch_inertia.y, self.yaw_inertia.z)
+        Vector3::new(
+            self.roll_inertia.x,
+            self.pitch_inertia.y,
+            self.yaw_inertia.z,
+        )
     }
 
     /// Inertia matrix G(θ), eqs. (8)-(9), with the signs restored as the module docs say.

@@ -8,8 +8,8 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::math::{Matrix3, Real, Vector3, ensure_positive, lit};
 use crate::Error;
+use crate::math::{Matrix3, Real, Vector3, ensure_positive, lit};
 
 /// Parameters of the network and its adaptation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,7 +60,10 @@ impl<T: Real, const N: usize> RbfParams<T, N> {
         }
         ensure_positive(&self.widths, "widths")?;
         ensure_positive(&self.gain, "gain")?;
-        for (value, name) in [(self.leakage, "leakage"), (self.weight_bound, "weight_bound")] {
+        for (value, name) in [
+            (self.leakage, "leakage"),
+            (self.weight_bound, "weight_bound"),
+        ] {
             if !(value.is_finite() && value >= T::zero()) {
                 return Err(Error::invalid(name, "finite and >= 0"));
             }
@@ -80,7 +83,10 @@ impl<T: Real, const N: usize> RbfNetwork<T, N> {
     /// A network with zero weights after validating `params`.
     pub fn new(params: RbfParams<T, N>) -> Result<Self, Error> {
         params.validate()?;
-        Ok(Self { params, weights: SMatrix::zeros() })
+        Ok(Self {
+            params,
+            weights: SMatrix::zeros(),
+        })
     }
 
     /// The parameters.

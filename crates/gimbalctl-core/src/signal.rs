@@ -1,8 +1,8 @@
 //! Reference and disturbance signals of section 5, and seeded measurement noise, so that whole
 //! runs stay in Rust without allocation.
 
-use crate::math::{Real, Vector3, lit};
 use crate::Error;
+use crate::math::{Real, Vector3, lit};
 
 /// Most sine terms a [`Waveform`] holds.
 pub const MAX_TERMS: usize = 3;
@@ -21,7 +21,11 @@ pub struct SineTerm<T> {
 impl<T: Real> SineTerm<T> {
     /// `amplitude · sin(2π frequency t)`.
     pub fn new(amplitude: T, frequency: T) -> Self {
-        Self { amplitude, frequency, phase: T::zero() }
+        Self {
+            amplitude,
+            frequency,
+            phase: T::zero(),
+        }
     }
 
     fn zero() -> Self {
@@ -53,7 +57,10 @@ impl<T: Real> Waveform<T> {
 
     /// A constant.
     pub fn constant(offset: T) -> Self {
-        Self { offset, terms: [SineTerm::zero(); MAX_TERMS] }
+        Self {
+            offset,
+            terms: [SineTerm::zero(); MAX_TERMS],
+        }
     }
 
     /// `amplitude · sin(2π frequency t)`.
@@ -72,15 +79,22 @@ impl<T: Real> Waveform<T> {
     /// The `order`-th time derivative at `t` (order 0 is the value).
     pub fn derivative(&self, t: T, order: u32) -> T {
         let base = if order == 0 { self.offset } else { T::zero() };
-        self.terms.iter().fold(base, |acc, term| acc + term.derivative(t, order))
+        self.terms
+            .iter()
+            .fold(base, |acc, term| acc + term.derivative(t, order))
     }
 
     fn validate(&self, name: &'static str) -> Result<(), Error> {
         let finite = self.offset.is_finite()
-            && self.terms.iter().all(|s| {
-                s.amplitude.is_finite() && s.frequency.is_finite() && s.phase.is_finite()
-            });
-        if finite { Ok(()) } else { Err(Error::invalid(name, "finite")) }
+            && self
+                .terms
+                .iter()
+                .all(|s| s.amplitude.is_finite() && s.frequency.is_finite() && s.phase.is_finite());
+        if finite {
+            Ok(())
+        } else {
+            Err(Error::invalid(name, "finite"))
+        }
     }
 }
 
@@ -101,12 +115,22 @@ pub struct AxisSignal<T> {
 impl<T: Real> AxisSignal<T> {
     /// The same waveform at all times.
     pub fn always(waveform: Waveform<T>) -> Self {
-        Self { outside: waveform, inside: waveform, start: T::one(), end: T::zero() }
+        Self {
+            outside: waveform,
+            inside: waveform,
+            start: T::one(),
+            end: T::zero(),
+        }
     }
 
     /// `inside` on `[start, end]`, `outside` elsewhere.
     pub fn windowed(outside: Waveform<T>, inside: Waveform<T>, start: T, end: T) -> Self {
-        Self { outside, inside, start, end }
+        Self {
+            outside,
+            inside,
+            start,
+            end,
+        }
     }
 
     /// The `order`-th time derivative at `t` (piecewise: the window edges are not smoothed).
@@ -186,16 +210,22 @@ pub struct NoiseParams<T> {
 impl<T: Real> Default for NoiseParams<T> {
     /// No noise.
     fn default() -> Self {
-        Self { angle_amplitude: T::zero(), rate_amplitude: T::zero(), kind: NoiseKind::Uniform, seed: 0 }
+        Self {
+            angle_amplitude: T::zero(),
+            rate_amplitude: T::zero(),
+            kind: NoiseKind::Uniform,
+            seed: 0,
+        }
     }
 }
 
 impl<T: Real> NoiseParams<T> {
     /// Checks that both amplitudes are finite and non-negative.
     pub fn validate(&self) -> Result<(), Error> {
-        for (value, name) in
-            [(self.angle_amplitude, "noise.angle_amplitude"), (self.rate_amplitude, "noise.rate_amplitude")]
-        {
+        for (value, name) in [
+            (self.angle_amplitude, "noise.angle_amplitude"),
+            (self.rate_amplitude, "noise.rate_amplitude"),
+        ] {
             if !(value.is_finite() && value >= T::zero()) {
                 return Err(Error::invalid(name, "finite and >= 0"));
             }
@@ -214,7 +244,10 @@ pub struct NoiseSource {
 impl NoiseSource {
     /// A generator for `kind`, seeded with `seed`.
     pub fn new(kind: NoiseKind, seed: u64) -> Self {
-        Self { rng: oorandom::Rand64::new(u128::from(seed)), kind }
+        Self {
+            rng: oorandom::Rand64::new(u128::from(seed)),
+            kind,
+        }
     }
 
     /// One sample of unit scale: uniform on [-1, 1) or standard normal.

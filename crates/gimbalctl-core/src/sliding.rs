@@ -16,12 +16,14 @@
 //! `|e| = ε` (the usual nonsingular switch to a polynomial). Surface and derivative use the same
 //! function, so the reaching law stays exact; at `e = 0` the slope is `l1`, finite.
 
-use crate::controller::{ControlOutput, Controller, Measurement, Reference, TorqueLimit, check_inputs};
+use crate::Error;
+use crate::controller::{
+    ControlOutput, Controller, Measurement, Reference, TorqueLimit, check_inputs,
+};
 use crate::math::{Real, Vector3, ensure_non_negative, lit, sat, sig, sign};
 use crate::platform::PlatformParams;
 use crate::rbf::{RbfNetwork, RbfParams};
 use crate::td::{TwoStageDifferentiator, TwoStageParams};
-use crate::Error;
 
 /// The sliding surface `s = ė + α e + β sig^(q/p)(e)` (eq. 18).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,14 +116,21 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
 
     /// NNFTSMC with the paper's gains and network of section 5.
     pub fn nnftsmc() -> Self {
-        Self { network: Some(RbfParams::default()), ..Self::gftsmc() }
+        Self {
+            network: Some(RbfParams::default()),
+            ..Self::gftsmc()
+        }
     }
 
     /// Classical SMC: `s = ė + c e`, reaching `ṡ = -K sat(s/φ)` (`φ = 0`: `sign`).
     pub fn smc(c: Vector3<T>, switching: Vector3<T>, boundary_layer: T) -> Self {
         let base = Self::gftsmc();
         Self {
-            surface: SurfaceParams { linear: c, terminal: Vector3::zeros(), ..base.surface },
+            surface: SurfaceParams {
+                linear: c,
+                terminal: Vector3::zeros(),
+                ..base.surface
+            },
             reaching: ReachingParams {
                 proportional: Vector3::zeros(),
                 power: Vector3::zeros(),
@@ -137,7 +146,13 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
     /// switching reaching law as [`SlidingModeParams::smc`].
     pub fn ftsmc(beta: Vector3<T>, switching: Vector3<T>, boundary_layer: T) -> Self {
         let smc = Self::smc(Vector3::zeros(), switching, boundary_layer);
-        Self { surface: SurfaceParams { terminal: beta, ..smc.surface }, ..smc }
+        Self {
+            surface: SurfaceParams {
+                terminal: beta,
+                ..smc.surface
+            },
+            ..smc
+        }
     }
 
     /// Checks the paper's constraints with errors that name the parameter: `p > q > 0` odd,
@@ -159,10 +174,16 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
         ensure_non_negative(&r.power, "phi")?;
         ensure_non_negative(&r.switching, "switching")?;
         if (0..3).any(|i| s.linear[i] + s.terminal[i] <= T::zero()) {
-            return Err(Error::invalid("alpha, beta", "alpha + beta > 0 on every axis"));
+            return Err(Error::invalid(
+                "alpha, beta",
+                "alpha + beta > 0 on every axis",
+            ));
         }
         if (0..3).any(|i| r.proportional[i] + r.power[i] + r.switching[i] <= T::zero()) {
-            return Err(Error::invalid("psi, phi, switching", "psi + phi + switching > 0 on every axis"));
+            return Err(Error::invalid(
+                "psi, phi, switching",
+                "psi + phi + switching > 0 on every axis",
+            ));
         }
         if !(s.singularity_band.is_finite() && s.singularity_band > T::zero()) {
             return Err(Error::invalid("singularity_band", "finite and > 0"));
@@ -190,7 +211,10 @@ impl<T: Real, const N: usize> Default for SlidingModeParams<T, N> {
 pub fn terminal_power<T: Real>(e: T, exponent: T, band: T) -> (T, T) {
     let magnitude = e.abs();
     if magnitude >= band {
-        (sig(e, exponent), exponent * magnitude.powf(exponent - T::one()))
+        (
+            sig(e, exponent),
+            exponent * magnitude.powf(exponent - T::one()),
+        )
     } else {
         let two: T = lit(2.0);
         let l1 = (two - exponent) * band.powf(exponent - T::one());
@@ -213,7 +237,11 @@ impl<T: Real, const N: usize> SlidingMode<T, N> {
         params.validate()?;
         let network = params.network.map(RbfNetwork::new).transpose()?;
         let differentiator = TwoStageDifferentiator::new(params.differentiator)?;
-        Ok(Self { params, network, differentiator })
+        Ok(Self {
+            params,
+            network,
+            differentiator,
+        })
     }
 
     /// The parameters.
@@ -238,15 +266,22 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
     ) -> Result<ControlOutput<T>, Error> {
         check_inputs(measurement, reference, dt)?;
         let p = &self.params;
-        let dynamics = p.nominal.dynamics(&measurement.angles, &measurement.rates)?;
+        let dynamics = p
+            .nominal
+            .dynamics(&measurement.angles, &measurement.rates)?;
         let mut differentiator = self.differentiator;
         let derived = match (reference.rates, reference.accelerations) {
             (Some(_), Some(_)) => None,
             _ => Some(differentiator.update(&reference.angles, dt)?),
         };
-        let rate_d = reference.rates.or(derived.map(|d| d.rate)).unwrap_or_else(Vector3::zeros);
-        let accel_d =
-            reference.accelerations.or(derived.map(|d| d.acceleration)).unwrap_or_else(Vector3::zeros);
+        let rate_d = reference
+            .rates
+            .or(derived.map(|d| d.rate))
+            .unwrap_or_else(Vector3::zeros);
+        let accel_d = reference
+            .accelerations
+            .or(derived.map(|d| d.acceleration))
+            .unwrap_or_else(Vector3::zeros);
         let angle_d = match (p.error_reference, derived) {
             (ErrorReference::Differentiator, Some(d)) => d.value,
             _ => reference.angles,
@@ -265,15 +300,22 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
             let (power, slope) = terminal_power(e[i], q_over_p, sf.singularity_band);
             let s = e_dot[i] + sf.linear[i] * e[i] + sf.terminal[i] * power;
             surface[i] = s;
-            model_accel[i] = accel_d[i] - a_x2[i] - sf.linear[i] * e_dot[i]
-                - sf.terminal[i] * slope * e_dot[i];
-            let switch = if rl.boundary_layer > T::zero() { sat(s / rl.boundary_layer) } else { sign(s) };
+            model_accel[i] =
+                accel_d[i] - a_x2[i] - sf.linear[i] * e_dot[i] - sf.terminal[i] * slope * e_dot[i];
+            let switch = if rl.boundary_layer > T::zero() {
+                sat(s / rl.boundary_layer)
+            } else {
+                sign(s)
+            };
             reach_accel[i] =
                 -rl.proportional[i] * s - rl.power[i] * sig(s, n_over_m) - rl.switching[i] * switch;
         }
         let equivalent = dynamics.g * model_accel;
         let reaching = dynamics.g * reach_accel;
-        let basis = self.network.as_ref().map(|net| net.basis(&measurement.rates));
+        let basis = self
+            .network
+            .as_ref()
+            .map(|net| net.basis(&measurement.rates));
         let compensation = match (&self.network, &basis) {
             (Some(net), Some(h)) => net.estimate(h),
             _ => Vector3::zeros(),

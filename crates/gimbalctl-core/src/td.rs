@@ -7,8 +7,8 @@
 //! diverges (NOTES). `h` is the sample step of the update, `h0 ≥ h` the filter factor inside
 //! `fhan` (the paper's `fst` uses the sample step for both: `h0 = h`).
 
-use crate::math::{Real, Vector3, ensure_finite, ensure_step, lit, sign};
 use crate::Error;
+use crate::math::{Real, Vector3, ensure_finite, ensure_step, lit, sign};
 
 /// Han's time-optimal synthesis function `fhan(x1, x2, r, h0)` (eqs. 28-29 with the minus signs
 /// restored): the acceleration, bounded by `r` in magnitude, that brings the double integrator
@@ -25,7 +25,11 @@ pub fn fhan<T: Real>(x1: T, x2: T, r: T, h0: T) -> T {
     } else {
         x2 + y / h0
     };
-    if a.abs() > d { -r * sign(a) } else { -r * a / d }
+    if a.abs() > d {
+        -r * sign(a)
+    } else {
+        -r * a / d
+    }
 }
 
 /// Parameters of one differentiator stage.
@@ -41,7 +45,10 @@ pub struct TdParams<T> {
 impl<T: Real> TdParams<T> {
     /// A stage with tracking speed `speed` and `h0 = h`.
     pub fn new(speed: T) -> Self {
-        Self { speed, filter_factor: T::one() }
+        Self {
+            speed,
+            filter_factor: T::one(),
+        }
     }
 
     /// Checks `speed > 0` and `filter_factor ≥ 1`.
@@ -71,7 +78,12 @@ impl<T: Real> TrackingDifferentiator<T> {
     /// A stage after validating `params`. Its first update starts it at the input with zero rate.
     pub fn new(params: TdParams<T>) -> Result<Self, Error> {
         params.validate()?;
-        Ok(Self { params, value: Vector3::zeros(), rate: Vector3::zeros(), started: false })
+        Ok(Self {
+            params,
+            value: Vector3::zeros(),
+            rate: Vector3::zeros(),
+            started: false,
+        })
     }
 
     /// Forgets the history; the next update restarts at its input.
@@ -118,7 +130,10 @@ pub struct TwoStageParams<T> {
 
 impl<T: Real> Default for TwoStageParams<T> {
     fn default() -> Self {
-        Self { first: TdParams::new(lit(40.0)), second: TdParams::new(lit(100.0)) }
+        Self {
+            first: TdParams::new(lit(40.0)),
+            second: TdParams::new(lit(100.0)),
+        }
     }
 }
 
@@ -167,7 +182,11 @@ impl<T: Real> TwoStageDifferentiator<T> {
     pub fn update(&mut self, input: &Vector3<T>, h: T) -> Result<Derivatives<T>, Error> {
         let (value, rate) = self.first.update(input, h)?;
         let (_, acceleration) = self.second.update(&rate, h)?;
-        Ok(Derivatives { value, rate, acceleration })
+        Ok(Derivatives {
+            value,
+            rate,
+            acceleration,
+        })
     }
 }
 

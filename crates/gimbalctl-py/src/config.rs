@@ -1,8 +1,8 @@
 //! Python dictionaries → core parameter structs, with errors that name the field and the
 //! allowed values. Keys that are missing take the core's defaults; unknown keys are errors.
 
-use gimbalctl_core as gc;
 use gc::{Vector3, Waveform};
+use gimbalctl_core as gc;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -26,7 +26,9 @@ impl<'py> Section<'py> {
             .map_err(|_| field_error(path, "must be a table (dict)"))?
             .clone();
         for key in dict.keys() {
-            let key: String = key.extract().map_err(|_| field_error(path, "keys must be strings"))?;
+            let key: String = key
+                .extract()
+                .map_err(|_| field_error(path, "keys must be strings"))?;
             if !allowed.contains(&key.as_str()) {
                 return Err(field_error(
                     &join(path, &key),
@@ -34,7 +36,10 @@ impl<'py> Section<'py> {
                 ));
             }
         }
-        Ok(Self { dict, path: path.to_owned() })
+        Ok(Self {
+            dict,
+            path: path.to_owned(),
+        })
     }
 
     fn path_of(&self, key: &str) -> String {
@@ -47,7 +52,9 @@ impl<'py> Section<'py> {
 
     /// A sub-table, if present.
     pub fn section(&self, key: &str, allowed: &[&str]) -> PyResult<Option<Section<'py>>> {
-        self.get(key)?.map(|v| Section::new(&v, &self.path_of(key), allowed)).transpose()
+        self.get(key)?
+            .map(|v| Section::new(&v, &self.path_of(key), allowed))
+            .transpose()
     }
 
     /// A float, or `default`.
@@ -55,8 +62,14 @@ impl<'py> Section<'py> {
         match self.get(key)? {
             None => Ok(default),
             Some(v) => {
-                let x: f64 = v.extract().map_err(|_| field_error(&self.path_of(key), "must be a number"))?;
-                if x.is_finite() { Ok(x) } else { Err(field_error(&self.path_of(key), "must be finite")) }
+                let x: f64 = v
+                    .extract()
+                    .map_err(|_| field_error(&self.path_of(key), "must be a number"))?;
+                if x.is_finite() {
+                    Ok(x)
+                } else {
+                    Err(field_error(&self.path_of(key), "must be finite"))
+                }
             }
         }
     }
@@ -65,7 +78,9 @@ impl<'py> Section<'py> {
     pub fn uint(&self, key: &str, default: u64) -> PyResult<u64> {
         match self.get(key)? {
             None => Ok(default),
-            Some(v) => v.extract().map_err(|_| field_error(&self.path_of(key), "must be a non-negative integer")),
+            Some(v) => v
+                .extract()
+                .map_err(|_| field_error(&self.path_of(key), "must be a non-negative integer")),
         }
     }
 
@@ -84,7 +99,9 @@ impl<'py> Section<'py> {
             Some(v) => {
                 let names: Vec<&str> = choices.iter().map(|(n, _)| *n).collect();
                 let allowed = format!("must be one of {}", names.join(", "));
-                let name: String = v.extract().map_err(|_| field_error(&self.path_of(key), &allowed))?;
+                let name: String = v
+                    .extract()
+                    .map_err(|_| field_error(&self.path_of(key), &allowed))?;
                 choices
                     .iter()
                     .find(|(n, _)| *n == name)
@@ -105,8 +122,12 @@ impl<'py> Section<'py> {
     }
 }
 
-fn join(path: &str, key: &str) -> String {
-    if path.is_empty() { key.to_owned() } else { format!("{path}.{key}") }
+pub fn join(path: &str, key: &str) -> String {
+    if path.is_empty() {
+        key.to_owned()
+    } else {
+        format!("{path}.{key}")
+    }
 }
 
 /// A 3-vector from a number (repeated) or a sequence of three numbers.
@@ -114,7 +135,8 @@ pub fn vector_from(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Vector3<f64>> {
     let values: Vec<f64> = if let Ok(x) = v.extract::<f64>() {
         vec![x; 3]
     } else {
-        v.extract().map_err(|_| field_error(path, "must be a number or a list of 3 numbers"))?
+        v.extract()
+            .map_err(|_| field_error(path, "must be a number or a list of 3 numbers"))?
     };
     if values.len() != 3 {
         return Err(field_error(path, "must be a number or a list of 3 numbers"));
@@ -128,13 +150,21 @@ pub fn vector_from(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Vector3<f64>> {
 /// Maps a core validation error onto the configuration path it came from.
 pub fn core_error(path: &str, error: gc::Error) -> PyErr {
     match error {
-        gc::Error::InvalidParameter { name, allowed } => field_error(&join(path, name), format!("must be {allowed}")),
+        gc::Error::InvalidParameter { name, allowed } => {
+            field_error(&join(path, name), format!("must be {allowed}"))
+        }
         other => field_error(path, other),
     }
 }
 
-pub const PLATFORM_KEYS: &[&str] =
-    &["roll_inertia", "pitch_inertia", "yaw_inertia", "g32", "disturbance_input", "gimbal_lock_margin"];
+pub const PLATFORM_KEYS: &[&str] = &[
+    "roll_inertia",
+    "pitch_inertia",
+    "yaw_inertia",
+    "g32",
+    "disturbance_input",
+    "gimbal_lock_margin",
+];
 
 /// `[plant.platform]` or a controller's `nominal` table.
 pub fn platform(section: Option<Section<'_>>) -> PyResult<gc::PlatformParams<f64>> {
@@ -144,10 +174,20 @@ pub fn platform(section: Option<Section<'_>>) -> PyResult<gc::PlatformParams<f64
         roll_inertia: s.vector("roll_inertia", d.roll_inertia)?,
         pitch_inertia: s.vector("pitch_inertia", d.pitch_inertia)?,
         yaw_inertia: s.vector("yaw_inertia", d.yaw_inertia)?,
-        g32: s.choice("g32", &[("sin", gc::G32Reading::SinRoll), ("cos", gc::G32Reading::CosRoll)], d.g32)?,
+        g32: s.choice(
+            "g32",
+            &[
+                ("sin", gc::G32Reading::SinRoll),
+                ("cos", gc::G32Reading::CosRoll),
+            ],
+            d.g32,
+        )?,
         disturbance_input: s.choice(
             "disturbance_input",
-            &[("torque", gc::DisturbanceInput::Torque), ("acceleration", gc::DisturbanceInput::Acceleration)],
+            &[
+                ("torque", gc::DisturbanceInput::Torque),
+                ("acceleration", gc::DisturbanceInput::Acceleration),
+            ],
             d.disturbance_input,
         )?,
         gimbal_lock_margin: s.float("gimbal_lock_margin", d.gimbal_lock_margin)?,
@@ -156,8 +196,16 @@ pub fn platform(section: Option<Section<'_>>) -> PyResult<gc::PlatformParams<f64
     Ok(p)
 }
 
-const FRICTION_KEYS: &[&str] =
-    &["max_static", "coulomb", "viscous", "stick_band", "stribeck", "form", "model", "smoothing"];
+const FRICTION_KEYS: &[&str] = &[
+    "max_static",
+    "coulomb",
+    "viscous",
+    "stick_band",
+    "stribeck",
+    "form",
+    "model",
+    "smoothing",
+];
 
 fn friction(section: Option<Section<'_>>) -> PyResult<gc::FrictionParams<f64>> {
     let d = gc::FrictionParams::<f64>::default();
@@ -170,7 +218,10 @@ fn friction(section: Option<Section<'_>>) -> PyResult<gc::FrictionParams<f64>> {
         stribeck: s.float("stribeck", d.stribeck)?,
         form: s.choice(
             "form",
-            &[("product", gc::StribeckForm::Product), ("quotient", gc::StribeckForm::Quotient)],
+            &[
+                ("product", gc::StribeckForm::Product),
+                ("quotient", gc::StribeckForm::Quotient),
+            ],
             d.form,
         )?,
         model: s.choice(
@@ -197,21 +248,39 @@ pub struct PlantConfig {
 }
 
 /// Keys of the plant table.
-pub const PLANT_KEYS: &[&str] = &["platform", "friction", "integrator", "substeps", "initial_angles", "initial_rates"];
+pub const PLANT_KEYS: &[&str] = &[
+    "platform",
+    "friction",
+    "integrator",
+    "substeps",
+    "initial_angles",
+    "initial_rates",
+];
 
 /// Reads a plant table (`None`: every default).
 pub fn plant(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<PlantConfig> {
     let d = gc::PlantParams::<f64>::default();
     let Some(object) = object else {
-        return Ok(PlantConfig { params: d, initial: gc::PlantState::default() });
+        return Ok(PlantConfig {
+            params: d,
+            initial: gc::PlantState::default(),
+        });
     };
     let s = Section::new(object, path, PLANT_KEYS)?;
     let substeps = s.uint("substeps", u64::from(d.substeps))?;
     let params = gc::PlantParams {
         platform: platform(s.section("platform", PLATFORM_KEYS)?)?,
         friction: friction(s.section("friction", FRICTION_KEYS)?)?,
-        integrator: s.choice("integrator", &[("rk4", gc::Integrator::Rk4), ("euler", gc::Integrator::Euler)], d.integrator)?,
-        substeps: u32::try_from(substeps).map_err(|_| field_error(&join(path, "substeps"), "too large"))?,
+        integrator: s.choice(
+            "integrator",
+            &[
+                ("rk4", gc::Integrator::Rk4),
+                ("euler", gc::Integrator::Euler),
+            ],
+            d.integrator,
+        )?,
+        substeps: u32::try_from(substeps)
+            .map_err(|_| field_error(&join(path, "substeps"), "too large"))?,
     };
     params.validate().map_err(|e| core_error(path, e))?;
     let initial = gc::PlantState {
@@ -229,24 +298,62 @@ fn torque_limit(s: &Section<'_>) -> PyResult<gc::TorqueLimit<f64>> {
     })
 }
 
-const PID_KEYS: &[&str] = &["kind", "kp", "ki", "kd", "derivative_filter", "derivative_on", "torque_limit", "bandwidth"];
+const PID_KEYS: &[&str] = &[
+    "kind",
+    "kp",
+    "ki",
+    "kd",
+    "derivative_filter",
+    "derivative_on",
+    "torque_limit",
+    "bandwidth",
+];
 const SLIDING_KEYS: &[&str] = &[
-    "kind", "alpha", "beta", "q", "p", "singularity_band", "psi", "phi", "n", "m", "switching",
-    "boundary_layer", "network", "nominal", "differentiator", "error_reference", "torque_limit",
+    "kind",
+    "alpha",
+    "beta",
+    "q",
+    "p",
+    "singularity_band",
+    "psi",
+    "phi",
+    "n",
+    "m",
+    "switching",
+    "boundary_layer",
+    "network",
+    "nominal",
+    "differentiator",
+    "error_reference",
+    "torque_limit",
 ];
 const NETWORK_KEYS: &[&str] = &["centres", "widths", "gain", "leakage", "weight_bound"];
-const TD_KEYS: &[&str] = &["speed_first", "speed_second", "filter_factor_first", "filter_factor_second"];
+const TD_KEYS: &[&str] = &[
+    "speed_first",
+    "speed_second",
+    "filter_factor_first",
+    "filter_factor_second",
+];
 
 /// Neurons of the network in the bindings (the paper's seven).
 pub const NEURONS: usize = 7;
 
 /// Reads a controller table. `kind` is one of pid, smc, ftsmc, gftsmc, nnftsmc; missing keys take
 /// the core's preset for that kind (the paper's gains for gftsmc and nnftsmc).
-pub fn controller(object: &Bound<'_, PyAny>, path: &str) -> PyResult<gc::AnyController<f64, NEURONS>> {
+pub fn controller(
+    object: &Bound<'_, PyAny>,
+    path: &str,
+) -> PyResult<gc::AnyController<f64, NEURONS>> {
     let kind_of = Section::new(object, path, &[PID_KEYS, SLIDING_KEYS].concat())?;
     let kind: &str = kind_of.choice(
         "kind",
-        &[("pid", "pid"), ("smc", "smc"), ("ftsmc", "ftsmc"), ("gftsmc", "gftsmc"), ("nnftsmc", "nnftsmc")],
+        &[
+            ("pid", "pid"),
+            ("smc", "smc"),
+            ("ftsmc", "ftsmc"),
+            ("gftsmc", "gftsmc"),
+            ("nnftsmc", "nnftsmc"),
+        ],
         "",
     )?;
     let built = match kind {
@@ -261,19 +368,31 @@ pub fn controller(object: &Bound<'_, PyAny>, path: &str) -> PyResult<gc::AnyCont
                 derivative_filter: s.float("derivative_filter", base.derivative_filter)?,
                 derivative_on: s.choice(
                     "derivative_on",
-                    &[("measurement", gc::DerivativeOn::Measurement), ("error", gc::DerivativeOn::Error)],
+                    &[
+                        ("measurement", gc::DerivativeOn::Measurement),
+                        ("error", gc::DerivativeOn::Error),
+                    ],
                     base.derivative_on,
                 )?,
                 torque_limit: torque_limit(&s)?,
             };
             gc::Pid::new(p).map(gc::AnyController::Pid)
         }
-        "" => return Err(field_error(&join(path, "kind"), "missing; must be one of pid, smc, ftsmc, gftsmc, nnftsmc")),
+        "" => {
+            return Err(field_error(
+                &join(path, "kind"),
+                "missing; must be one of pid, smc, ftsmc, gftsmc, nnftsmc",
+            ));
+        }
         _ => {
             let s = Section::new(object, path, SLIDING_KEYS)?;
             let base = match kind {
-                "smc" => gc::SlidingModeParams::smc(Vector3::repeat(10.0), Vector3::repeat(10.0), 0.05),
-                "ftsmc" => gc::SlidingModeParams::ftsmc(Vector3::repeat(10.0), Vector3::repeat(10.0), 0.05),
+                "smc" => {
+                    gc::SlidingModeParams::smc(Vector3::repeat(10.0), Vector3::repeat(10.0), 0.05)
+                }
+                "ftsmc" => {
+                    gc::SlidingModeParams::ftsmc(Vector3::repeat(10.0), Vector3::repeat(10.0), 0.05)
+                }
                 "gftsmc" => gc::SlidingModeParams::gftsmc(),
                 _ => gc::SlidingModeParams::nnftsmc(),
             };
@@ -285,7 +404,8 @@ pub fn controller(object: &Bound<'_, PyAny>, path: &str) -> PyResult<gc::AnyCont
 }
 
 fn small_int(s: &Section<'_>, key: &str, default: u32) -> PyResult<u32> {
-    u32::try_from(s.uint(key, u64::from(default))?).map_err(|_| field_error(&join(s.path(), key), "too large"))
+    u32::try_from(s.uint(key, u64::from(default))?)
+        .map_err(|_| field_error(&join(s.path(), key), "too large"))
 }
 
 fn sliding_mode(
@@ -295,7 +415,10 @@ fn sliding_mode(
     let (sf, rl) = (base.surface, base.reaching);
     let network = match (s.raw("network")?, base.network) {
         (Some(v), _) if v.is_none() => None,
-        (Some(v), defaults) => Some(network(&Section::new(&v, &join(s.path(), "network"), NETWORK_KEYS)?, defaults.unwrap_or_default())?),
+        (Some(v), defaults) => Some(network(
+            &Section::new(&v, &join(s.path(), "network"), NETWORK_KEYS)?,
+            defaults.unwrap_or_default(),
+        )?),
         (None, defaults) => defaults,
     };
     let td = base.differentiator;
@@ -333,7 +456,10 @@ fn sliding_mode(
         differentiator,
         error_reference: s.choice(
             "error_reference",
-            &[("signal", gc::ErrorReference::Signal), ("differentiator", gc::ErrorReference::Differentiator)],
+            &[
+                ("signal", gc::ErrorReference::Signal),
+                ("differentiator", gc::ErrorReference::Differentiator),
+            ],
             base.error_reference,
         )?,
         torque_limit: torque_limit(s)?,
@@ -351,7 +477,8 @@ fn network(
             let rows: Vec<Vec<f64>> = if let Ok(row) = v.extract::<Vec<f64>>() {
                 vec![row.clone(), row.clone(), row]
             } else {
-                v.extract().map_err(|_| field_error(&path, "must be 7 numbers or 3 rows of 7"))?
+                v.extract()
+                    .map_err(|_| field_error(&path, "must be 7 numbers or 3 rows of 7"))?
             };
             if rows.len() != 3 || rows.iter().any(|r| r.len() != NEURONS) {
                 return Err(field_error(&path, "must be 7 numbers or 3 rows of 7"));
@@ -366,7 +493,8 @@ fn network(
             let values: Vec<f64> = if let Ok(x) = v.extract::<f64>() {
                 vec![x; NEURONS]
             } else {
-                v.extract().map_err(|_| field_error(&path, "must be a number or 7 numbers"))?
+                v.extract()
+                    .map_err(|_| field_error(&path, "must be a number or 7 numbers"))?
             };
             if values.len() != NEURONS {
                 return Err(field_error(&path, "must be a number or 7 numbers"));
@@ -394,15 +522,23 @@ fn waveform(s: &Section<'_>) -> PyResult<Waveform<f64>> {
     let mut w = Waveform::constant(s.float("offset", 0.0)?);
     if let Some(terms) = s.raw("terms")? {
         let path = join(s.path(), "terms");
-        let message = "must be a list of [amplitude, frequency_hz] or [amplitude, frequency_hz, phase_rad]";
+        let message =
+            "must be a list of [amplitude, frequency_hz] or [amplitude, frequency_hz, phase_rad]";
         let rows: Vec<Vec<f64>> = terms.extract().map_err(|_| field_error(&path, message))?;
         if rows.len() > gc::signal::MAX_TERMS {
-            return Err(field_error(&path, format!("at most {} terms", gc::signal::MAX_TERMS)));
+            return Err(field_error(
+                &path,
+                format!("at most {} terms", gc::signal::MAX_TERMS),
+            ));
         }
         for (i, row) in rows.iter().enumerate() {
             let term = match row.as_slice() {
                 [a, f] => gc::SineTerm::new(*a, *f),
-                [a, f, phase] => gc::SineTerm { amplitude: *a, frequency: *f, phase: *phase },
+                [a, f, phase] => gc::SineTerm {
+                    amplitude: *a,
+                    frequency: *f,
+                    phase: *phase,
+                },
                 _ => return Err(field_error(&path, message)),
             };
             w = w.with_term(i, term);
@@ -429,12 +565,15 @@ fn axis_signal(object: &Bound<'_, PyAny>, path: &str) -> PyResult<gc::AxisSignal
 
 /// A signal: one axis table used for all three axes, or a list of three.
 pub fn signal(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<gc::Signal3<f64>> {
-    let Some(object) = object else { return Ok(gc::Signal3::zero()) };
+    let Some(object) = object else {
+        return Ok(gc::Signal3::zero());
+    };
     if object.cast::<PyDict>().is_ok() {
         return Ok(gc::Signal3::uniform(axis_signal(object, path)?));
     }
-    let items: Vec<Bound<'_, PyAny>> =
-        object.extract().map_err(|_| field_error(path, "must be a table or a list of 3 tables"))?;
+    let items: Vec<Bound<'_, PyAny>> = object
+        .extract()
+        .map_err(|_| field_error(path, "must be a table or a list of 3 tables"))?;
     if items.len() != 3 {
         return Err(field_error(path, "must be a table or a list of 3 tables"));
     }
@@ -454,7 +593,14 @@ pub fn noise(section: Option<Section<'_>>) -> PyResult<gc::NoiseParams<f64>> {
     let n = gc::NoiseParams {
         angle_amplitude: s.float("angle_amplitude", d.angle_amplitude)?,
         rate_amplitude: s.float("rate_amplitude", d.rate_amplitude)?,
-        kind: s.choice("kind", &[("uniform", gc::NoiseKind::Uniform), ("gaussian", gc::NoiseKind::Gaussian)], d.kind)?,
+        kind: s.choice(
+            "kind",
+            &[
+                ("uniform", gc::NoiseKind::Uniform),
+                ("gaussian", gc::NoiseKind::Gaussian),
+            ],
+            d.kind,
+        )?,
         seed: s.uint("seed", d.seed)?,
     };
     n.validate().map_err(|e| core_error(s.path(), e))?;
@@ -462,11 +608,20 @@ pub fn noise(section: Option<Section<'_>>) -> PyResult<gc::NoiseParams<f64>> {
 }
 
 /// Keys of the loop table.
-pub const LOOP_KEYS: &[&str] =
-    &["reference", "disturbance", "noise", "sample_time", "duration", "reference_derivatives"];
+pub const LOOP_KEYS: &[&str] = &[
+    "reference",
+    "disturbance",
+    "noise",
+    "sample_time",
+    "duration",
+    "reference_derivatives",
+];
 
 /// The loop table and the number of samples it asks for.
-pub fn loop_params(object: &Bound<'_, PyAny>, path: &str) -> PyResult<(gc::LoopParams<f64>, usize)> {
+pub fn loop_params(
+    object: &Bound<'_, PyAny>,
+    path: &str,
+) -> PyResult<(gc::LoopParams<f64>, usize)> {
     let s = Section::new(object, path, LOOP_KEYS)?;
     let sample_time = s.float("sample_time", 1e-3)?;
     let duration = s.float("duration", 5.0)?;
@@ -483,7 +638,10 @@ pub fn loop_params(object: &Bound<'_, PyAny>, path: &str) -> PyResult<(gc::LoopP
         sample_time,
         reference_derivatives: s.choice(
             "reference_derivatives",
-            &[("controller", gc::ReferenceDerivatives::Controller), ("exact", gc::ReferenceDerivatives::Exact)],
+            &[
+                ("controller", gc::ReferenceDerivatives::Controller),
+                ("exact", gc::ReferenceDerivatives::Exact),
+            ],
             gc::ReferenceDerivatives::Controller,
         )?,
     };
@@ -491,4 +649,47 @@ pub fn loop_params(object: &Bound<'_, PyAny>, path: &str) -> PyResult<(gc::LoopP
     // Samples t_k = k·dt for t_k < duration (5 s at 1 kHz: the paper's 5000 samples).
     let samples = (duration / sample_time - 1e-9).ceil() as usize;
     Ok((params, samples))
+}
+
+const PERTURBATION_KEYS: &[&str] = &[
+    "inertia",
+    "max_static",
+    "coulomb",
+    "viscous",
+    "disturbance",
+    "nominal_inertia",
+    "noise_seed",
+];
+
+/// The perturbations table of a batch: relative half-widths in `[0, 1)`.
+pub fn perturbations(object: Option<&Bound<'_, PyAny>>) -> PyResult<crate::batch::Perturbations> {
+    let mut p = crate::batch::Perturbations {
+        vary_noise_seed: true,
+        ..Default::default()
+    };
+    let Some(object) = object else { return Ok(p) };
+    let s = Section::new(object, "perturbations", PERTURBATION_KEYS)?;
+    let width = |key: &str| -> PyResult<f64> {
+        let w = s.float(key, 0.0)?;
+        if (0.0..1.0).contains(&w) {
+            Ok(w)
+        } else {
+            Err(field_error(
+                &join("perturbations", key),
+                "must be in [0, 1) (a relative half-width)",
+            ))
+        }
+    };
+    p.inertia = width("inertia")?;
+    p.max_static = width("max_static")?;
+    p.coulomb = width("coulomb")?;
+    p.viscous = width("viscous")?;
+    p.disturbance = width("disturbance")?;
+    p.nominal_inertia = width("nominal_inertia")?;
+    if let Some(v) = s.raw("noise_seed")? {
+        p.vary_noise_seed = v
+            .extract()
+            .map_err(|_| field_error("perturbations.noise_seed", "must be true or false"))?;
+    }
+    Ok(p)
 }

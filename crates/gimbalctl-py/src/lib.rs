@@ -4,6 +4,7 @@
 //! [`config`], which names the field of every error. Whole runs execute in Rust with the GIL
 //! released and return numpy arrays, signal-major: shape `(3, n)` for per-axis signals.
 
+mod batch;
 mod config;
 mod record;
 
@@ -13,8 +14,8 @@ use pyo3::prelude::*;
 mod _core {
     use super::config::{self, Section, field_error};
     use super::record::{Recording, columns, into_dict, vector3};
-    use gimbalctl_core as gc;
     use gc::{Controller as _, Vector3};
+    use gimbalctl_core as gc;
     use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
     use pyo3::exceptions::PyValueError;
     use pyo3::prelude::*;
@@ -43,9 +44,13 @@ mod _core {
         rates: [f64; 3],
         platform: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let section = platform.map(|p| Section::new(p, "platform", config::PLATFORM_KEYS)).transpose()?;
+        let section = platform
+            .map(|p| Section::new(p, "platform", config::PLATFORM_KEYS))
+            .transpose()?;
         let params = config::platform(section)?;
-        let d = params.dynamics(&vector3(angles), &vector3(rates)).map_err(to_py_err)?;
+        let d = params
+            .dynamics(&vector3(angles), &vector3(rates))
+            .map_err(to_py_err)?;
         let out = PyDict::new(py);
         out.set_item("G", matrix(py, &d.g))?;
         out.set_item("H", matrix(py, &d.h))?;
@@ -67,7 +72,10 @@ mod _core {
         plant: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let plant = config::plant(plant, "plant")?;
-        let state = gc::PlantState { angles: vector3(angles), rates: vector3(rates) };
+        let state = gc::PlantState {
+            angles: vector3(angles),
+            rates: vector3(rates),
+        };
         let d = plant
             .params
             .derivative(&state, &vector3(torque), &vector3(disturbance))
@@ -98,8 +106,11 @@ mod _core {
         if torques.ncols() != 3 {
             return Err(field_error("torques", "must have shape (n, 3)"));
         }
-        let rows: Vec<Vector3<f64>> =
-            torques.rows().into_iter().map(|r| Vector3::new(r[0], r[1], r[2])).collect();
+        let rows: Vec<Vector3<f64>> = torques
+            .rows()
+            .into_iter()
+            .map(|r| Vector3::new(r[0], r[1], r[2]))
+            .collect();
         let mut model = gc::Plant::new(config.params, config.initial).map_err(to_py_err)?;
         let result = py.detach(move || {
             let mut angles = vec![model.state().angles];
@@ -146,6 +157,60 @@ mod _core {
         into_dict(py, &recording)
     }
 
+    /// Batch of `runs` perturbed runs of one scenario (runs `first_run .. first_run + runs`),
+    /// spread over `threads` threads (0: all cores) with the GIL released.
+    ///
+    /// `perturbations` holds relative half-widths of uniform factors `1 + U(-w, w)`: `inertia`,
+    /// `max_static`, `coulomb`, `viscous`, `disturbance`, `nominal_inertia` (model mismatch), and
+    /// `noise_seed` (bool, default true: every run its own noise seed). Run `i` draws from a
+    /// generator seeded by `(seed, i)`: the same seed gives the same results bit for bit however
+    /// the runs are split. Returns per-run metrics `(runs, 3)`, `bounded` and `stopped` per run, the
+    /// drawn `factors` `(runs, k)` with `factor_names`, and with `trajectories=True` the
+    /// `angles` and `torque` `(runs, 3, n)`.
+    #[pyfunction]
+    #[pyo3(signature = (controller, r#loop, plant=None, *, runs, first_run=0, seed=0, perturbations=None, threads=0, trajectories=false, settling_time=1.0, error_bound=10.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn batch<'py>(
+        py: Python<'py>,
+        controller: &Bound<'py, PyAny>,
+        r#loop: &Bound<'py, PyAny>,
+        plant: Option<&Bound<'py, PyAny>>,
+        runs: u64,
+        first_run: u64,
+        seed: u64,
+        perturbations: Option<&Bound<'py, PyAny>>,
+        threads: usize,
+        trajectories: bool,
+        settling_time: f64,
+        error_bound: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let plant_config = config::plant(plant, "plant")?;
+        let controller = config::controller(controller, "controller")?;
+        let (loop_params, samples) = config::loop_params(r#loop, "loop")?;
+        let perturbations = config::perturbations(perturbations)?;
+        let job = super::batch::Batch {
+            plant: plant_config.params,
+            initial: plant_config.initial,
+            controller,
+            loop_params,
+            samples,
+            perturbations,
+            seed,
+            settling_time,
+            error_bound,
+            trajectories,
+        };
+        let threads = if threads == 0 {
+            std::thread::available_parallelism().map_or(1, usize::from)
+        } else {
+            threads
+        };
+        let outcomes = py
+            .detach(move || job.run_range(first_run, runs, threads))
+            .map_err(to_py_err)?;
+        super::record::batch_dict(py, &outcomes)
+    }
+
     /// Runs the two-stage tracking differentiator (eqs. 26-27) over a sampled signal `samples`
     /// (1-D) at step `sample_time`. Returns `value`, `rate` and `acceleration` (1-D).
     #[pyfunction]
@@ -160,8 +225,14 @@ mod _core {
         filter_factor_second: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let params = gc::TwoStageParams {
-            first: gc::TdParams { speed: speed_first, filter_factor: filter_factor_first },
-            second: gc::TdParams { speed: speed_second, filter_factor: filter_factor_second },
+            first: gc::TdParams {
+                speed: speed_first,
+                filter_factor: filter_factor_first,
+            },
+            second: gc::TdParams {
+                speed: speed_second,
+                filter_factor: filter_factor_second,
+            },
         };
         let mut td = gc::TwoStageDifferentiator::new(params).map_err(to_py_err)?;
         let input: Vec<f64> = samples.as_array().iter().copied().collect();
@@ -199,7 +270,9 @@ mod _core {
     impl PyController {
         #[new]
         fn new(config: &Bound<'_, PyAny>) -> PyResult<Self> {
-            Ok(Self { inner: config::controller(config, "controller")? })
+            Ok(Self {
+                inner: config::controller(config, "controller")?,
+            })
         }
 
         /// One sample: returns the torque and its named terms as arrays of 3.
@@ -214,13 +287,19 @@ mod _core {
             reference_rate: Option<[f64; 3]>,
             reference_acceleration: Option<[f64; 3]>,
         ) -> PyResult<Bound<'py, PyDict>> {
-            let measurement = gc::Measurement { angles: vector3(angles), rates: vector3(rates) };
+            let measurement = gc::Measurement {
+                angles: vector3(angles),
+                rates: vector3(rates),
+            };
             let reference = gc::Reference {
                 angles: vector3(reference),
                 rates: reference_rate.map(vector3),
                 accelerations: reference_acceleration.map(vector3),
             };
-            let out = self.inner.update(&measurement, &reference, dt).map_err(to_py_err)?;
+            let out = self
+                .inner
+                .update(&measurement, &reference, dt)
+                .map_err(to_py_err)?;
             let dict = PyDict::new(py);
             for (name, value) in super::record::output_terms(&out) {
                 dict.set_item(name, value.as_slice().to_vec().into_pyarray(py))?;
@@ -247,7 +326,9 @@ mod _core {
         #[pyo3(signature = (config=None))]
         fn new(config: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
             let c = config::plant(config, "plant")?;
-            Ok(Self { inner: gc::Plant::new(c.params, c.initial).map_err(to_py_err)? })
+            Ok(Self {
+                inner: gc::Plant::new(c.params, c.initial).map_err(to_py_err)?,
+            })
         }
 
         /// Advances one sample of `dt` s from time `t` with `torque` held and a constant
@@ -262,20 +343,33 @@ mod _core {
             disturbance: [f64; 3],
         ) -> PyResult<Bound<'py, PyArray1<f64>>> {
             let d = vector3(disturbance);
-            let friction = self.inner.step(&vector3(torque), t, dt, |_| d).map_err(to_py_err)?;
+            let friction = self
+                .inner
+                .step(&vector3(torque), t, dt, |_| d)
+                .map_err(to_py_err)?;
             Ok(friction.as_slice().to_vec().into_pyarray(py))
         }
 
         /// Current angles, rad.
         #[getter]
         fn angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            self.inner.state().angles.as_slice().to_vec().into_pyarray(py)
+            self.inner
+                .state()
+                .angles
+                .as_slice()
+                .to_vec()
+                .into_pyarray(py)
         }
 
         /// Current rates, rad/s.
         #[getter]
         fn rates<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            self.inner.state().rates.as_slice().to_vec().into_pyarray(py)
+            self.inner
+                .state()
+                .rates
+                .as_slice()
+                .to_vec()
+                .into_pyarray(py)
         }
 
         /// Back to the initial state.

@@ -1,7 +1,7 @@
 //! Logged signals of a closed-loop run and their conversion to numpy arrays.
 
-use gimbalctl_core as gc;
 use gc::{ClosedLoop, ControlOutput, Controller, Vector3};
+use gimbalctl_core as gc;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -44,8 +44,14 @@ impl Recording {
     /// Steps `closed` for `samples` samples (or until it fails) and records everything.
     pub fn run<C: Controller<f64>>(closed: &mut ClosedLoop<f64, C>, samples: usize) -> Self {
         let names = [
-            "reference", "reference_rate", "angles", "rates", "measured_angles", "measured_rates",
-            "friction", "disturbance",
+            "reference",
+            "reference_rate",
+            "angles",
+            "rates",
+            "measured_angles",
+            "measured_rates",
+            "friction",
+            "disturbance",
         ];
         let mut signals: Vec<(&'static str, Vec<Vector3<f64>>)> = names
             .iter()
@@ -60,8 +66,14 @@ impl Recording {
                 Ok(s) => {
                     time.push(s.time);
                     let fixed = [
-                        s.reference, s.reference_rate, s.state.angles, s.state.rates,
-                        s.measurement.angles, s.measurement.rates, s.friction, s.disturbance,
+                        s.reference,
+                        s.reference_rate,
+                        s.state.angles,
+                        s.state.rates,
+                        s.measurement.angles,
+                        s.measurement.rates,
+                        s.friction,
+                        s.disturbance,
                     ];
                     let terms = output_terms(&s.output);
                     let values = fixed.iter().copied().chain(terms.iter().map(|(_, v)| *v));
@@ -76,7 +88,12 @@ impl Recording {
                 }
             }
         }
-        Self { time, signals, saturated, stopped }
+        Self {
+            time,
+            signals,
+            saturated,
+            stopped,
+        }
     }
 }
 
@@ -87,8 +104,72 @@ pub fn into_dict<'py>(py: Python<'py>, r: &Recording) -> PyResult<Bound<'py, PyD
     for (name, values) in &r.signals {
         out.set_item(*name, columns(py, values))?;
     }
-    let saturated = numpy::ndarray::Array2::from_shape_fn((3, r.saturated.len()), |(i, k)| r.saturated[k][i]);
+    let saturated =
+        numpy::ndarray::Array2::from_shape_fn((3, r.saturated.len()), |(i, k)| r.saturated[k][i]);
     out.set_item("saturated", saturated.into_pyarray(py))?;
     out.set_item("stopped", r.stopped.clone())?;
+    Ok(out)
+}
+
+/// Batch outcomes as a dict of numpy arrays (see `batch`).
+pub fn batch_dict<'py>(
+    py: Python<'py>,
+    outcomes: &[crate::batch::RunOutcome],
+) -> PyResult<Bound<'py, PyDict>> {
+    use numpy::ndarray::{Array2, Array3};
+    let out = PyDict::new(py);
+    let n = outcomes.len();
+    let per_axis = |f: &dyn Fn(&gc::RunMetrics<f64>) -> Vector3<f64>| {
+        Array2::from_shape_fn((n, 3), |(r, i)| f(&outcomes[r].metrics)[i])
+    };
+    let fields: [(&str, &dyn Fn(&gc::RunMetrics<f64>) -> Vector3<f64>); 10] = [
+        ("iae_sum", &|m| m.iae_sum),
+        ("ise_sum", &|m| m.ise_sum),
+        ("iae", &|m| m.iae),
+        ("ise", &|m| m.ise),
+        ("itae", &|m| m.itae),
+        ("rms", &|m| m.rms),
+        ("max_error_settled", &|m| m.max_error_settled),
+        ("effort", &|m| m.effort),
+        ("peak_torque", &|m| m.peak_torque),
+        ("chattering", &|m| m.chattering),
+    ];
+    for (name, f) in fields {
+        out.set_item(name, per_axis(f).into_pyarray(py))?;
+    }
+    let bounded: Vec<bool> = outcomes.iter().map(|o| o.bounded).collect();
+    out.set_item("bounded", bounded.into_pyarray(py))?;
+    let stopped: Vec<Option<String>> = outcomes
+        .iter()
+        .map(|o| o.stopped.map(|e| e.to_string()))
+        .collect();
+    out.set_item("stopped", stopped)?;
+    let samples: Vec<u64> = outcomes.iter().map(|o| o.metrics.samples).collect();
+    out.set_item("samples", samples.into_pyarray(py))?;
+    let k = crate::batch::FACTORS;
+    out.set_item(
+        "factors",
+        Array2::from_shape_fn((n, k), |(r, j)| outcomes[r].factors[j]).into_pyarray(py),
+    )?;
+    out.set_item("factor_names", crate::batch::FACTOR_NAMES.to_vec())?;
+    if let Some(len) = outcomes
+        .iter()
+        .filter_map(|o| o.trajectory.as_ref())
+        .map(|t| t.0.len())
+        .max()
+    {
+        // Runs that stopped early are padded with NaN after their last sample.
+        let pick = |which: usize| {
+            Array3::from_shape_fn((n, 3, len), |(r, i, k)| {
+                outcomes[r]
+                    .trajectory
+                    .as_ref()
+                    .and_then(|t| if which == 0 { t.0.get(k) } else { t.1.get(k) })
+                    .map_or(f64::NAN, |v| v[i])
+            })
+        };
+        out.set_item("angles", pick(0).into_pyarray(py))?;
+        out.set_item("torque", pick(1).into_pyarray(py))?;
+    }
     Ok(out)
 }

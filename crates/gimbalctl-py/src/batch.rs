@@ -1,0 +1,257 @@
+//! Batches of perturbed runs of one scenario, spread over threads (the core stays no_std; the
+//! threads live here). Every run draws its perturbations from its own generator seeded by
+//! `(seed, run index)`, so results do not depend on how runs are split over threads or machines.
+
+use gc::{ClosedLoop, MetricsAccumulator, RunMetrics, Signal3, Vector3};
+use gimbalctl_core as gc;
+
+use crate::config::NEURONS;
+
+/// Relative half-widths of uniform perturbations: each factor is `1 + U(-w, w)`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Perturbations {
+    /// Every plant inertia, independently.
+    pub inertia: f64,
+    /// Static friction `Fm` per axis.
+    pub max_static: f64,
+    /// Coulomb friction `Fc` per axis (kept ≤ `Fm`).
+    pub coulomb: f64,
+    /// Viscous coefficient `kv` per axis.
+    pub viscous: f64,
+    /// One scale on the whole disturbance signal.
+    pub disturbance: f64,
+    /// The controller's nominal inertias (model mismatch), independently of the plant's.
+    pub nominal_inertia: f64,
+    /// Whether every run gets its own noise seed (derived from `seed` and the run index).
+    pub vary_noise_seed: bool,
+}
+
+/// One batch: the scenario and what to perturb.
+#[derive(Debug, Clone, Copy)]
+pub struct Batch {
+    /// Plant of the scenario.
+    pub plant: gc::PlantParams<f64>,
+    /// Initial state.
+    pub initial: gc::PlantState<f64>,
+    /// Controller of the scenario.
+    pub controller: gc::AnyController<f64, NEURONS>,
+    /// Loop of the scenario.
+    pub loop_params: gc::LoopParams<f64>,
+    /// Samples per run.
+    pub samples: usize,
+    /// Perturbations.
+    pub perturbations: Perturbations,
+    /// Base seed.
+    pub seed: u64,
+    /// `max |e|` is taken after this time, s.
+    pub settling_time: f64,
+    /// A run whose `|e|` ever exceeds this (rad) counts as unbounded.
+    pub error_bound: f64,
+    /// Whether to keep angles and torques of every run.
+    pub trajectories: bool,
+}
+
+/// The outcome of one run.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    /// Metrics over the samples completed.
+    pub metrics: RunMetrics<f64>,
+    /// Completed every sample with `|e|` within the bound.
+    pub bounded: bool,
+    /// The error that stopped the run early, if any.
+    pub stopped: Option<gc::Error>,
+    /// The factors drawn, in the order of [`FACTOR_NAMES`].
+    pub factors: [f64; FACTORS],
+    /// Angles and torques per sample, when asked for.
+    pub trajectory: Option<(Vec<Vector3<f64>>, Vec<Vector3<f64>>)>,
+}
+
+/// Number of factors drawn per run.
+pub const FACTORS: usize = 9 + 3 + 3 + 3 + 1 + 9;
+
+/// Names of the factors, for the Python side.
+pub const FACTOR_NAMES: [&str; FACTORS] = [
+    "JRxx",
+    "JRyy",
+    "JRzz",
+    "JPxx",
+    "JPyy",
+    "JPzz",
+    "JYxx",
+    "JYyy",
+    "JYzz",
+    "Fm_roll",
+    "Fm_pitch",
+    "Fm_yaw",
+    "Fc_roll",
+    "Fc_pitch",
+    "Fc_yaw",
+    "kv_roll",
+    "kv_pitch",
+    "kv_yaw",
+    "disturbance",
+    "nominal_JRxx",
+    "nominal_JRyy",
+    "nominal_JRzz",
+    "nominal_JPxx",
+    "nominal_JPyy",
+    "nominal_JPzz",
+    "nominal_JYxx",
+    "nominal_JYyy",
+    "nominal_JYzz",
+];
+
+struct Draw {
+    rng: oorandom::Rand64,
+}
+
+impl Draw {
+    fn factor(&mut self, half_width: f64) -> f64 {
+        1.0 + half_width * (2.0 * self.rng.rand_float() - 1.0)
+    }
+
+    fn vector(&mut self, half_width: f64) -> Vector3<f64> {
+        Vector3::from_fn(|_, _| self.factor(half_width))
+    }
+}
+
+fn scale_signal(signal: &Signal3<f64>, factor: f64) -> Signal3<f64> {
+    let mut out = *signal;
+    for axis in &mut out.axes {
+        for w in [&mut axis.outside, &mut axis.inside] {
+            w.offset *= factor;
+            for term in &mut w.terms {
+                term.amplitude *= factor;
+            }
+        }
+    }
+    out
+}
+
+fn scale_inertia(p: &mut gc::PlatformParams<f64>, f: &[f64]) {
+    p.roll_inertia = p
+        .roll_inertia
+        .component_mul(&Vector3::new(f[0], f[1], f[2]));
+    p.pitch_inertia = p
+        .pitch_inertia
+        .component_mul(&Vector3::new(f[3], f[4], f[5]));
+    p.yaw_inertia = p.yaw_inertia.component_mul(&Vector3::new(f[6], f[7], f[8]));
+}
+
+impl Batch {
+    /// Runs number `index` of the batch.
+    pub fn run(&self, index: u64) -> Result<RunOutcome, gc::Error> {
+        let p = &self.perturbations;
+        let mut draw = Draw {
+            rng: oorandom::Rand64::new((u128::from(self.seed) << 64) | u128::from(index)),
+        };
+        let mut factors = [1.0; FACTORS];
+        for f in &mut factors[0..9] {
+            *f = draw.factor(p.inertia);
+        }
+        let fm = draw.vector(p.max_static);
+        let fc = draw.vector(p.coulomb);
+        let kv = draw.vector(p.viscous);
+        factors[9..12].copy_from_slice(fm.as_slice());
+        factors[12..15].copy_from_slice(fc.as_slice());
+        factors[15..18].copy_from_slice(kv.as_slice());
+        factors[18] = draw.factor(p.disturbance);
+        for f in &mut factors[19..28] {
+            *f = draw.factor(p.nominal_inertia);
+        }
+
+        let mut plant = self.plant;
+        scale_inertia(&mut plant.platform, &factors[0..9]);
+        let friction = &mut plant.friction;
+        friction.max_static = friction.max_static.component_mul(&fm);
+        friction.coulomb = friction
+            .coulomb
+            .component_mul(&fc)
+            .inf(&friction.max_static);
+        friction.viscous = friction.viscous.component_mul(&kv);
+        let controller = match self.controller {
+            gc::AnyController::SlidingMode(c) if p.nominal_inertia > 0.0 => {
+                let mut params = *c.params();
+                scale_inertia(&mut params.nominal, &factors[19..28]);
+                gc::AnyController::SlidingMode(gc::SlidingMode::new(params)?)
+            }
+            other => other,
+        };
+        let mut loop_params = self.loop_params;
+        loop_params.disturbance = scale_signal(&loop_params.disturbance, factors[18]);
+        if p.vary_noise_seed {
+            loop_params.noise.seed = self
+                .seed
+                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                .wrapping_add(index);
+        }
+        let model = gc::Plant::new(plant, self.initial)?;
+        let mut closed = ClosedLoop::new(model, controller, loop_params)?;
+        let mut metrics = MetricsAccumulator::new(self.settling_time);
+        let mut trajectory = self.trajectories.then(|| {
+            (
+                Vec::with_capacity(self.samples),
+                Vec::with_capacity(self.samples),
+            )
+        });
+        let mut stopped = None;
+        let mut within = true;
+        for _ in 0..self.samples {
+            match closed.step() {
+                Ok(s) => {
+                    let error = s.state.angles - s.reference;
+                    within &= error.amax() <= self.error_bound;
+                    metrics.add(s.time, &error, &s.output.torque);
+                    if let Some((angles, torques)) = &mut trajectory {
+                        angles.push(s.state.angles);
+                        torques.push(s.output.torque);
+                    }
+                }
+                Err(e) => {
+                    stopped = Some(e);
+                    break;
+                }
+            }
+        }
+        Ok(RunOutcome {
+            metrics: metrics.finish(loop_params.sample_time),
+            bounded: stopped.is_none() && within,
+            stopped,
+            factors,
+            trajectory,
+        })
+    }
+
+    /// Runs `first .. first + count` over `threads` threads, in order.
+    pub fn run_range(
+        &self,
+        first: u64,
+        count: u64,
+        threads: usize,
+    ) -> Result<Vec<RunOutcome>, gc::Error> {
+        let threads = threads.clamp(1, count.max(1) as usize);
+        let per_thread = count.div_ceil(threads as u64);
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..threads as u64)
+                .map(|t| {
+                    let start = first + t * per_thread;
+                    let end = (start + per_thread).min(first + count);
+                    scope.spawn(move || {
+                        (start..end)
+                            .map(|i| self.run(i))
+                            .collect::<Result<Vec<_>, _>>()
+                    })
+                })
+                .collect();
+            let mut all = Vec::with_capacity(count as usize);
+            for handle in handles {
+                all.extend(
+                    handle
+                        .join()
+                        .unwrap_or_else(|panic| std::panic::resume_unwind(panic))?,
+                );
+            }
+            Ok(all)
+        })
+    }
+}
