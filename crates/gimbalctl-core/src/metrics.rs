@@ -49,6 +49,24 @@ pub struct RunMetrics<T> {
     pub samples: u64,
 }
 
+impl<T: Real> RunMetrics<T> {
+    /// Every per-axis metric with its name, in a fixed order.
+    pub fn named(&self) -> [(&'static str, Vector3<T>); 10] {
+        [
+            ("iae_sum", self.iae_sum),
+            ("ise_sum", self.ise_sum),
+            ("iae", self.iae),
+            ("ise", self.ise),
+            ("itae", self.itae),
+            ("rms", self.rms),
+            ("max_error_settled", self.max_error_settled),
+            ("effort", self.effort),
+            ("peak_torque", self.peak_torque),
+            ("chattering", self.chattering),
+        ]
+    }
+}
+
 impl<T: Real> MetricsAccumulator<T> {
     /// An empty accumulator; `max_error_settled` counts samples with `t ≥ settling_time`.
     pub fn new(settling_time: T) -> Self {

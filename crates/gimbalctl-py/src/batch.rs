@@ -63,7 +63,16 @@ pub struct RunOutcome {
     /// The factors drawn, in the order of [`FACTOR_NAMES`].
     pub factors: [f64; FACTORS],
     /// Angles and torques per sample, when asked for.
-    pub trajectory: Option<(Vec<Vector3<f64>>, Vec<Vector3<f64>>)>,
+    pub trajectory: Option<Trajectory>,
+}
+
+/// The logged samples of one run.
+#[derive(Debug, Clone, Default)]
+pub struct Trajectory {
+    /// Angles, rad.
+    pub angles: Vec<Vector3<f64>>,
+    /// Motor torques, N·m.
+    pub torque: Vec<Vector3<f64>>,
 }
 
 /// Number of factors drawn per run.
@@ -188,11 +197,9 @@ impl Batch {
         let model = gc::Plant::new(plant, self.initial)?;
         let mut closed = ClosedLoop::new(model, controller, loop_params)?;
         let mut metrics = MetricsAccumulator::new(self.settling_time);
-        let mut trajectory = self.trajectories.then(|| {
-            (
-                Vec::with_capacity(self.samples),
-                Vec::with_capacity(self.samples),
-            )
+        let mut trajectory = self.trajectories.then(|| Trajectory {
+            angles: Vec::with_capacity(self.samples),
+            torque: Vec::with_capacity(self.samples),
         });
         let mut stopped = None;
         let mut within = true;
@@ -202,9 +209,9 @@ impl Batch {
                     let error = s.state.angles - s.reference;
                     within &= error.amax() <= self.error_bound;
                     metrics.add(s.time, &error, &s.output.torque);
-                    if let Some((angles, torques)) = &mut trajectory {
-                        angles.push(s.state.angles);
-                        torques.push(s.output.torque);
+                    if let Some(t) = &mut trajectory {
+                        t.angles.push(s.state.angles);
+                        t.torque.push(s.output.torque);
                     }
                 }
                 Err(e) => {

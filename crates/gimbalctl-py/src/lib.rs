@@ -169,7 +169,7 @@ mod _core {
     /// `angles` and `torque` `(runs, 3, n)`.
     #[pyfunction]
     #[pyo3(signature = (controller, r#loop, plant=None, *, runs, first_run=0, seed=0, perturbations=None, threads=0, trajectories=false, settling_time=1.0, error_bound=10.0))]
-    #[allow(clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments)] // the Python signature: positional plus keyword-only
     fn batch<'py>(
         py: Python<'py>,
         controller: &Bound<'py, PyAny>,
@@ -276,6 +276,7 @@ mod _core {
         }
 
         /// One sample: returns the torque and its named terms as arrays of 3.
+        #[allow(clippy::too_many_arguments)] // the Python signature: positional plus keyword-only
         #[pyo3(signature = (angles, rates, reference, dt, *, reference_rate=None, reference_acceleration=None))]
         fn update<'py>(
             &mut self,

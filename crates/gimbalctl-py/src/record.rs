@@ -119,23 +119,12 @@ pub fn batch_dict<'py>(
     use numpy::ndarray::{Array2, Array3};
     let out = PyDict::new(py);
     let n = outcomes.len();
-    let per_axis = |f: &dyn Fn(&gc::RunMetrics<f64>) -> Vector3<f64>| {
-        Array2::from_shape_fn((n, 3), |(r, i)| f(&outcomes[r].metrics)[i])
-    };
-    let fields: [(&str, &dyn Fn(&gc::RunMetrics<f64>) -> Vector3<f64>); 10] = [
-        ("iae_sum", &|m| m.iae_sum),
-        ("ise_sum", &|m| m.ise_sum),
-        ("iae", &|m| m.iae),
-        ("ise", &|m| m.ise),
-        ("itae", &|m| m.itae),
-        ("rms", &|m| m.rms),
-        ("max_error_settled", &|m| m.max_error_settled),
-        ("effort", &|m| m.effort),
-        ("peak_torque", &|m| m.peak_torque),
-        ("chattering", &|m| m.chattering),
-    ];
-    for (name, f) in fields {
-        out.set_item(name, per_axis(f).into_pyarray(py))?;
+    let names = outcomes
+        .first()
+        .map(|o| o.metrics.named().map(|(name, _)| name));
+    for (j, name) in names.into_iter().flatten().enumerate() {
+        let values = Array2::from_shape_fn((n, 3), |(r, i)| outcomes[r].metrics.named()[j].1[i]);
+        out.set_item(name, values.into_pyarray(py))?;
     }
     let bounded: Vec<bool> = outcomes.iter().map(|o| o.bounded).collect();
     out.set_item("bounded", bounded.into_pyarray(py))?;
@@ -155,21 +144,21 @@ pub fn batch_dict<'py>(
     if let Some(len) = outcomes
         .iter()
         .filter_map(|o| o.trajectory.as_ref())
-        .map(|t| t.0.len())
+        .map(|t| t.angles.len())
         .max()
     {
         // Runs that stopped early are padded with NaN after their last sample.
-        let pick = |which: usize| {
+        let pick = |signal: fn(&crate::batch::Trajectory) -> &Vec<Vector3<f64>>| {
             Array3::from_shape_fn((n, 3, len), |(r, i, k)| {
-                outcomes[r]
+                let logged = outcomes[r]
                     .trajectory
                     .as_ref()
-                    .and_then(|t| if which == 0 { t.0.get(k) } else { t.1.get(k) })
-                    .map_or(f64::NAN, |v| v[i])
+                    .and_then(|t| signal(t).get(k));
+                logged.map_or(f64::NAN, |v| v[i])
             })
         };
-        out.set_item("angles", pick(0).into_pyarray(py))?;
-        out.set_item("torque", pick(1).into_pyarray(py))?;
+        out.set_item("angles", pick(|t| &t.angles).into_pyarray(py))?;
+        out.set_item("torque", pick(|t| &t.torque).into_pyarray(py))?;
     }
     Ok(out)
 }
