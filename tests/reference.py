@@ -9,9 +9,15 @@ from __future__ import annotations
 import numpy as np
 
 TABLE1 = {
-    "JRxx": 1.579e-2, "JRyy": 5.125e-2, "JRzz": 1.980e-2,
-    "JPxx": 1.794e-2, "JPyy": 1.112e-2, "JPzz": 2.482e-2,
-    "JYxx": 4.763e-2, "JYyy": 5.929e-2, "JYzz": 4.297e-2,
+    "JRxx": 1.579e-2,
+    "JRyy": 5.125e-2,
+    "JRzz": 1.980e-2,
+    "JPxx": 1.794e-2,
+    "JPyy": 1.112e-2,
+    "JPzz": 2.482e-2,
+    "JYxx": 4.763e-2,
+    "JYyy": 5.929e-2,
+    "JYzz": 4.297e-2,
 }
 
 
@@ -134,10 +140,17 @@ class NnftsmcReference:
         for i in range(3):
             power, slope = self._terminal(e[i])
             s[i] = de[i] + self.alpha[i] * e[i] + self.beta[i] * power
-            v[i] = (accel_d[i] - (a @ omega)[i] - self.alpha[i] * de[i]
-                    - self.beta[i] * slope * de[i]
-                    - self.psi[i] * s[i] - self.phi[i] * spow(s[i], self.s_exp))
-        hx = np.exp(-((omega[None, :] - self.centres[:, None]) ** 2).sum(axis=1) / (2 * self.width**2))
+            v[i] = (
+                accel_d[i]
+                - (a @ omega)[i]
+                - self.alpha[i] * de[i]
+                - self.beta[i] * slope * de[i]
+                - self.psi[i] * s[i]
+                - self.phi[i] * spow(s[i], self.s_exp)
+            )
+        hx = np.exp(
+            -((omega[None, :] - self.centres[:, None]) ** 2).sum(axis=1) / (2 * self.width**2)
+        )
         torque = g @ v + self.w.T @ hx
         self.w = self.w + dt * (-np.outer(hx, (s @ b) * self.gamma))
         return torque, s

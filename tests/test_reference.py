@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from reference import NnftsmcReference, g_matrix, h_matrix, rk4_sample
 
 from gimbalctl import _core
+from reference import NnftsmcReference, g_matrix, h_matrix, rk4_sample
 
 SMOOTH_PLANT = {"friction": {"model": "smooth"}, "substeps": 4}
 
@@ -20,7 +20,9 @@ def test_matrices_match_reference(seed: int) -> None:
     np.testing.assert_allclose(d["G"], g_matrix(theta), rtol=0, atol=1e-15)
     np.testing.assert_allclose(d["H"], h_matrix(theta, omega), rtol=0, atol=1e-15)
     # det G = JRxx·JPyy·JYzz·cos θR (eq. 9)
-    assert np.linalg.det(d["G"]) == pytest.approx(1.579e-2 * 1.112e-2 * 4.297e-2 * np.cos(theta[0]), rel=1e-12)
+    assert np.linalg.det(d["G"]) == pytest.approx(
+        1.579e-2 * 1.112e-2 * 4.297e-2 * np.cos(theta[0]), rel=1e-12
+    )
     np.testing.assert_allclose(d["G"] @ d["B"], np.eye(3), atol=1e-12)
 
 
@@ -60,6 +62,7 @@ def test_open_loop_matches_scipy_solve_ivp() -> None:
     The plant takes RK4 steps of 1e-4 s: the tanh friction has a time constant near 3 ms, and
     RK4 error at that step is far below the tolerance."""
     from scipy.integrate import solve_ivp
+
     from reference import plant_rhs
 
     dt, steps = 0.01, 100
@@ -70,8 +73,14 @@ def test_open_loop_matches_scipy_solve_ivp() -> None:
     x = np.array([0, 0, 0, 0.5, -0.3, 0.2], dtype=float)
     states = [x]
     for k in range(steps):
-        sol = solve_ivp(lambda _t, y, u=torques[k]: plant_rhs(y, u, np.zeros(3)),
-                        (0.0, dt), x, method="RK45", rtol=1e-11, atol=1e-13)
+        sol = solve_ivp(
+            lambda _t, y, u=torques[k]: plant_rhs(y, u, np.zeros(3)),
+            (0.0, dt),
+            x,
+            method="RK45",
+            rtol=1e-11,
+            atol=1e-13,
+        )
         x = sol.y[:, -1]
         states.append(x)
     expected = np.array(states).T

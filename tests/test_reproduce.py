@@ -14,15 +14,33 @@ import pytest
 def test_reproduce_writes_every_promised_file(tmp_path: Path) -> None:
     out = tmp_path / "report"
     proc = subprocess.run(
-        [sys.executable, "-m", "gimbalctl.cli", "reproduce", "--out", str(out), "--duration", "0.4",
-         "--quiet"],
-        capture_output=True, text=True, check=False,
+        [
+            sys.executable,
+            "-m",
+            "gimbalctl.cli",
+            "reproduce",
+            "--out",
+            str(out),
+            "--duration",
+            "0.4",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert proc.returncode == 0, proc.stderr
     assert "Table 2:" in proc.stdout
     report = (out / "REPORT.md").read_text(encoding="utf-8")
-    for heading in ("## Readings chosen", "## How the baselines were tuned", "## Tables 2-5",
-                    "## The claims, cell by cell", "## Sensitivity", "## Convergence", "## Figures"):
+    for heading in (
+        "## Readings chosen",
+        "## How the baselines were tuned",
+        "## Tables 2-5",
+        "## The claims, cell by cell",
+        "## Sensitivity",
+        "## Convergence",
+        "## Figures",
+    ):
         assert heading in report
     for number in range(4, 16):
         assert f"### Figure {number}" in report

@@ -31,28 +31,64 @@ def test_every_bundled_scenario_loads_and_runs(path: Path) -> None:
 MINIMAL = '[controllers.a]\nkind = "pid"\n'
 
 CASES = [
-    ("wrong type", '[plant]\nsubsteps = "ten"\n' + MINIMAL, "plant.substeps: must be a non-negative integer"),
-    ("out of range", "[plant.friction]\ncoulomb = 0.5\n" + MINIMAL, "plant.friction.coulomb: must be <= max_static"),
-    ("negative inertia", "[plant.platform]\nroll_inertia = [-1, 1, 1]\n" + MINIMAL,
-     "plant.platform.roll_inertia: must be finite and > 0"),
-    ("unknown key", "[loop]\nsampletime = 0.5\n" + MINIMAL, "loop.sampletime: unknown key; allowed: reference"),
+    (
+        "wrong type",
+        '[plant]\nsubsteps = "ten"\n' + MINIMAL,
+        "plant.substeps: must be a non-negative integer",
+    ),
+    (
+        "out of range",
+        "[plant.friction]\ncoulomb = 0.5\n" + MINIMAL,
+        "plant.friction.coulomb: must be <= max_static",
+    ),
+    (
+        "negative inertia",
+        "[plant.platform]\nroll_inertia = [-1, 1, 1]\n" + MINIMAL,
+        "plant.platform.roll_inertia: must be finite and > 0",
+    ),
+    (
+        "unknown key",
+        "[loop]\nsampletime = 0.5\n" + MINIMAL,
+        "loop.sampletime: unknown key; allowed: reference",
+    ),
     ("unknown top-level key", "colour = 1\n" + MINIMAL, "colour: unknown key"),
     ("missing kind", "[controllers.a]\ngain = 1\n", "controllers.a.kind: missing; allowed: pid"),
     ("bad kind", '[controllers.a]\nkind = "lqr"\n', "controllers.a.kind: must be one of pid, smc"),
-    ("even p", '[controllers.a]\nkind = "nnftsmc"\np = 4\n', "controllers.a.p, q: must be odd with p > q > 0"),
+    (
+        "even p",
+        '[controllers.a]\nkind = "nnftsmc"\np = 4\n',
+        "controllers.a.p, q: must be odd with p > q > 0",
+    ),
     ("missing controllers", "[plant]\nsubsteps = 2\n", "controllers: missing"),
-    ("bad choice", '[plant.platform]\ng32 = "tan"\n' + MINIMAL, "plant.platform.g32: must be one of sin, cos"),
-    ("bad vector", "[controllers.a]\nkind = \"smc\"\nalpha = [1, 2]\n",
-     "controllers.a.alpha: must be a number or a list of 3 numbers"),
-    ("bad signal", "[loop.reference]\nterms = [[1, 2, 3, 4]]\n" + MINIMAL, "loop.reference.terms: must be a list of"),
+    (
+        "bad choice",
+        '[plant.platform]\ng32 = "tan"\n' + MINIMAL,
+        "plant.platform.g32: must be one of sin, cos",
+    ),
+    (
+        "bad vector",
+        '[controllers.a]\nkind = "smc"\nalpha = [1, 2]\n',
+        "controllers.a.alpha: must be a number or a list of 3 numbers",
+    ),
+    (
+        "bad signal",
+        "[loop.reference]\nterms = [[1, 2, 3, 4]]\n" + MINIMAL,
+        "loop.reference.terms: must be a list of",
+    ),
     ("zero sample time", "[loop]\nsample_time = 0.0\n" + MINIMAL, "loop.sample_time: must be > 0"),
-    ("bad differentiator", "[differentiator]\nspeed_first = -1\n", "differentiator.speed_first: must be > 0"),
+    (
+        "bad differentiator",
+        "[differentiator]\nspeed_first = -1\n",
+        "differentiator.speed_first: must be > 0",
+    ),
     ("not toml", "[plant\n", "not valid TOML"),
 ]
 
 
 @pytest.mark.parametrize(("case", "text", "expected"), CASES, ids=[c[0] for c in CASES])
-def test_malformed_files_name_file_and_field(tmp_path: Path, case: str, text: str, expected: str) -> None:
+def test_malformed_files_name_file_and_field(
+    tmp_path: Path, case: str, text: str, expected: str
+) -> None:
     path = tmp_path / "bad.toml"
     path.write_text(text, encoding="utf-8")
     with pytest.raises(ScenarioError) as info:
@@ -66,8 +102,12 @@ def test_malformed_files_name_file_and_field(tmp_path: Path, case: str, text: st
 def test_cli_reports_user_mistakes_in_one_line_without_traceback(tmp_path: Path) -> None:
     path = tmp_path / "bad.toml"
     path.write_text("[plant.friction]\ncoulomb = 0.5\n" + MINIMAL, encoding="utf-8")
-    proc = subprocess.run([sys.executable, "-m", "gimbalctl.cli", "run", str(path)],
-                          capture_output=True, text=True, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "gimbalctl.cli", "run", str(path)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().count("\n") == 0
@@ -75,13 +115,26 @@ def test_cli_reports_user_mistakes_in_one_line_without_traceback(tmp_path: Path)
 
 
 def test_cli_run_prints_metrics_and_writes_files(tmp_path: Path) -> None:
-    text = (Path(__file__).resolve().parent.parent / "scenarios" / "attitude_locking.toml").read_text()
+    text = (
+        Path(__file__).resolve().parent.parent / "scenarios" / "attitude_locking.toml"
+    ).read_text()
     short = tmp_path / "short.toml"
     short.write_text(text.replace("duration = 5.0", "duration = 0.3"), encoding="utf-8")
     proc = subprocess.run(
-        [sys.executable, "-m", "gimbalctl.cli", "run", str(short), "--controller", "PID",
-         "--out", str(tmp_path / "out")],
-        capture_output=True, text=True, check=False,
+        [
+            sys.executable,
+            "-m",
+            "gimbalctl.cli",
+            "run",
+            str(short),
+            "--controller",
+            "PID",
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert proc.returncode == 0, proc.stderr
     assert "iae_sum" in proc.stdout
@@ -91,8 +144,12 @@ def test_cli_run_prints_metrics_and_writes_files(tmp_path: Path) -> None:
 
 def test_cli_help_for_every_verb() -> None:
     for args in ([], ["run"], ["reproduce"]):
-        proc = subprocess.run([sys.executable, "-m", "gimbalctl.cli", *args, "--help"],
-                              capture_output=True, text=True, check=False)
+        proc = subprocess.run(
+            [sys.executable, "-m", "gimbalctl.cli", *args, "--help"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         assert proc.returncode == 0
         assert "usage: gimbalctl" in proc.stdout
 

@@ -13,13 +13,26 @@ SINE = {"reference": {"terms": [[1.0, 0.5]]}, "disturbance": {"terms": [[1.0, 0.
 
 
 def test_result_shapes_unpacking_and_files(tmp_path: Path) -> None:
-    result = gimbalctl.simulate(controller={"kind": "nnftsmc"}, reference=SINE["reference"],
-                                disturbance=SINE["disturbance"], duration=0.2, substeps=4)
+    result = gimbalctl.simulate(
+        controller={"kind": "nnftsmc"},
+        reference=SINE["reference"],
+        disturbance=SINE["disturbance"],
+        duration=0.2,
+        substeps=4,
+    )
     t, y = result
     assert t.shape == (200,) and y.shape == (3, 200)
     assert np.allclose(np.diff(t), 1e-3)
     assert result.states.shape == (6, 200)
-    for name in ("torque", "surface", "equivalent", "reaching", "compensation", "friction", "error"):
+    for name in (
+        "torque",
+        "surface",
+        "equivalent",
+        "reaching",
+        "compensation",
+        "friction",
+        "error",
+    ):
         assert result.signals[name].shape == (3, 200)
     np.testing.assert_array_equal(result.error, result.angles - result.reference)
     result.to_csv(tmp_path / "run.csv")
@@ -53,15 +66,16 @@ def test_core_errors_become_python_exceptions() -> None:
     with pytest.raises(ValueError, match="gimbal lock"):
         _core.dynamics([np.pi / 2, 0.0, 0.0], [0.0, 0.0, 0.0])
     controller = _core.Controller({"kind": "pid"})
-    with pytest.raises(ValueError, match="invalid step `dt`"):
+    with pytest.raises(ValueError, match=r"invalid step `dt`"):
         controller.update([0, 0, 0], [0, 0, 0], [0, 0, 0], 0.0)
-    with pytest.raises(ValueError, match="non-finite value in `measurement.angles`"):
+    with pytest.raises(ValueError, match=r"non-finite value in `measurement\.angles`"):
         controller.update([float("nan"), 0, 0], [0, 0, 0], [0, 0, 0], 1e-3)
 
 
 def test_run_that_hits_gimbal_lock_stops_with_a_message() -> None:
     # A huge constant roll reference drives roll through 90°: the run stops, it does not NaN.
-    result = gimbalctl.simulate(controller={"kind": "pid", "bandwidth": 20.0},
-                                reference={"offset": 3.0}, duration=2.0)
+    result = gimbalctl.simulate(
+        controller={"kind": "pid", "bandwidth": 20.0}, reference={"offset": 3.0}, duration=2.0
+    )
     assert result.stopped is not None and "gimbal lock" in result.stopped
     assert np.all(np.isfinite(result.angles))

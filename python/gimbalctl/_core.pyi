@@ -10,6 +10,7 @@ __all__ = [
     "Controller",
     "Plant",
     "__version__",
+    "batch",
     "derivative",
     "differentiate",
     "dynamics",
@@ -41,6 +42,20 @@ def simulate_open_loop(
     disturbance: _Signal | None = None,
 ) -> dict[str, _F64]: ...
 def simulate(controller: _Table, loop: _Table, plant: _Table | None = None) -> dict[str, Any]: ...
+def batch(
+    controller: _Table,
+    loop: _Table,
+    plant: _Table | None = None,
+    *,
+    runs: int,
+    first_run: int = 0,
+    seed: int = 0,
+    perturbations: _Table | None = None,
+    threads: int = 0,
+    trajectories: bool = False,
+    settling_time: float = 1.0,
+    error_bound: float = 10.0,
+) -> dict[str, Any]: ...
 def differentiate(
     samples: npt.ArrayLike,
     sample_time: float,

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -78,7 +78,144 @@ def _parser() -> argparse.ArgumentParser:
         default=1.0,
         help="max |e| is taken after this time, s (default 1)",
     )
+    mc = verbs.add_parser(
+        "montecarlo",
+        help="many perturbed runs of one scenario",
+        description=(
+            "Runs each controller of a scenario many times with perturbed plant, friction, "
+            "disturbance and model (the scenario's [montecarlo] table, overridden by the options "
+            "here); prints the distribution of IAE/ISE and the share of bounded runs, writes "
+            "montecarlo_runs.csv, montecarlo_summary.json and box plots. Seeded runs are "
+            "reproducible bit for bit."
+        ),
+    )
+    mc.add_argument("scenario", type=Path, help="scenario TOML file")
+    mc.add_argument(
+        "--runs", type=int, default=None, help="runs per controller (default: file, or 100)"
+    )
+    mc.add_argument("--seed", type=int, default=None, help="seed (default: file, or 0)")
+    mc.add_argument(
+        "--perturb",
+        action="append",
+        default=[],
+        metavar="KEY=WIDTH",
+        help="relative half-width, e.g. inertia=0.2 or max_static=0.5 (repeatable); "
+        "keys: inertia, max_static, coulomb, viscous, disturbance, nominal_inertia",
+    )
+    mc.add_argument(
+        "--controller", action="append", default=None, help="only this label (repeatable)"
+    )
+    mc.add_argument("--out", type=Path, default=Path("montecarlo"), help="output folder")
+    mc.add_argument("--threads", type=int, default=0, help="threads per chunk (0: all cores)")
+    mc.add_argument(
+        "--dask",
+        default=None,
+        metavar="ADDRESS",
+        help="run the chunks on a dask.distributed scheduler at ADDRESS "
+        "('local' starts a local cluster; needs gimbalctl[dask])",
+    )
+    mc.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
+
+
+def _perturbations(
+    scenario_table: dict[str, object], options: list[str], source: str
+) -> dict[str, object]:
+    table = dict(scenario_table)
+    for option in options:
+        key, sep, value = option.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            table[key.strip()] = float(value)
+        except ValueError:
+            raise ScenarioError(
+                source, f"--perturb {option}: expected KEY=WIDTH, e.g. inertia=0.2"
+            ) from None
+    return table
+
+
+def _montecarlo(args: argparse.Namespace) -> int:
+    from .montecarlo import sweep, write
+    from .reproduce import Progress
+
+    scenario = load(args.scenario)
+    source = str(args.scenario)
+    settings = scenario.montecarlo
+    runs = args.runs if args.runs is not None else int(settings.get("runs", 100))
+    seed = args.seed if args.seed is not None else int(settings.get("seed", 0))
+    if runs < 1:
+        raise ScenarioError(source, "--runs: must be >= 1")
+    perturbations = _perturbations(dict(settings.get("perturbations", {})), args.perturb, source)
+    labels = args.controller or list(scenario.controllers)
+    executor, closer = _executor(args.dask)
+    progress = Progress(runs * len(labels), enabled=not args.quiet)
+    results = {}
+    try:
+        for label in labels:
+            before = progress.done
+
+            def report(done: int, _total: int, before: int = before, label: str = label) -> None:
+                while progress.done < before + done:
+                    progress.advance(f"{label}")
+
+            try:
+                results[label] = sweep(
+                    scenario,
+                    label,
+                    runs,
+                    seed,
+                    perturbations,
+                    executor=executor,
+                    threads=args.threads,
+                    progress=report,
+                    settling_time=float(settings.get("settling_time", 1.0)),
+                    error_bound=float(settings.get("error_bound", 10.0)),
+                )
+            except ValueError as error:
+                raise ScenarioError(source, str(error)) from None
+    finally:
+        closer()
+    print(f"scenario {scenario.name}: {runs} runs per controller, seed {seed}")
+    print(f"perturbations (relative half-widths): {perturbations}")
+    columns = ("total iae_sum median [p5, p95]", "total ise_sum median")
+    print(f"{'controller':<10} {'bounded':>8} {columns[0]:>34} {columns[1]:>22}")
+    for label, result in results.items():
+        keep = result.bounded
+        iae = result.metrics["iae_sum"][keep].sum(axis=1)
+        ise = result.metrics["ise_sum"][keep].sum(axis=1)
+        if iae.size:
+            low, high = np.percentile(iae, [5, 95])
+            spread = f"{np.median(iae):10.4g} [{low:.4g}, {high:.4g}]"
+            print(f"{label:<10} {result.bounded_share:8.1%} {spread:>34} {np.median(ise):22.4g}")
+        else:
+            print(f"{label:<10} {result.bounded_share:8.1%} {'no bounded run':>34}")
+    for path in write(results, args.out):
+        print(f"wrote {path}")
+    return EXIT_OK if all(r.bounded.all() for r in results.values()) else EXIT_RUN_FAILED
+
+
+def _executor(address: str | None) -> tuple[object, Callable[[], None]]:
+    """A dask executor for ``address`` (or none), and how to close what was opened."""
+    if address is None:
+        return None, lambda: None
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ScenarioError(
+            "--dask", "needs the dask extra: pip install 'gimbalctl[dask]'"
+        ) from None
+    if address == "local":
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True)
+        client = Client(cluster)
+
+        def close() -> None:
+            client.close()
+            cluster.close()
+
+        return client, close
+    client = Client(address)
+    return client, client.close
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -150,6 +287,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.verb == "run":
             return _run(args)
+        if args.verb == "montecarlo":
+            return _montecarlo(args)
         return _reproduce(args)
     except ScenarioError as error:
         print(f"gimbalctl: error: {error}", file=sys.stderr)

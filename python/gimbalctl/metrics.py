@@ -39,7 +39,8 @@ def compute(
     """Every metric for signal-major ``error`` and ``torque`` of shape ``(3, n)`` sampled at
     ``time`` (uniform step). Returns metric name → array of 3 (roll, pitch, yaw).
 
-    ``max_error_settled`` is taken over ``t ≥ settling_time`` (NaN if no sample is that late).
+    ``max_error_settled`` is taken over ``t ≥ settling_time`` (0 if no sample is that late, as
+    in the core's streaming metrics).
     """
     time = np.asarray(time, dtype=float)
     error = np.atleast_2d(np.asarray(error, dtype=float))
@@ -47,9 +48,7 @@ def compute(
     dt = float(time[1] - time[0]) if time.size > 1 else 0.0
     abs_error = np.abs(error)
     settled = time >= settling_time
-    max_settled = (
-        abs_error[:, settled].max(axis=1) if settled.any() else np.full(error.shape[0], np.nan)
-    )
+    max_settled = abs_error[:, settled].max(axis=1) if settled.any() else np.zeros(error.shape[0])
     return {
         "iae_sum": abs_error.sum(axis=1),
         "ise_sum": (error**2).sum(axis=1),

@@ -119,7 +119,8 @@ def boxplot(values: dict[str, Array], ylabel: str, title: str) -> tuple[Figure, 
     labels = list(values)
     ax.boxplot([values[k] for k in labels], tick_labels=labels)
     ax.set_ylabel(ylabel)
-    ax.set_yscale("log")
+    if all(np.size(v) and np.min(v) > 0 for v in values.values()):
+        ax.set_yscale("log")
     ax.grid(alpha=0.3)
     ax.set_title(title)
     return fig, ax

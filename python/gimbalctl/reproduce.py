@@ -105,11 +105,15 @@ class Progress:
         self.done = 0
         self.enabled = enabled
         self.start = clock.perf_counter()
+        self.drawn = 0.0
 
     def advance(self, label: str) -> None:
         self.done += 1
-        if not self.enabled:
+        now = clock.perf_counter()
+        # Redraw at most ten times a second, and always at the end.
+        if not self.enabled or (now - self.drawn < 0.1 and self.done < self.total):
             return
+        self.drawn = now
         width = 30
         filled = int(width * self.done / self.total)
         elapsed = clock.perf_counter() - self.start

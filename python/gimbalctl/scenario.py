@@ -34,7 +34,16 @@ import tomllib
 from . import _core, baselines
 from .errors import ScenarioError
 
-TOP_LEVEL_KEYS = ("name", "description", "plant", "loop", "controllers", "differentiator")
+TOP_LEVEL_KEYS = (
+    "name",
+    "description",
+    "plant",
+    "loop",
+    "controllers",
+    "differentiator",
+    "montecarlo",
+)
+MONTECARLO_KEYS = ("runs", "seed", "perturbations", "settling_time", "error_bound")
 
 #: Fields of a ``[differentiator]`` table (section 5.1): name → (default, lower bound, strict).
 DIFFERENTIATOR_FIELDS: dict[str, tuple[float, float, bool]] = {
@@ -66,6 +75,7 @@ class Scenario:
     description: str = ""
     source: str = "<scenario>"
     differentiator: dict[str, float] = field(default_factory=dict)
+    montecarlo: dict[str, Any] = field(default_factory=dict)
 
     @property
     def sample_time(self) -> float:
@@ -95,6 +105,7 @@ class Scenario:
             description=self.description,
             source=self.source,
             differentiator=dict(self.differentiator),
+            montecarlo=copy.deepcopy(self.montecarlo),
         )
 
 
@@ -149,9 +160,48 @@ def from_dict(data: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
         description=description,
         source=source,
         differentiator=differentiator,
+        montecarlo=_montecarlo(data.get("montecarlo"), source),
     )
     validate(scenario)
     return scenario
+
+
+def _montecarlo(value: Any, source: str) -> dict[str, Any]:
+    """Checks a ``[montecarlo]`` table (runs, seed, perturbations, settling_time, error_bound)."""
+    from .montecarlo import PERTURBATION_KEYS
+
+    if value is None:
+        return {}
+    table = _table(value, source, "montecarlo")
+    for key in table:
+        if key not in MONTECARLO_KEYS:
+            allowed = ", ".join(MONTECARLO_KEYS)
+            raise ScenarioError(source, f"montecarlo.{key}: unknown key; allowed: {allowed}")
+    for key, lower in (("runs", 1), ("seed", 0)):
+        item = table.get(key, lower)
+        if isinstance(item, bool) or not isinstance(item, int) or item < lower:
+            raise ScenarioError(source, f"montecarlo.{key}: must be an integer >= {lower}")
+    for key in ("settling_time", "error_bound"):
+        item = table.get(key, 1.0)
+        if isinstance(item, bool) or not isinstance(item, (int, float)) or item <= 0:
+            raise ScenarioError(source, f"montecarlo.{key}: must be a number > 0")
+    perturbations = _table(table.get("perturbations", {}), source, "montecarlo.perturbations")
+    for key, item in perturbations.items():
+        if key not in PERTURBATION_KEYS:
+            allowed = ", ".join(PERTURBATION_KEYS)
+            raise ScenarioError(
+                source, f"montecarlo.perturbations.{key}: unknown key; allowed: {allowed}"
+            )
+        if key == "noise_seed":
+            if not isinstance(item, bool):
+                raise ScenarioError(
+                    source, "montecarlo.perturbations.noise_seed: must be true or false"
+                )
+        elif isinstance(item, bool) or not isinstance(item, (int, float)) or not 0 <= item < 1:
+            raise ScenarioError(
+                source, f"montecarlo.perturbations.{key}: must be in [0, 1) (a relative half-width)"
+            )
+    return copy.deepcopy(table)
 
 
 def _differentiator(value: Any, source: str) -> dict[str, float]:

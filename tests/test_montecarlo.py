@@ -1,0 +1,143 @@
+"""Monte Carlo sweeps: reproducible, independent of how they are split, and consistent with the
+single-run metrics."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gimbalctl
+from gimbalctl import metrics
+from gimbalctl.montecarlo import METRICS, sweep
+
+ROOT = Path(__file__).resolve().parent.parent
+WIDTHS = {
+    "inertia": 0.2,
+    "max_static": 0.5,
+    "viscous": 0.2,
+    "nominal_inertia": 0.1,
+    "disturbance": 0.3,
+}
+
+
+@pytest.fixture(scope="module")
+def short_scenario() -> gimbalctl.Scenario:
+    scenario = gimbalctl.load(ROOT / "scenarios" / "sine_tracking.toml")
+    return scenario.with_changes(loop={"duration": 0.5}, plant={"substeps": 2})
+
+
+def _same(
+    a: gimbalctl.montecarlo.MonteCarloResult, b: gimbalctl.montecarlo.MonteCarloResult
+) -> None:
+    for name in METRICS:
+        np.testing.assert_array_equal(a.metrics[name], b.metrics[name])
+    np.testing.assert_array_equal(a.factors, b.factors)
+    np.testing.assert_array_equal(a.bounded, b.bounded)
+
+
+def test_seeded_sweep_is_reproducible_bit_for_bit(short_scenario: gimbalctl.Scenario) -> None:
+    first = sweep(short_scenario, "NNFTSMC", 12, seed=7, perturbations=WIDTHS)
+    again = sweep(
+        short_scenario, "NNFTSMC", 12, seed=7, perturbations=WIDTHS, chunk_size=5, threads=1
+    )
+    _same(first, again)
+    other = sweep(short_scenario, "NNFTSMC", 12, seed=8, perturbations=WIDTHS)
+    assert not np.array_equal(first.metrics["iae_sum"], other.metrics["iae_sum"])
+    # The factors respect the half-widths.
+    assert np.all(np.abs(first.factors[:, :9] - 1) <= 0.2)
+    assert np.all(np.abs(first.factors[:, 9:12] - 1) <= 0.5)
+
+
+def test_any_executor_gives_the_same_results(short_scenario: gimbalctl.Scenario) -> None:
+    local = sweep(short_scenario, "PID", 9, seed=3, perturbations=WIDTHS)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        pooled = sweep(
+            short_scenario, "PID", 9, seed=3, perturbations=WIDTHS, executor=pool, chunk_size=2
+        )
+    _same(local, pooled)
+
+
+def test_unperturbed_batch_run_matches_single_run_metrics(
+    short_scenario: gimbalctl.Scenario,
+) -> None:
+    """The streaming metrics of the batch equal the NumPy metrics of the same run (1e-12 rel)."""
+    result = sweep(
+        short_scenario, "NNFTSMC", 1, seed=0, perturbations={"noise_seed": False}, settling_time=0.2
+    )
+    single = metrics.of_result(gimbalctl.simulate(short_scenario, "NNFTSMC"), settling_time=0.2)
+    for name in METRICS:
+        np.testing.assert_allclose(result.metrics[name][0], single[name], rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_matches_local_batch(short_scenario: gimbalctl.Scenario) -> None:
+    distributed = pytest.importorskip("distributed")
+    local = sweep(short_scenario, "NNFTSMC", 8, seed=11, perturbations=WIDTHS)
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        remote = sweep(
+            short_scenario,
+            "NNFTSMC",
+            8,
+            seed=11,
+            perturbations=WIDTHS,
+            executor=client,
+            chunk_size=3,
+        )
+    _same(local, remote)
+
+
+def test_montecarlo_command_writes_results(tmp_path: Path) -> None:
+    text = (ROOT / "scenarios" / "attitude_locking.toml").read_text(encoding="utf-8")
+    short = tmp_path / "short.toml"
+    short.write_text(text.replace("duration = 5.0", "duration = 0.3"), encoding="utf-8")
+    out = tmp_path / "mc"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gimbalctl.cli",
+            "montecarlo",
+            str(short),
+            "--runs",
+            "4",
+            "--seed",
+            "2",
+            "--perturb",
+            "inertia=0.2",
+            "--perturb",
+            "max_static=0.5",
+            "--controller",
+            "PID",
+            "--controller",
+            "NNFTSMC",
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "bounded" in proc.stdout
+    rows = (out / "montecarlo_runs.csv").read_text(encoding="utf-8").splitlines()
+    assert len(rows) == 1 + 2 * 4
+    for name in ("montecarlo_summary.json", "montecarlo_iae_sum.png", "montecarlo_ise_sum.png"):
+        assert (out / name).is_file()
+    bad = subprocess.run(
+        [sys.executable, "-m", "gimbalctl.cli", "montecarlo", str(short), "--perturb", "inertia"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert bad.returncode == 2 and "expected KEY=WIDTH" in bad.stderr
