@@ -4,7 +4,7 @@
 use crate::Error;
 use crate::friction::{FrictionModel, FrictionParams};
 use crate::math::{Matrix3, Real, Vector3, all_finite, ensure_finite, ensure_step, sign};
-use crate::platform::{Dynamics, PlatformParams};
+use crate::platform::{Frame, PlatformParams};
 
 /// Fixed-step integration method of the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -101,7 +101,7 @@ pub struct Derivative<T> {
 /// slips with `Fm` against it, and the others are solved again (at most three passes).
 fn friction_torque<T: Real>(
     friction: &FrictionParams<T>,
-    dynamics: &Dynamics<T>,
+    frame: &Frame<T>,
     rates: &Vector3<T>,
     applied: &Vector3<T>,
     candidates: [bool; 3],
@@ -117,9 +117,13 @@ fn friction_torque<T: Real>(
     if friction.model == FrictionModel::Smooth {
         return (delta, [false; 3]);
     }
+    if !held.iter().any(|h| *h) {
+        return (delta, held);
+    }
     // Net non-friction generalised torque; ẋ2 = B (f - δ).
-    let f = applied - dynamics.h * rates;
-    let bf = dynamics.b * f;
+    let f = applied - frame.h * rates;
+    let b = frame.inverse();
+    let bf = b * f;
     for _ in 0..3 {
         if !held.iter().any(|h| *h) {
             break;
@@ -129,9 +133,9 @@ fn friction_torque<T: Real>(
         let mut rhs = bf;
         for j in 0..3 {
             if held[j] {
-                m.set_column(j, &dynamics.b.column(j));
+                m.set_column(j, &b.column(j));
             } else {
-                rhs -= dynamics.b.column(j) * delta[j];
+                rhs -= b.column(j) * delta[j];
             }
         }
         let Some(z) = m.lu().solve(&rhs).filter(all_finite) else {
@@ -194,17 +198,12 @@ impl<T: Real> PlantParams<T> {
     ) -> Result<Derivative<T>, Error> {
         ensure_finite(*torque, "torque")?;
         ensure_finite(*disturbance, "disturbance")?;
-        let dynamics = self.platform.dynamics(&state.angles, &state.rates)?;
+        let frame = self.platform.frame(&state.angles, &state.rates)?;
         let input = self.platform.disturbance_input;
-        let applied = dynamics.applied_torque(torque, disturbance, input);
-        let (friction, held) = friction_torque(
-            &self.friction,
-            &dynamics,
-            &state.rates,
-            &applied,
-            candidates,
-        );
-        let mut rates = dynamics.a * state.rates + dynamics.b * (applied - friction);
+        let applied = frame.applied_torque(torque, disturbance, input);
+        let (friction, held) =
+            friction_torque(&self.friction, &frame, &state.rates, &applied, candidates);
+        let mut rates = frame.solve(&(applied - friction - frame.h * state.rates));
         for i in 0..3 {
             if held[i] {
                 rates[i] = T::zero();

@@ -119,65 +119,125 @@ impl<T: Real> PlatformParams<T> {
 
     /// Inertia matrix G(θ), eqs. (8)-(9), with the signs restored as the module docs say.
     pub fn g_matrix(&self, angles: &Vector3<T>) -> Matrix3<T> {
-        let (s_r, c_r) = angles.x.sin_cos();
-        let (s_p, c_p) = angles.y.sin_cos();
-        let j_rxx = self.roll_inertia.x;
-        let j_pyy = self.pitch_inertia.y;
-        let j_yzz = self.yaw_inertia.z;
-        let g32 = match self.g32 {
-            G32Reading::SinRoll => j_yzz * s_r,
-            G32Reading::CosRoll => j_yzz * c_r,
-        };
-        #[rustfmt::skip]
-        let g = Matrix3::new(
-            j_rxx * c_p,          T::zero(), j_rxx * s_p,
-            T::zero(),            j_pyy,     T::zero(),
-            -j_yzz * c_r * s_p,   g32,       j_yzz * c_r * c_p,
-        );
-        g
+        self.g_from(&Trig::new(angles))
     }
 
     /// Velocity matrix H(θ, θ̇), eqs. (8)-(9), with the signs restored as the module docs say.
     pub fn h_matrix(&self, angles: &Vector3<T>, rates: &Vector3<T>) -> Matrix3<T> {
-        let (s_r, c_r) = angles.x.sin_cos();
-        let (s_p, c_p) = angles.y.sin_cos();
+        self.h_from(&Trig::new(angles), rates)
+    }
+
+    fn g_from(&self, t: &Trig<T>) -> Matrix3<T> {
+        let j_rxx = self.roll_inertia.x;
+        let j_pyy = self.pitch_inertia.y;
+        let j_yzz = self.yaw_inertia.z;
+        let g32 = match self.g32 {
+            G32Reading::SinRoll => j_yzz * t.s_r,
+            G32Reading::CosRoll => j_yzz * t.c_r,
+        };
+        #[rustfmt::skip]
+        let g = Matrix3::new(
+            j_rxx * t.c_p,              T::zero(), j_rxx * t.s_p,
+            T::zero(),                  j_pyy,     T::zero(),
+            -j_yzz * t.c_r * t.s_p,     g32,       j_yzz * t.c_r * t.c_p,
+        );
+        g
+    }
+
+    fn h_from(&self, t: &Trig<T>, rates: &Vector3<T>) -> Matrix3<T> {
         let (rate_r, rate_p) = (rates.x, rates.y);
         let roll_diff = self.roll_inertia.y - self.roll_inertia.z; // JRyy - JRzz
         let yaw_diff = self.yaw_inertia.y - self.yaw_inertia.x; // JYyy - JYxx
         #[rustfmt::skip]
         let h = Matrix3::new(
-            rate_p * roll_diff * s_p, T::zero(), rate_p * roll_diff * c_p,
-            T::zero(),                T::zero(), T::zero(),
-            yaw_diff * (rate_r * s_r * s_p - rate_p * c_r * c_p),
-            yaw_diff * rate_r * c_r,
-            yaw_diff * (rate_p * c_r * s_p - rate_r * s_r * c_p),
+            rate_p * roll_diff * t.s_p, T::zero(), rate_p * roll_diff * t.c_p,
+            T::zero(),                  T::zero(), T::zero(),
+            yaw_diff * (rate_r * t.s_r * t.s_p - rate_p * t.c_r * t.c_p),
+            yaw_diff * rate_r * t.c_r,
+            yaw_diff * (rate_p * t.c_r * t.s_p - rate_r * t.s_r * t.c_p),
         );
         h
     }
 
-    /// G, H, `B = G⁻¹` and `A = -G⁻¹H` (eq. 10) at one state.
-    ///
-    /// Returns [`Error::GimbalLock`] when `|cos θR| < gimbal_lock_margin` (det G =
-    /// JRxx·JPyy·JYzz·cos θR vanishes there) and [`Error::NonFinite`] for non-finite inputs, so
-    /// the result never holds NaN or inf.
-    pub fn dynamics(&self, angles: &Vector3<T>, rates: &Vector3<T>) -> Result<Dynamics<T>, Error> {
+    /// G and H at one state, checked: [`Error::GimbalLock`] when `|cos θR| < gimbal_lock_margin`
+    /// (det G = JRxx·JPyy·JYzz·cos θR vanishes there), [`Error::NonFinite`] for non-finite inputs.
+    pub fn frame(&self, angles: &Vector3<T>, rates: &Vector3<T>) -> Result<Frame<T>, Error> {
         ensure_finite(*angles, "angles")?;
         ensure_finite(*rates, "rates")?;
-        if angles.x.cos().abs() < self.gimbal_lock_margin {
+        let trig = Trig::new(angles);
+        if trig.c_r.abs() < self.gimbal_lock_margin {
             return Err(Error::GimbalLock);
         }
-        let g = self.g_matrix(angles);
-        let h = self.h_matrix(angles, rates);
-        let b = g.try_inverse().ok_or(Error::GimbalLock)?;
-        let a = -(b * h);
-        Ok(Dynamics { g, h, b, a })
+        Ok(Frame {
+            g: self.g_from(&trig),
+            h: self.h_from(&trig, rates),
+        })
+    }
+
+    /// G, H, `B = G⁻¹` and `A = -G⁻¹H` (eq. 10) at one state, with the checks of
+    /// [`PlatformParams::frame`], so the result never holds NaN or inf.
+    pub fn dynamics(&self, angles: &Vector3<T>, rates: &Vector3<T>) -> Result<Dynamics<T>, Error> {
+        let frame = self.frame(angles, rates)?;
+        let b = frame.inverse();
+        Ok(Dynamics {
+            g: frame.g,
+            h: frame.h,
+            b,
+            a: -(b * frame.h),
+        })
     }
 }
 
-impl<T: Real> Dynamics<T> {
-    /// Angular acceleration of eq. (10) for motor torque `torque` (N·m), friction `friction`
-    /// (N·m, acting against the motor) and external disturbance `disturbance` (read as
-    /// [`DisturbanceInput`] says).
+/// Sines and cosines of roll and pitch, computed once per state.
+struct Trig<T> {
+    s_r: T,
+    c_r: T,
+    s_p: T,
+    c_p: T,
+}
+
+impl<T: Real> Trig<T> {
+    fn new(angles: &Vector3<T>) -> Self {
+        let (s_r, c_r) = angles.x.sin_cos();
+        let (s_p, c_p) = angles.y.sin_cos();
+        Self { s_r, c_r, s_p, c_p }
+    }
+}
+
+/// G(θ) and H(θ, θ̇) at one state, away from gimbal lock (see [`PlatformParams::frame`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame<T> {
+    /// Inertia matrix G(θ) of eqs. (8)-(9).
+    pub g: Matrix3<T>,
+    /// Velocity matrix H(θ, θ̇) of eqs. (8)-(9).
+    pub h: Matrix3<T>,
+}
+
+impl<T: Real> Frame<T> {
+    /// `G⁻¹ rhs` by the structure of G (pitch row decoupled, roll and yaw a 2×2 system with
+    /// determinant `g11 g33 - g13 g31 = JRxx·JYzz·cos θR`): cheaper than a general inverse.
+    pub fn solve(&self, rhs: &Vector3<T>) -> Vector3<T> {
+        let g = &self.g;
+        let pitch = rhs.y / g[(1, 1)];
+        let yaw_rhs = rhs.z - g[(2, 1)] * pitch;
+        let det = g[(0, 0)] * g[(2, 2)] - g[(0, 2)] * g[(2, 0)];
+        let roll = (rhs.x * g[(2, 2)] - g[(0, 2)] * yaw_rhs) / det;
+        let yaw = (g[(0, 0)] * yaw_rhs - g[(2, 0)] * rhs.x) / det;
+        Vector3::new(roll, pitch, yaw)
+    }
+
+    /// `B = G⁻¹`, column by column through [`Frame::solve`].
+    pub fn inverse(&self) -> Matrix3<T> {
+        Matrix3::from_columns(&[
+            self.solve(&Vector3::x()),
+            self.solve(&Vector3::y()),
+            self.solve(&Vector3::z()),
+        ])
+    }
+
+    /// Angular acceleration of eq. (10), `ẋ2 = G⁻¹(T_M (+ d_t) - δ - H x2)` (that is
+    /// `A x2 + B (T_M - δ) + d_t` for an acceleration `d_t`), for motor torque `torque` (N·m),
+    /// friction `friction` (N·m, against the motor) and disturbance `disturbance`.
     pub fn acceleration(
         &self,
         rates: &Vector3<T>,
@@ -186,8 +246,7 @@ impl<T: Real> Dynamics<T> {
         disturbance: &Vector3<T>,
         input: DisturbanceInput,
     ) -> Vector3<T> {
-        let net = self.b * (self.applied_torque(torque, disturbance, input) - friction);
-        self.a * rates + net
+        self.solve(&(self.applied_torque(torque, disturbance, input) - friction - self.h * rates))
     }
 
     /// The generalised torque that is not friction, `T_M (+ d_t)` in torque space: what the

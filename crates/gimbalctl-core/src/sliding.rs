@@ -266,9 +266,7 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
     ) -> Result<ControlOutput<T>, Error> {
         check_inputs(measurement, reference, dt)?;
         let p = &self.params;
-        let dynamics = p
-            .nominal
-            .dynamics(&measurement.angles, &measurement.rates)?;
+        let frame = p.nominal.frame(&measurement.angles, &measurement.rates)?;
         let mut differentiator = self.differentiator;
         let derived = match (reference.rates, reference.accelerations) {
             (Some(_), Some(_)) => None,
@@ -295,7 +293,8 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
         let mut surface = Vector3::zeros();
         let mut model_accel = Vector3::zeros();
         let mut reach_accel = Vector3::zeros();
-        let a_x2 = dynamics.a * measurement.rates;
+        // A x2 = -G⁻¹ H x2 (eq. 10).
+        let a_x2 = -frame.solve(&(frame.h * measurement.rates));
         for i in 0..3 {
             let (power, slope) = terminal_power(e[i], q_over_p, sf.singularity_band);
             let s = e_dot[i] + sf.linear[i] * e[i] + sf.terminal[i] * power;
@@ -310,8 +309,8 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
             reach_accel[i] =
                 -rl.proportional[i] * s - rl.power[i] * sig(s, n_over_m) - rl.switching[i] * switch;
         }
-        let equivalent = dynamics.g * model_accel;
-        let reaching = dynamics.g * reach_accel;
+        let equivalent = frame.g * model_accel;
+        let reaching = frame.g * reach_accel;
         let basis = self
             .network
             .as_ref()
@@ -325,7 +324,7 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
             return Err(Error::NonFinite { name: "torque" });
         }
         if let (Some(net), Some(h)) = (&mut self.network, &basis) {
-            net.adapt(h, &surface, &dynamics.b, dt, saturated);
+            net.adapt(h, &surface, &frame.inverse(), dt, saturated);
         }
         self.differentiator = differentiator;
         Ok(ControlOutput {
