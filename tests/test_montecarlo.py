@@ -14,8 +14,9 @@ import pytest
 import gimbalctl
 from gimbalctl import metrics
 from gimbalctl.montecarlo import METRICS, sweep
+from gimbalctl.scenario import bundled_dir
 
-ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = bundled_dir()
 WIDTHS = {
     "inertia": 0.2,
     "max_static": 0.5,
@@ -27,7 +28,7 @@ WIDTHS = {
 
 @pytest.fixture(scope="module")
 def short_scenario() -> gimbalctl.Scenario:
-    scenario = gimbalctl.load(ROOT / "scenarios" / "sine_tracking.toml")
+    scenario = gimbalctl.load(SCENARIOS / "sine_tracking.toml")
     return scenario.with_changes(loop={"duration": 0.5}, plant={"substeps": 2})
 
 
@@ -97,7 +98,7 @@ def test_dask_local_cluster_matches_local_batch(short_scenario: gimbalctl.Scenar
 
 
 def test_montecarlo_command_writes_results(tmp_path: Path) -> None:
-    text = (ROOT / "scenarios" / "attitude_locking.toml").read_text(encoding="utf-8")
+    text = (SCENARIOS / "attitude_locking.toml").read_text(encoding="utf-8")
     short = tmp_path / "short.toml"
     short.write_text(text.replace("duration = 5.0", "duration = 0.3"), encoding="utf-8")
     out = tmp_path / "mc"

@@ -11,8 +11,9 @@ import pytest
 
 import gimbalctl
 from gimbalctl import ScenarioError
+from gimbalctl.scenario import bundled_dir
 
-BUNDLED = sorted(Path(__file__).resolve().parent.parent.joinpath("scenarios").glob("*.toml"))
+BUNDLED = sorted(bundled_dir().glob("*.toml"))
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
@@ -115,9 +116,7 @@ def test_cli_reports_user_mistakes_in_one_line_without_traceback(tmp_path: Path)
 
 
 def test_cli_run_prints_metrics_and_writes_files(tmp_path: Path) -> None:
-    text = (
-        Path(__file__).resolve().parent.parent / "scenarios" / "attitude_locking.toml"
-    ).read_text()
+    text = (bundled_dir() / "attitude_locking.toml").read_text()
     short = tmp_path / "short.toml"
     short.write_text(text.replace("duration = 5.0", "duration = 0.3"), encoding="utf-8")
     proc = subprocess.run(

@@ -157,7 +157,12 @@ def render(report: Report, claims: list[dict[str, Any]]) -> str:
         f"- **Full ordering NNFTSMC < FTSMC < SMC < PID**: holds in **{ordered} of {len(claims)}** "
         f"cells here (the paper's own tables: {paper_ordered} of {len(claims)}).",
         f"- Baselines tuned by one rule (below): PID ω = {chosen['PID']:g}, SMC ω = {chosen['SMC']:g}, "
-        f"FTSMC ω = {chosen['FTSMC']:g} rad/s.",
+        f"FTSMC ω = {chosen['FTSMC']:g} rad/s"
+        + (
+            " (the top of the grid: the cap at the NNFTSMC's fastest pole binds)."
+            if all(w == max(report.tuning["grid"]) for w in chosen.values())
+            else "."
+        ),
         f"- Plant-step convergence: worst relative IAE change {report.convergence['worst']:.2e} "
         f"between 10 and 20 sub-steps (tolerance {report.convergence['tolerance']:g}): "
         f"{'holds' if report.convergence['holds'] else '**does not hold**'}.",

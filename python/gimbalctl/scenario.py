@@ -266,8 +266,7 @@ def load(path: str | Path) -> Scenario:
 
 def bundled_dir() -> Path:
     """The folder of the scenario files that reproduce section 5."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here / "scenarios", here.parent.parent / "scenarios"):
-        if candidate.is_dir():
-            return candidate
-    raise FileNotFoundError("the bundled scenarios folder is missing")
+    folder = Path(__file__).resolve().parent / "scenarios"
+    if not folder.is_dir():
+        raise FileNotFoundError(f"the bundled scenarios folder is missing: {folder}")
+    return folder
