@@ -39,7 +39,9 @@ pub fn locking_disturbance<T: Real>() -> Signal3<T> {
     let base = sin_pi_t(0.5);
     let burst = Waveform::sine(lit(1.0), lit(2.5));
     let windowed = AxisSignal::windowed(base, burst, lit(3.0), lit(3.2));
-    Signal3 { axes: [windowed, windowed, AxisSignal::always(base)] }
+    Signal3 {
+        axes: [windowed, windowed, AxisSignal::always(base)],
+    }
 }
 
 /// Loop parameters at 1 kHz, no noise, the controller deriving the reference derivatives.
@@ -75,12 +77,20 @@ pub fn plant_with<T: Real>(params: PlantParams<T>, initial: PlantState<T>) -> Pl
 
 /// The SMC baseline of the comparison: `c = 10`, `K = 10`, boundary layer 0.05.
 pub fn smc_params<T: Real>() -> SlidingModeParams<T> {
-    SlidingModeParams::smc(Vector3::repeat(lit(10.0)), Vector3::repeat(lit(10.0)), lit(0.05))
+    SlidingModeParams::smc(
+        Vector3::repeat(lit(10.0)),
+        Vector3::repeat(lit(10.0)),
+        lit(0.05),
+    )
 }
 
 /// The FTSMC baseline of the comparison: `β = 10`, `K = 10`, boundary layer 0.05.
 pub fn ftsmc_params<T: Real>() -> SlidingModeParams<T> {
-    SlidingModeParams::ftsmc(Vector3::repeat(lit(10.0)), Vector3::repeat(lit(10.0)), lit(0.05))
+    SlidingModeParams::ftsmc(
+        Vector3::repeat(lit(10.0)),
+        Vector3::repeat(lit(10.0)),
+        lit(0.05),
+    )
 }
 
 /// The five controllers of the comparison with their names: PID, SMC, FTSMC, GFTSMC, NNFTSMC.
@@ -89,7 +99,10 @@ pub fn all_controllers<T: Real>() -> [(&'static str, AnyController<T>); 5] {
         AnyController::SlidingMode(SlidingMode::new(p).expect("valid sliding-mode params"))
     };
     [
-        ("PID", AnyController::Pid(Pid::new(PidParams::default()).expect("valid PID params"))),
+        (
+            "PID",
+            AnyController::Pid(Pid::new(PidParams::default()).expect("valid PID params")),
+        ),
         ("SMC", sliding(smc_params())),
         ("FTSMC", sliding(ftsmc_params())),
         ("GFTSMC", sliding(SlidingModeParams::gftsmc())),
@@ -103,7 +116,11 @@ pub fn run<T: Real, C: Controller<T>>(
     samples: usize,
 ) -> Vec<Sample<T>> {
     (0..samples)
-        .map(|k| closed_loop.step().unwrap_or_else(|e| panic!("loop failed at sample {k}: {e}")))
+        .map(|k| {
+            closed_loop
+                .step()
+                .unwrap_or_else(|e| panic!("loop failed at sample {k}: {e}"))
+        })
         .collect()
 }
 
@@ -117,6 +134,16 @@ pub fn f64_of<T: Real>(value: T) -> f64 {
     nalgebra::try_convert::<T, f64>(value).expect("f32 and f64 convert to f64")
 }
 
+/// A 3-vector of the scalar type from `f64` entries.
+pub fn vector<T: Real>(v: [f64; 3]) -> Vector3<T> {
+    Vector3::new(lit(v[0]), lit(v[1]), lit(v[2]))
+}
+
+/// Largest absolute value of a sequence (0 when empty).
+pub fn largest_abs(values: &[f64]) -> f64 {
+    values.iter().map(|v| v.abs()).fold(0.0, f64::max)
+}
+
 /// Largest absolute entry of a 3-vector, as `f64`.
 pub fn max_abs<T: Real>(v: &Vector3<T>) -> f64 {
     v.iter().map(|x| f64_of(*x).abs()).fold(0.0, f64::max)
@@ -124,11 +151,52 @@ pub fn max_abs<T: Real>(v: &Vector3<T>) -> f64 {
 
 /// Largest `|xd - x1|` over the samples, rad.
 pub fn max_angle_error<T: Real>(samples: &[Sample<T>]) -> f64 {
-    samples.iter().map(|s| max_abs(&(s.reference - s.state.angles))).fold(0.0, f64::max)
+    samples
+        .iter()
+        .map(|s| max_abs(&(s.reference - s.state.angles)))
+        .fold(0.0, f64::max)
 }
 
 /// Root mean square of a sequence.
 pub fn rms(values: impl IntoIterator<Item = f64>) -> f64 {
-    let (sum, count) = values.into_iter().fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+    let (sum, count) = values
+        .into_iter()
+        .fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
     (sum / count as f64).sqrt()
+}
+
+/// Machine epsilon of the scalar type, as `f64`.
+pub fn eps<T: Real>() -> f64 {
+    if core::mem::size_of::<T>() == 4 {
+        f64::from(f32::EPSILON)
+    } else {
+        f64::EPSILON
+    }
+}
+
+/// A proptest configuration with `cases` cases that writes no regression files into the tree.
+pub fn proptest_config(cases: u32) -> proptest::test_runner::Config {
+    proptest::test_runner::Config {
+        cases,
+        failure_persistence: None,
+        ..proptest::test_runner::Config::default()
+    }
+}
+
+/// Asserts `|actual - expected| <= tolerance`, naming `what` in the failure message.
+#[track_caller]
+pub fn assert_within(actual: f64, expected: f64, tolerance: f64, what: &str) {
+    assert!(
+        (actual - expected).abs() <= tolerance,
+        "{what}: {actual:e} differs from {expected:e} by {:e} > tolerance {tolerance:e}",
+        (actual - expected).abs()
+    );
+}
+
+/// Bitwise equality of two values through their `Debug` text: Rust prints every float with the
+/// shortest digits that round-trip, so equal text means equal bits (and `-0.0` differs from `0.0`).
+#[track_caller]
+pub fn assert_bitwise_eq<D: core::fmt::Debug>(a: &D, b: &D, what: &str) {
+    let (a, b) = (format!("{a:?}"), format!("{b:?}"));
+    assert_eq!(a, b, "{what}: not bitwise equal");
 }
