@@ -205,17 +205,20 @@ def _executor(address: str | None) -> tuple[object, Callable[[], None]]:
         raise ScenarioError(
             "--dask", "needs the dask extra: pip install 'gimbalctl[dask]'"
         ) from None
+    # distributed ships without complete type information.
     if address == "local":
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True)
-        client = Client(cluster)
+        cluster = LocalCluster(  # type: ignore[no-untyped-call]
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+        client = Client(cluster)  # type: ignore[no-untyped-call]
 
         def close() -> None:
-            client.close()
+            client.close()  # type: ignore[no-untyped-call]
             cluster.close()
 
         return client, close
-    client = Client(address)
-    return client, client.close
+    remote = Client(address)  # type: ignore[no-untyped-call]
+    return remote, remote.close
 
 
 def _run(args: argparse.Namespace) -> int:

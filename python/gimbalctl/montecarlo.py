@@ -25,16 +25,6 @@ from .simulate import AXES
 
 Array = npt.NDArray[np.float64]
 
-#: Perturbation keys (relative half-widths of uniform factors ``1 + U(-w, w)``).
-PERTURBATION_KEYS = (
-    "inertia",
-    "max_static",
-    "coulomb",
-    "viscous",
-    "disturbance",
-    "nominal_inertia",
-    "noise_seed",
-)
 #: Metrics returned per run and axis.
 METRICS = (
     "iae_sum",
@@ -133,17 +123,15 @@ def sweep(
     Without ``executor`` the chunks run here, each spread over ``threads`` threads (0: all
     cores). With an executor (or a ``dask.distributed.Client``) every chunk is submitted to it
     and the results are gathered in order. ``progress(done, runs)`` is called after each chunk.
+    ``perturbations`` holds relative half-widths of uniform factors ``1 + U(-w, w)``: ``inertia``,
+    ``max_static``, ``coulomb``, ``viscous``, ``disturbance``, ``nominal_inertia``, and
+    ``noise_seed`` (bool: every run its own noise seed, default true).
     """
     if label not in scenario.controllers:
         raise ScenarioError(scenario.source, f"controllers.{label}: no such controller")
     if runs < 1:
         raise ValueError("runs: must be >= 1")
     perturbations = dict(perturbations or {})
-    for key in perturbations:
-        if key not in PERTURBATION_KEYS:
-            raise ValueError(
-                f"perturbations.{key}: unknown; allowed: {', '.join(PERTURBATION_KEYS)}"
-            )
     table = baselines.resolve(scenario.controllers[label], scenario.plant, scenario.loop)
     size = chunk_size or max(1, min(runs, -(-runs // 20)))
     payloads: list[dict[str, Any]] = [

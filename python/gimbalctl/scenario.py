@@ -168,8 +168,6 @@ def from_dict(data: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
 
 def _montecarlo(value: Any, source: str) -> dict[str, Any]:
     """Checks a ``[montecarlo]`` table (runs, seed, perturbations, settling_time, error_bound)."""
-    from .montecarlo import PERTURBATION_KEYS
-
     if value is None:
         return {}
     table = _table(value, source, "montecarlo")
@@ -186,21 +184,11 @@ def _montecarlo(value: Any, source: str) -> dict[str, Any]:
         if isinstance(item, bool) or not isinstance(item, (int, float)) or item <= 0:
             raise ScenarioError(source, f"montecarlo.{key}: must be a number > 0")
     perturbations = _table(table.get("perturbations", {}), source, "montecarlo.perturbations")
-    for key, item in perturbations.items():
-        if key not in PERTURBATION_KEYS:
-            allowed = ", ".join(PERTURBATION_KEYS)
-            raise ScenarioError(
-                source, f"montecarlo.perturbations.{key}: unknown key; allowed: {allowed}"
-            )
-        if key == "noise_seed":
-            if not isinstance(item, bool):
-                raise ScenarioError(
-                    source, "montecarlo.perturbations.noise_seed: must be true or false"
-                )
-        elif isinstance(item, bool) or not isinstance(item, (int, float)) or not 0 <= item < 1:
-            raise ScenarioError(
-                source, f"montecarlo.perturbations.{key}: must be in [0, 1) (a relative half-width)"
-            )
+    try:
+        # The core reads (and checks) the perturbations; zero runs do nothing else.
+        _core.batch({"kind": "pid"}, {}, runs=0, perturbations=perturbations)
+    except ValueError as error:
+        raise ScenarioError(source, f"montecarlo.{error}") from None
     return copy.deepcopy(table)
 
 
