@@ -79,3 +79,19 @@ def test_run_that_hits_gimbal_lock_stops_with_a_message() -> None:
     )
     assert result.stopped is not None and "gimbal lock" in result.stopped
     assert np.all(np.isfinite(result.angles))
+
+
+def test_defaults_are_the_papers_and_round_trip() -> None:
+    """``defaults()`` shows the core's parameters; feeding them back changes nothing."""
+    d = _core.defaults()
+    assert d["plant"]["platform"]["roll_inertia"] == [1.579e-2, 5.125e-2, 1.980e-2]
+    assert d["plant"]["friction"]["max_static"] == [0.06] * 3
+    nn = d["controllers"]["nnftsmc"]
+    assert nn["psi"] == [45.65, 33.78, 11.81] and nn["p"] == 9 and nn["q"] == 5
+    assert nn["network"]["centres"][0] == [-4.5, -3.0, -1.5, 0.0, 1.5, 3.0, 4.5]
+    assert d["controllers"]["gftsmc"]["network"] is None
+    loop = {**d["loop"], "reference": SINE["reference"], "duration": 0.2}
+    for kind, table in d["controllers"].items():
+        explicit = _core.simulate(table, loop, plant=d["plant"])
+        implicit = _core.simulate({"kind": kind}, loop)
+        np.testing.assert_array_equal(explicit["torque"], implicit["torque"])

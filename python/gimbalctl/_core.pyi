@@ -11,6 +11,7 @@ __all__ = [
     "Plant",
     "__version__",
     "batch",
+    "defaults",
     "derivative",
     "differentiate",
     "dynamics",
@@ -65,6 +66,7 @@ def differentiate(
     filter_factor_first: float = 1.0,
     filter_factor_second: float = 1.0,
 ) -> dict[str, _F64]: ...
+def defaults() -> dict[str, Any]: ...
 def fhan(x1: float, x2: float, r: float, h0: float) -> float: ...
 
 @final

@@ -37,6 +37,9 @@ pub struct PidParams<T> {
 }
 
 impl<T: Real> PidParams<T> {
+    /// Bandwidth ω of [`PidParams::default`], rad/s.
+    pub const DEFAULT_BANDWIDTH: f64 = 20.0;
+
     /// Tuning rule: place the three closed-loop poles of each axis, modelled as the inertia
     /// `J_i θ̈ = u`, at `-ω` (`J s³ + Kd s² + Kp s + Ki = J (s + ω)³`):
     /// `Kp = 3 J ω²`, `Ki = J ω³`, `Kd = 3 J ω`, derivative filter `1 / (10 ω)`.
@@ -70,7 +73,7 @@ impl<T: Real> Default for PidParams<T> {
     /// [`PidParams::pole_placement`] at ω = 20 rad/s on Table 1's `[JRxx, JPyy, JYzz]`.
     fn default() -> Self {
         let inertia = crate::PlatformParams::<T>::default().axis_inertia();
-        Self::pole_placement(inertia, lit(20.0))
+        Self::pole_placement(inertia, lit(Self::DEFAULT_BANDWIDTH))
     }
 }
 

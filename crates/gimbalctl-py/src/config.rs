@@ -147,6 +147,14 @@ pub fn vector_from(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Vector3<f64>> {
     Ok(Vector3::new(values[0], values[1], values[2]))
 }
 
+/// The scenario-file name of `value` among `choices`.
+pub fn name_of<T: PartialEq + Copy>(choices: &[(&'static str, T)], value: T) -> &'static str {
+    choices
+        .iter()
+        .find(|(_, v)| *v == value)
+        .map_or("?", |(name, _)| name)
+}
+
 /// Maps a core validation error onto the configuration path it came from.
 pub fn core_error(path: &str, error: gc::Error) -> PyErr {
     match error {
@@ -157,6 +165,55 @@ pub fn core_error(path: &str, error: gc::Error) -> PyErr {
     }
 }
 
+/// Names of [`G32Reading`] in scenario files.
+pub const G32: &[(&str, gc::G32Reading)] = &[
+    ("sin", gc::G32Reading::SinRoll),
+    ("cos", gc::G32Reading::CosRoll),
+];
+/// Names of [`DisturbanceInput`] in scenario files.
+pub const DISTURBANCE_INPUT: &[(&str, gc::DisturbanceInput)] = &[
+    ("torque", gc::DisturbanceInput::Torque),
+    ("acceleration", gc::DisturbanceInput::Acceleration),
+];
+/// Names of [`StribeckForm`] in scenario files.
+pub const STRIBECK_FORM: &[(&str, gc::StribeckForm)] = &[
+    ("product", gc::StribeckForm::Product),
+    ("quotient", gc::StribeckForm::Quotient),
+];
+/// Names of [`FrictionModel`] in scenario files.
+pub const FRICTION_MODEL: &[(&str, gc::FrictionModel)] = &[
+    ("stick_slip", gc::FrictionModel::StickSlip),
+    ("karnopp", gc::FrictionModel::Karnopp),
+    ("smooth", gc::FrictionModel::Smooth),
+];
+/// Names of [`Integrator`] in scenario files.
+pub const INTEGRATOR: &[(&str, gc::Integrator)] = &[
+    ("rk4", gc::Integrator::Rk4),
+    ("euler", gc::Integrator::Euler),
+];
+
+/// Names of [`DerivativeOn`] in scenario files.
+pub const DERIVATIVE_ON: &[(&str, gc::DerivativeOn)] = &[
+    ("measurement", gc::DerivativeOn::Measurement),
+    ("error", gc::DerivativeOn::Error),
+];
+/// Names of [`ErrorReference`] in scenario files.
+pub const ERROR_REFERENCE: &[(&str, gc::ErrorReference)] = &[
+    ("signal", gc::ErrorReference::Signal),
+    ("differentiator", gc::ErrorReference::Differentiator),
+];
+/// Names of [`NoiseKind`] in scenario files.
+pub const NOISE_KIND: &[(&str, gc::NoiseKind)] = &[
+    ("uniform", gc::NoiseKind::Uniform),
+    ("gaussian", gc::NoiseKind::Gaussian),
+];
+/// Names of [`ReferenceDerivatives`] in scenario files.
+pub const REFERENCE_DERIVATIVES: &[(&str, gc::ReferenceDerivatives)] = &[
+    ("controller", gc::ReferenceDerivatives::Controller),
+    ("exact", gc::ReferenceDerivatives::Exact),
+];
+
+/// Keys of a platform table.
 pub const PLATFORM_KEYS: &[&str] = &[
     "roll_inertia",
     "pitch_inertia",
@@ -174,22 +231,8 @@ pub fn platform(section: Option<Section<'_>>) -> PyResult<gc::PlatformParams<f64
         roll_inertia: s.vector("roll_inertia", d.roll_inertia)?,
         pitch_inertia: s.vector("pitch_inertia", d.pitch_inertia)?,
         yaw_inertia: s.vector("yaw_inertia", d.yaw_inertia)?,
-        g32: s.choice(
-            "g32",
-            &[
-                ("sin", gc::G32Reading::SinRoll),
-                ("cos", gc::G32Reading::CosRoll),
-            ],
-            d.g32,
-        )?,
-        disturbance_input: s.choice(
-            "disturbance_input",
-            &[
-                ("torque", gc::DisturbanceInput::Torque),
-                ("acceleration", gc::DisturbanceInput::Acceleration),
-            ],
-            d.disturbance_input,
-        )?,
+        g32: s.choice("g32", G32, d.g32)?,
+        disturbance_input: s.choice("disturbance_input", DISTURBANCE_INPUT, d.disturbance_input)?,
         gimbal_lock_margin: s.float("gimbal_lock_margin", d.gimbal_lock_margin)?,
     };
     p.validate().map_err(|e| core_error(s.path(), e))?;
@@ -216,23 +259,8 @@ fn friction(section: Option<Section<'_>>) -> PyResult<gc::FrictionParams<f64>> {
         viscous: s.vector("viscous", d.viscous)?,
         stick_band: s.float("stick_band", d.stick_band)?,
         stribeck: s.float("stribeck", d.stribeck)?,
-        form: s.choice(
-            "form",
-            &[
-                ("product", gc::StribeckForm::Product),
-                ("quotient", gc::StribeckForm::Quotient),
-            ],
-            d.form,
-        )?,
-        model: s.choice(
-            "model",
-            &[
-                ("stick_slip", gc::FrictionModel::StickSlip),
-                ("karnopp", gc::FrictionModel::Karnopp),
-                ("smooth", gc::FrictionModel::Smooth),
-            ],
-            d.model,
-        )?,
+        form: s.choice("form", STRIBECK_FORM, d.form)?,
+        model: s.choice("model", FRICTION_MODEL, d.model)?,
         smoothing: s.float("smoothing", d.smoothing)?,
     };
     f.validate().map_err(|e| core_error(s.path(), e))?;
@@ -271,14 +299,7 @@ pub fn plant(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<PlantCon
     let params = gc::PlantParams {
         platform: platform(s.section("platform", PLATFORM_KEYS)?)?,
         friction: friction(s.section("friction", FRICTION_KEYS)?)?,
-        integrator: s.choice(
-            "integrator",
-            &[
-                ("rk4", gc::Integrator::Rk4),
-                ("euler", gc::Integrator::Euler),
-            ],
-            d.integrator,
-        )?,
+        integrator: s.choice("integrator", INTEGRATOR, d.integrator)?,
         substeps: u32::try_from(substeps)
             .map_err(|_| field_error(&join(path, "substeps"), "too large"))?,
     };
@@ -338,6 +359,33 @@ const TD_KEYS: &[&str] = &[
 /// Neurons of the network in the bindings (the paper's seven).
 pub const NEURONS: usize = 7;
 
+/// Sample time of a loop table without one, s (section 5: 1 kHz).
+pub const DEFAULT_SAMPLE_TIME: f64 = 1e-3;
+/// Duration of a loop table without one, s (section 5: 5 s).
+pub const DEFAULT_DURATION: f64 = 5.0;
+
+/// Surface slope (1/s), switching gain (rad/s²) and boundary layer (rad/s) of an `smc` or `ftsmc`
+/// table that gives neither gains nor `bandwidth`: a starting point only; the section-5 scenarios
+/// derive theirs from a bandwidth (`gimbalctl.baselines`).
+const SWITCHING_PRESET: (f64, f64, f64) = (10.0, 10.0, 0.05);
+
+/// The sliding-mode kinds and their presets: the paper's gains for gftsmc and nnftsmc.
+pub fn sliding_presets() -> [(&'static str, gc::SlidingModeParams<f64, NEURONS>); 4] {
+    let (slope, switching, layer) = SWITCHING_PRESET;
+    [
+        (
+            "smc",
+            gc::SlidingModeParams::smc(Vector3::repeat(slope), Vector3::repeat(switching), layer),
+        ),
+        (
+            "ftsmc",
+            gc::SlidingModeParams::ftsmc(Vector3::repeat(slope), Vector3::repeat(switching), layer),
+        ),
+        ("gftsmc", gc::SlidingModeParams::gftsmc()),
+        ("nnftsmc", gc::SlidingModeParams::nnftsmc()),
+    ]
+}
+
 /// Reads a controller table. `kind` is one of pid, smc, ftsmc, gftsmc, nnftsmc; missing keys take
 /// the core's preset for that kind (the paper's gains for gftsmc and nnftsmc).
 pub fn controller(
@@ -360,20 +408,16 @@ pub fn controller(
         "pid" => {
             let s = Section::new(object, path, PID_KEYS)?;
             let inertia = gc::PlatformParams::<f64>::default().axis_inertia();
-            let base = gc::PidParams::pole_placement(inertia, s.float("bandwidth", 20.0)?);
+            let base = gc::PidParams::pole_placement(
+                inertia,
+                s.float("bandwidth", gc::PidParams::<f64>::DEFAULT_BANDWIDTH)?,
+            );
             let p = gc::PidParams {
                 kp: s.vector("kp", base.kp)?,
                 ki: s.vector("ki", base.ki)?,
                 kd: s.vector("kd", base.kd)?,
                 derivative_filter: s.float("derivative_filter", base.derivative_filter)?,
-                derivative_on: s.choice(
-                    "derivative_on",
-                    &[
-                        ("measurement", gc::DerivativeOn::Measurement),
-                        ("error", gc::DerivativeOn::Error),
-                    ],
-                    base.derivative_on,
-                )?,
+                derivative_on: s.choice("derivative_on", DERIVATIVE_ON, base.derivative_on)?,
                 torque_limit: torque_limit(&s)?,
             };
             gc::Pid::new(p).map(gc::AnyController::Pid)
@@ -386,16 +430,10 @@ pub fn controller(
         }
         _ => {
             let s = Section::new(object, path, SLIDING_KEYS)?;
-            let base = match kind {
-                "smc" => {
-                    gc::SlidingModeParams::smc(Vector3::repeat(10.0), Vector3::repeat(10.0), 0.05)
-                }
-                "ftsmc" => {
-                    gc::SlidingModeParams::ftsmc(Vector3::repeat(10.0), Vector3::repeat(10.0), 0.05)
-                }
-                "gftsmc" => gc::SlidingModeParams::gftsmc(),
-                _ => gc::SlidingModeParams::nnftsmc(),
-            };
+            let base = sliding_presets()
+                .into_iter()
+                .find_map(|(name, preset)| (name == kind).then_some(preset))
+                .ok_or_else(|| field_error(&join(path, "kind"), "unknown sliding-mode kind"))?;
             let sliding = sliding_mode(&s, base)?;
             gc::SlidingMode::new(sliding).map(gc::AnyController::SlidingMode)
         }
@@ -454,14 +492,7 @@ fn sliding_mode(
         network,
         nominal: platform(s.section("nominal", PLATFORM_KEYS)?)?,
         differentiator,
-        error_reference: s.choice(
-            "error_reference",
-            &[
-                ("signal", gc::ErrorReference::Signal),
-                ("differentiator", gc::ErrorReference::Differentiator),
-            ],
-            base.error_reference,
-        )?,
+        error_reference: s.choice("error_reference", ERROR_REFERENCE, base.error_reference)?,
         torque_limit: torque_limit(s)?,
     })
 }
@@ -593,14 +624,7 @@ pub fn noise(section: Option<Section<'_>>) -> PyResult<gc::NoiseParams<f64>> {
     let n = gc::NoiseParams {
         angle_amplitude: s.float("angle_amplitude", d.angle_amplitude)?,
         rate_amplitude: s.float("rate_amplitude", d.rate_amplitude)?,
-        kind: s.choice(
-            "kind",
-            &[
-                ("uniform", gc::NoiseKind::Uniform),
-                ("gaussian", gc::NoiseKind::Gaussian),
-            ],
-            d.kind,
-        )?,
+        kind: s.choice("kind", NOISE_KIND, d.kind)?,
         seed: s.uint("seed", d.seed)?,
     };
     n.validate().map_err(|e| core_error(s.path(), e))?;
@@ -623,8 +647,8 @@ pub fn loop_params(
     path: &str,
 ) -> PyResult<(gc::LoopParams<f64>, usize)> {
     let s = Section::new(object, path, LOOP_KEYS)?;
-    let sample_time = s.float("sample_time", 1e-3)?;
-    let duration = s.float("duration", 5.0)?;
+    let sample_time = s.float("sample_time", DEFAULT_SAMPLE_TIME)?;
+    let duration = s.float("duration", DEFAULT_DURATION)?;
     if sample_time <= 0.0 {
         return Err(field_error(&join(path, "sample_time"), "must be > 0"));
     }
@@ -638,10 +662,7 @@ pub fn loop_params(
         sample_time,
         reference_derivatives: s.choice(
             "reference_derivatives",
-            &[
-                ("controller", gc::ReferenceDerivatives::Controller),
-                ("exact", gc::ReferenceDerivatives::Exact),
-            ],
+            REFERENCE_DERIVATIVES,
             gc::ReferenceDerivatives::Controller,
         )?,
     };

@@ -6,6 +6,7 @@
 
 mod batch;
 mod config;
+mod export;
 mod record;
 
 use pyo3::prelude::*;
@@ -252,6 +253,13 @@ mod _core {
         out.set_item("rate", rate.into_pyarray(py))?;
         out.set_item("acceleration", acceleration.into_pyarray(py))?;
         Ok(out)
+    }
+
+    /// The core's default tables, in the scenario-file layout: `plant`, `loop`, and
+    /// `controllers` with one table per kind (the paper's gains for gftsmc and nnftsmc).
+    #[pyfunction]
+    fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        super::export::defaults(py)
     }
 
     /// Han's `fhan(x1, x2, r, h0)` (eqs. 28-29).
