@@ -347,3 +347,42 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
         self.differentiator.reset();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regularised_terminal_power_is_c1_at_the_band_edge() {
+        let (r, eps) = (5.0f64 / 9.0, 1e-3);
+        for sign in [1.0, -1.0] {
+            let edge = sign * eps;
+            let (outside, outside_slope) = terminal_power(edge, r, eps);
+            let (inside, inside_slope) = terminal_power(edge * (1.0 - 1e-12), r, eps);
+            // sig^r(ε) = ε^r = 0.02154...; slope r ε^(r-1) = 12.0 (both matched from inside).
+            assert!((outside - sign * eps.powf(r)).abs() < 1e-15);
+            assert!((outside_slope - r * eps.powf(r - 1.0)).abs() < 1e-9);
+            assert!((inside - outside).abs() < 1e-12);
+            assert!((inside_slope - outside_slope).abs() < 1e-6);
+        }
+        // At e = 0 the slope is l1 = (2 - r) ε^(r-1) = (13/9)·21.54 = 31.1, finite.
+        let (value, slope) = terminal_power(0.0, r, eps);
+        assert_eq!(value, 0.0);
+        assert!((slope - (2.0 - r) * eps.powf(r - 1.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn torque_is_finite_at_zero_error_with_nonzero_rate() {
+        let mut controller = SlidingMode::<f64, 7>::new(SlidingModeParams::nnftsmc()).unwrap();
+        let measured = Measurement {
+            angles: Vector3::zeros(),
+            rates: Vector3::new(1.0, -1.0, 0.5),
+        };
+        let reference =
+            Reference::with_derivatives(Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+        let out = controller.update(&measured, &reference, 1e-3).unwrap();
+        assert!(out.torque.iter().all(|t| t.is_finite()));
+        // e = 0 exactly: s = ė.
+        assert_eq!(out.surface, measured.rates);
+    }
+}
