@@ -218,6 +218,16 @@ impl<T: Real> PlantParams<T> {
     }
 }
 
+/// The outcome of one integrator sub-step.
+struct SubStep<T> {
+    /// State at the end.
+    state: PlantState<T>,
+    /// Friction at the start.
+    friction: Vector3<T>,
+    /// Disturbance at the end (the start of the next sub-step).
+    end_disturbance: Vector3<T>,
+}
+
 /// One plant: its parameters and its current state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Plant<T> {
@@ -274,13 +284,20 @@ impl<T: Real> Plant<T> {
         let mut state = self.state;
         let mut previous_rates = state.rates;
         let mut first_friction = None;
+        // The disturbance at the end of a sub-step is the one at the start of the next.
+        let mut start_disturbance = disturbance(t);
         for k in 0..self.params.substeps {
             let time = t + h * nalgebra::convert::<f64, T>(f64::from(k));
             if self.params.friction.model == FrictionModel::StickSlip {
-                self.stick(&mut state, &previous_rates, torque, &disturbance(time))?;
+                self.stick(&mut state, &previous_rates, torque, &start_disturbance)?;
             }
             previous_rates = state.rates;
-            let (next, friction) = self.integrate(&state, torque, time, h, &disturbance)?;
+            let SubStep {
+                state: next,
+                friction,
+                end_disturbance,
+            } = self.integrate(&state, torque, time, h, &start_disturbance, &disturbance)?;
+            start_disturbance = end_disturbance;
             // Roll stepping across ±90° within one sub-step crossed the singularity of G.
             if next.angles.x.cos() * state.angles.x.cos() <= T::zero() {
                 return Err(Error::GimbalLock);
@@ -324,29 +341,36 @@ impl<T: Real> Plant<T> {
         Ok(())
     }
 
+    /// One integrator step of `h` from `time`, where the disturbance is `start_disturbance`.
     fn integrate<F: Fn(T) -> Vector3<T>>(
         &self,
         state: &PlantState<T>,
         torque: &Vector3<T>,
         time: T,
         h: T,
+        start_disturbance: &Vector3<T>,
         disturbance: &F,
-    ) -> Result<(PlantState<T>, Vector3<T>), Error> {
+    ) -> Result<SubStep<T>, Error> {
         let p = &self.params;
         let advance = |s: &PlantState<T>, d: &Derivative<T>, f: T| PlantState {
             angles: s.angles + d.angles * f,
             rates: s.rates + d.rates * f,
         };
-        let k1 = p.derivative(state, torque, &disturbance(time))?;
+        let k1 = p.derivative(state, torque, start_disturbance)?;
+        let end_disturbance = disturbance(time + h);
         match p.integrator {
-            Integrator::Euler => Ok((advance(state, &k1, h), k1.friction)),
+            Integrator::Euler => Ok(SubStep {
+                state: advance(state, &k1, h),
+                friction: k1.friction,
+                end_disturbance,
+            }),
             Integrator::Rk4 => {
                 let two: T = nalgebra::convert(2.0);
                 let half = h / two;
                 let mid = disturbance(time + half);
                 let k2 = p.derivative(&advance(state, &k1, half), torque, &mid)?;
                 let k3 = p.derivative(&advance(state, &k2, half), torque, &mid)?;
-                let k4 = p.derivative(&advance(state, &k3, h), torque, &disturbance(time + h))?;
+                let k4 = p.derivative(&advance(state, &k3, h), torque, &end_disturbance)?;
                 let sixth = h / nalgebra::convert(6.0);
                 let next = PlantState {
                     angles: state.angles
@@ -354,7 +378,11 @@ impl<T: Real> Plant<T> {
                     rates: state.rates
                         + (k1.rates + (k2.rates + k3.rates) * two + k4.rates) * sixth,
                 };
-                Ok((next, k1.friction))
+                Ok(SubStep {
+                    state: next,
+                    friction: k1.friction,
+                    end_disturbance,
+                })
             }
         }
     }

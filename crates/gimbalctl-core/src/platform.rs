@@ -226,6 +226,17 @@ impl<T: Real> Frame<T> {
         Vector3::new(roll, pitch, yaw)
     }
 
+    /// `G⁻ᵀ rhs` (that is `Bᵀ rhs`, the transpose of `rhsᵀ B`), by the same structure.
+    pub fn solve_transposed(&self, rhs: &Vector3<T>) -> Vector3<T> {
+        // Gᵀ = [[g11, 0, g31], [0, g22, g32], [g13, 0, g33]]: roll and yaw first, then pitch.
+        let g = &self.g;
+        let det = g[(0, 0)] * g[(2, 2)] - g[(0, 2)] * g[(2, 0)];
+        let roll = (rhs.x * g[(2, 2)] - g[(2, 0)] * rhs.z) / det;
+        let yaw = (g[(0, 0)] * rhs.z - g[(0, 2)] * rhs.x) / det;
+        let pitch = (rhs.y - g[(2, 1)] * yaw) / g[(1, 1)];
+        Vector3::new(roll, pitch, yaw)
+    }
+
     /// `B = G⁻¹`, column by column through [`Frame::solve`].
     pub fn inverse(&self) -> Matrix3<T> {
         Matrix3::from_columns(&[

@@ -9,7 +9,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::Error;
-use crate::math::{Matrix3, Real, Vector3, ensure_positive, lit};
+use crate::math::{Real, Vector3, ensure_positive, lit};
 
 /// Parameters of the network and its adaptation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -120,16 +120,16 @@ impl<T: Real, const N: usize> RbfNetwork<T, N> {
 
     /// One forward-Euler step of the adaptive law over `dt`:
     /// `Ŵ ← Ŵ + dt (-h sᵀ B Γ - σ Ŵ)`, then projection onto `‖Ŵ‖_F ≤ weight_bound` if set.
-    /// Columns of axes with `frozen[k]` (torque saturated) do not adapt, so they cannot wind up.
+    /// `surface_b` is `Bᵀ s` (the transpose of the row `sᵀ B`). Columns of axes with `frozen[k]`
+    /// (torque saturated) do not adapt, so they cannot wind up.
     pub fn adapt(
         &mut self,
         basis: &SVector<T, N>,
-        surface: &Vector3<T>,
-        b: &Matrix3<T>,
+        surface_b: &Vector3<T>,
         dt: T,
         frozen: [bool; 3],
     ) {
-        let row = (surface.transpose() * b).component_mul(&self.params.gain.transpose());
+        let row = surface_b.component_mul(&self.params.gain).transpose();
         let step = -(basis * row) - self.weights * self.params.leakage;
         for k in 0..3 {
             if !frozen[k] {

@@ -34,9 +34,18 @@ impl<T: Real> SineTerm<T> {
 
     /// The `order`-th time derivative at `t` (order 0 is the value).
     fn derivative(&self, t: T, order: u32) -> T {
+        if self.amplitude == T::zero() {
+            return T::zero();
+        }
         let w = T::two_pi() * self.frequency;
         let arg = w * t + self.phase + T::frac_pi_2() * lit(f64::from(order % 4));
-        self.amplitude * w.powi(order as i32) * arg.sin()
+        let scale = match order {
+            0 => T::one(),
+            1 => w,
+            2 => w * w,
+            _ => w.powi(order as i32),
+        };
+        self.amplitude * scale * arg.sin()
     }
 }
 
@@ -166,9 +175,15 @@ impl<T: Real> Signal3<T> {
         self.derivative(t, 0)
     }
 
-    /// The `order`-th time derivative at `t`.
+    /// The `order`-th time derivative at `t`. A signal that is the same on every axis is
+    /// evaluated once.
     pub fn derivative(&self, t: T, order: u32) -> Vector3<T> {
-        Vector3::from_fn(|i, _| self.axes[i].derivative(t, order))
+        let [roll, pitch, yaw] = &self.axes;
+        if roll == pitch && roll == yaw {
+            Vector3::repeat(roll.derivative(t, order))
+        } else {
+            Vector3::from_fn(|i, _| self.axes[i].derivative(t, order))
+        }
     }
 
     /// Checks that every number is finite.

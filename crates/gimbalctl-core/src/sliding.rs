@@ -207,19 +207,41 @@ impl<T: Real, const N: usize> Default for SlidingModeParams<T, N> {
     }
 }
 
-/// `sig^r(e)` regularised inside `|e| < ε`, and its slope (module docs).
-pub fn terminal_power<T: Real>(e: T, exponent: T, band: T) -> (T, T) {
-    let magnitude = e.abs();
-    if magnitude >= band {
-        (
-            sig(e, exponent),
-            exponent * magnitude.powf(exponent - T::one()),
-        )
-    } else {
+/// `sig^r(e)` regularised inside `|e| < ε` (module docs), with its constants computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TerminalPower<T> {
+    exponent: T,
+    band: T,
+    l1: T,
+    l2: T,
+}
+
+impl<T: Real> TerminalPower<T> {
+    /// The function for exponent `r = q/p` and band half-width `ε > 0`.
+    pub fn new(exponent: T, band: T) -> Self {
         let two: T = lit(2.0);
-        let l1 = (two - exponent) * band.powf(exponent - T::one());
-        let l2 = (exponent - T::one()) * band.powf(exponent - two);
-        (l1 * e + l2 * e * magnitude, l1 + two * l2 * magnitude)
+        Self {
+            exponent,
+            band,
+            l1: (two - exponent) * band.powf(exponent - T::one()),
+            l2: (exponent - T::one()) * band.powf(exponent - two),
+        }
+    }
+
+    /// Value and slope at `e`.
+    pub fn eval(&self, e: T) -> (T, T) {
+        let magnitude = e.abs();
+        if magnitude >= self.band {
+            // One power serves both: |e|^(r-1) = |e|^r / |e| (|e| ≥ ε > 0 here).
+            let power = magnitude.powf(self.exponent);
+            (power * sign(e), self.exponent * power / magnitude)
+        } else {
+            let two: T = lit(2.0);
+            (
+                self.l1 * e + self.l2 * e * magnitude,
+                self.l1 + two * self.l2 * magnitude,
+            )
+        }
     }
 }
 
@@ -227,6 +249,8 @@ pub fn terminal_power<T: Real>(e: T, exponent: T, band: T) -> (T, T) {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SlidingMode<T: Real, const N: usize = 7> {
     params: SlidingModeParams<T, N>,
+    terminal: TerminalPower<T>,
+    reaching_exponent: T,
     network: Option<RbfNetwork<T, N>>,
     differentiator: TwoStageDifferentiator<T>,
 }
@@ -237,8 +261,13 @@ impl<T: Real, const N: usize> SlidingMode<T, N> {
         params.validate()?;
         let network = params.network.map(RbfNetwork::new).transpose()?;
         let differentiator = TwoStageDifferentiator::new(params.differentiator)?;
+        let (sf, rl) = (&params.surface, &params.reaching);
+        let terminal =
+            TerminalPower::new(lit(f64::from(sf.q) / f64::from(sf.p)), sf.singularity_band);
         Ok(Self {
             params,
+            terminal,
+            reaching_exponent: lit(f64::from(rl.n) / f64::from(rl.m)),
             network,
             differentiator,
         })
@@ -286,8 +315,6 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
         };
 
         let (sf, rl) = (&p.surface, &p.reaching);
-        let q_over_p: T = lit(f64::from(sf.q) / f64::from(sf.p));
-        let n_over_m: T = lit(f64::from(rl.n) / f64::from(rl.m));
         let e = measurement.angles - angle_d;
         let e_dot = measurement.rates - rate_d;
         let mut surface = Vector3::zeros();
@@ -296,7 +323,7 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
         // A x2 = -G⁻¹ H x2 (eq. 10).
         let a_x2 = -frame.solve(&(frame.h * measurement.rates));
         for i in 0..3 {
-            let (power, slope) = terminal_power(e[i], q_over_p, sf.singularity_band);
+            let (power, slope) = self.terminal.eval(e[i]);
             let s = e_dot[i] + sf.linear[i] * e[i] + sf.terminal[i] * power;
             surface[i] = s;
             model_accel[i] =
@@ -306,8 +333,9 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
             } else {
                 sign(s)
             };
-            reach_accel[i] =
-                -rl.proportional[i] * s - rl.power[i] * sig(s, n_over_m) - rl.switching[i] * switch;
+            reach_accel[i] = -rl.proportional[i] * s
+                - rl.power[i] * sig(s, self.reaching_exponent)
+                - rl.switching[i] * switch;
         }
         let equivalent = frame.g * model_accel;
         let reaching = frame.g * reach_accel;
@@ -324,7 +352,7 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
             return Err(Error::NonFinite { name: "torque" });
         }
         if let (Some(net), Some(h)) = (&mut self.network, &basis) {
-            net.adapt(h, &surface, &frame.inverse(), dt, saturated);
+            net.adapt(h, &frame.solve_transposed(&surface), dt, saturated);
         }
         self.differentiator = differentiator;
         Ok(ControlOutput {
@@ -355,10 +383,11 @@ mod tests {
     #[test]
     fn regularised_terminal_power_is_c1_at_the_band_edge() {
         let (r, eps) = (5.0f64 / 9.0, 1e-3);
+        let terminal = TerminalPower::new(r, eps);
         for sign in [1.0, -1.0] {
             let edge = sign * eps;
-            let (outside, outside_slope) = terminal_power(edge, r, eps);
-            let (inside, inside_slope) = terminal_power(edge * (1.0 - 1e-12), r, eps);
+            let (outside, outside_slope) = terminal.eval(edge);
+            let (inside, inside_slope) = terminal.eval(edge * (1.0 - 1e-12));
             // sig^r(ε) = ε^r = 0.02154...; slope r ε^(r-1) = 12.0 (both matched from inside).
             assert!((outside - sign * eps.powf(r)).abs() < 1e-15);
             assert!((outside_slope - r * eps.powf(r - 1.0)).abs() < 1e-9);
@@ -366,7 +395,7 @@ mod tests {
             assert!((inside_slope - outside_slope).abs() < 1e-6);
         }
         // At e = 0 the slope is l1 = (2 - r) ε^(r-1) = (13/9)·21.54 = 31.1, finite.
-        let (value, slope) = terminal_power(0.0, r, eps);
+        let (value, slope) = terminal.eval(0.0);
         assert_eq!(value, 0.0);
         assert!((slope - (2.0 - r) * eps.powf(r - 1.0)).abs() < 1e-9);
     }
