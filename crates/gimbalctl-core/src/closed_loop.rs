@@ -4,7 +4,7 @@ use crate::Error;
 use crate::controller::{ControlOutput, Controller, Measurement, Reference};
 use crate::math::{Real, Vector3, ensure_step, lit};
 use crate::plant::{Plant, PlantState};
-use crate::signal::{NoiseParams, NoiseSource, Signal3};
+use crate::signal::{NoiseParams, NoiseSource, PreparedSignal, Signal3};
 
 /// Where the controller's reference derivatives come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -70,6 +70,8 @@ pub struct ClosedLoop<T: Real, C> {
     plant: Plant<T>,
     controller: C,
     params: LoopParams<T>,
+    reference: PreparedSignal<T>,
+    disturbance: PreparedSignal<T>,
     noise: NoiseSource,
     index: u64,
 }
@@ -82,6 +84,8 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         Ok(Self {
             plant,
             controller,
+            reference: PreparedSignal::new(params.reference),
+            disturbance: PreparedSignal::new(params.disturbance),
             params,
             noise,
             index: 0,
@@ -123,18 +127,18 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             angles: state.angles + self.noise.sample3(p.noise.angle_amplitude),
             rates: state.rates + self.noise.sample3(p.noise.rate_amplitude),
         };
-        let reference_angles = p.reference.value(t);
-        let reference_rate = p.reference.derivative(t, 1);
+        let reference_angles = self.reference.value(t);
+        let reference_rate = self.reference.derivative(t, 1);
         let reference = match p.reference_derivatives {
             ReferenceDerivatives::Controller => Reference::angles(reference_angles),
             ReferenceDerivatives::Exact => Reference::with_derivatives(
                 reference_angles,
                 reference_rate,
-                p.reference.derivative(t, 2),
+                self.reference.derivative(t, 2),
             ),
         };
         let output = self.controller.update(&measurement, &reference, dt)?;
-        let disturbance = p.disturbance;
+        let disturbance = self.disturbance;
         let friction = self
             .plant
             .step(&output.torque, t, dt, |time| disturbance.value(time))?;

@@ -30,7 +30,9 @@ pub use pid::{DerivativeOn, Pid, PidParams};
 pub use plant::{Derivative, Integrator, Plant, PlantParams, PlantState};
 pub use platform::{DisturbanceInput, Dynamics, Frame, G32Reading, PlatformParams};
 pub use rbf::{RbfNetwork, RbfParams};
-pub use signal::{AxisSignal, NoiseKind, NoiseParams, NoiseSource, Signal3, SineTerm, Waveform};
+pub use signal::{
+    AxisSignal, NoiseKind, NoiseParams, NoiseSource, PreparedSignal, Signal3, SineTerm, Waveform,
+};
 pub use sliding::{ErrorReference, ReachingParams, SlidingMode, SlidingModeParams, SurfaceParams};
 pub use td::{
     Derivatives, TdParams, TrackingDifferentiator, TwoStageDifferentiator, TwoStageParams, fhan,

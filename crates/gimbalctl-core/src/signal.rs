@@ -175,15 +175,15 @@ impl<T: Real> Signal3<T> {
         self.derivative(t, 0)
     }
 
-    /// The `order`-th time derivative at `t`. A signal that is the same on every axis is
-    /// evaluated once.
+    /// The `order`-th time derivative at `t`.
     pub fn derivative(&self, t: T, order: u32) -> Vector3<T> {
+        Vector3::from_fn(|i, _| self.axes[i].derivative(t, order))
+    }
+
+    /// True when all three axes carry the same signal.
+    pub fn is_uniform(&self) -> bool {
         let [roll, pitch, yaw] = &self.axes;
-        if roll == pitch && roll == yaw {
-            Vector3::repeat(roll.derivative(t, order))
-        } else {
-            Vector3::from_fn(|i, _| self.axes[i].derivative(t, order))
-        }
+        roll == pitch && roll == yaw
     }
 
     /// Checks that every number is finite.
@@ -196,6 +196,38 @@ impl<T: Real> Signal3<T> {
             }
         }
         Ok(())
+    }
+}
+
+/// A signal prepared for evaluation in a loop: whether it is the same on every axis is decided
+/// once, and such a signal is then evaluated on one axis only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreparedSignal<T> {
+    signal: Signal3<T>,
+    uniform: bool,
+}
+
+impl<T: Real> PreparedSignal<T> {
+    /// Prepares `signal`.
+    pub fn new(signal: Signal3<T>) -> Self {
+        Self {
+            uniform: signal.is_uniform(),
+            signal,
+        }
+    }
+
+    /// Value at `t`.
+    pub fn value(&self, t: T) -> Vector3<T> {
+        self.derivative(t, 0)
+    }
+
+    /// The `order`-th time derivative at `t`.
+    pub fn derivative(&self, t: T, order: u32) -> Vector3<T> {
+        if self.uniform {
+            Vector3::repeat(self.signal.axes[0].derivative(t, order))
+        } else {
+            self.signal.derivative(t, order)
+        }
     }
 }
 
