@@ -35,7 +35,8 @@ pub fn output_terms(out: &ControlOutput<f64>) -> [(&'static str, Vector3<f64>); 
 /// Every signal of a run, sample by sample.
 pub struct Recording {
     time: Vec<f64>,
-    signals: Vec<(&'static str, Vec<Vector3<f64>>)>,
+    /// Per signal, one row per axis, filled as the run goes (no transposition afterwards).
+    signals: Vec<(&'static str, [Vec<f64>; 3])>,
     saturated: Vec<[bool; 3]>,
     stopped: Option<String>,
 }
@@ -53,10 +54,10 @@ impl Recording {
             "friction",
             "disturbance",
         ];
-        let mut signals: Vec<(&'static str, Vec<Vector3<f64>>)> = names
+        let mut signals: Vec<(&'static str, [Vec<f64>; 3])> = names
             .iter()
             .chain(output_terms(&ControlOutput::zero()).iter().map(|(n, _)| n))
-            .map(|n| (*n, Vec::with_capacity(samples)))
+            .map(|n| (*n, std::array::from_fn(|_| Vec::with_capacity(samples))))
             .collect();
         let mut time = Vec::with_capacity(samples);
         let mut saturated = Vec::with_capacity(samples);
@@ -77,8 +78,10 @@ impl Recording {
                     ];
                     let terms = output_terms(&s.output);
                     let values = fixed.iter().copied().chain(terms.iter().map(|(_, v)| *v));
-                    for ((_, column), value) in signals.iter_mut().zip(values) {
-                        column.push(value);
+                    for ((_, rows), value) in signals.iter_mut().zip(values) {
+                        for (row, v) in rows.iter_mut().zip(value.iter()) {
+                            row.push(*v);
+                        }
                     }
                     saturated.push(s.output.saturated);
                 }
@@ -101,8 +104,11 @@ impl Recording {
 pub fn into_dict<'py>(py: Python<'py>, r: &Recording) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     out.set_item("time", r.time.clone().into_pyarray(py))?;
-    for (name, values) in &r.signals {
-        out.set_item(*name, columns(py, values))?;
+    for (name, rows) in &r.signals {
+        let flat: Vec<f64> = rows.concat();
+        let array = numpy::ndarray::Array2::from_shape_vec((3, r.time.len()), flat)
+            .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+        out.set_item(*name, array.into_pyarray(py))?;
     }
     let saturated =
         numpy::ndarray::Array2::from_shape_fn((3, r.saturated.len()), |(i, k)| r.saturated[k][i]);
