@@ -21,6 +21,7 @@ import json
 import os
 import platform
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from datetime import datetime, timezone
@@ -31,6 +32,9 @@ import numpy as np
 
 import gimbalctl
 from gimbalctl import _core
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+import reference
 
 RESULTS = Path(__file__).resolve().parent / "results" / "python_vs_numpy.json"
 
@@ -48,149 +52,43 @@ PLANTS = {
     "stick-slip": {"substeps": SUBSTEPS},  # the default friction
 }
 
-# Table 1: diagonal frame inertias, kg·m².
-JR = np.array([1.579e-2, 5.125e-2, 1.980e-2])  # JRxx, JRyy, JRzz
-JP = np.array([1.794e-2, 1.112e-2, 2.482e-2])  # JPxx, JPyy, JPzz
-JY = np.array([4.763e-2, 5.929e-2, 4.297e-2])  # JYxx, JYyy, JYzz
-
-# Friction, eq. (2) with tanh(ω/ε) for sgn ω.
-FM, FC, KV, ALPHA1, EPS = 0.06, 0.045, 0.5, 1.0, 0.01
-
-# NNFTSMC gains of section 5.
-ALPHA = np.array([1.43, 3.20, 5.48])
-BETA = np.array([1.95, 1.90, 2.02])
-PSI = np.array([45.65, 33.78, 11.81])
-PHI = np.array([1.34, 1.36, 2.23])
-GAMMA = np.array([0.02, 0.01, 0.02])
-Q_OVER_P = 5 / 9
-N_OVER_M = 1 / 5
-BAND = 1e-3  # the terminal term is a quadratic inside |e| < BAND
-CENTRES = np.linspace(-4.5, 4.5, 7)
-WIDTH = 4.0
-TD_SPEEDS = (40.0, 100.0)
-
-
-def g_and_h(angles: np.ndarray, rates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """G(θ) and H(θ, θ̇), eqs. (8)-(9)."""
-    sr, cr = np.sin(angles[0]), np.cos(angles[0])
-    sp, cp = np.sin(angles[1]), np.cos(angles[1])
-    dr, dp = rates[0], rates[1]
-    g = np.array(
-        [
-            [JR[0] * cp, 0.0, JR[0] * sp],
-            [0.0, JP[1], 0.0],
-            [-JY[2] * cr * sp, JY[2] * sr, JY[2] * cr * cp],
-        ]
-    )
-    kr, ky = JR[1] - JR[2], JY[1] - JY[0]
-    h = np.array(
-        [
-            [dp * kr * sp, 0.0, dp * kr * cp],
-            [0.0, 0.0, 0.0],
-            [ky * (dr * sr * sp - dp * cr * cp), ky * dr * cr, ky * (dp * cr * sp - dr * sr * cp)],
-        ]
-    )
-    return g, h
-
-
-def friction(rates: np.ndarray) -> np.ndarray:
-    return KV * rates + (FC + (FM - FC) * np.exp(-ALPHA1 * np.abs(rates))) * np.tanh(rates / EPS)
-
-
-def disturbance(t: float) -> np.ndarray:
-    return np.full(3, np.sin(np.pi * t) + 0.1 * np.sin(20 * np.pi * t))
-
-
-def plant_derivative(x: np.ndarray, torque: np.ndarray, t: float) -> np.ndarray:
-    """ẋ of eq. (10): x = [θ, ω], G ω̇ = T_M + d_t - δ(ω) - H ω."""
-    g, h = g_and_h(x[:3], x[3:])
-    accel = np.linalg.solve(g, torque + disturbance(t) - friction(x[3:]) - h @ x[3:])
-    return np.concatenate([x[3:], accel])
-
-
-def plant_sample(x: np.ndarray, torque: np.ndarray, t: float) -> np.ndarray:
-    """One control sample: SUBSTEPS RK4 steps with the torque held."""
-    h = DT / SUBSTEPS
-    for k in range(SUBSTEPS):
-        tk = t + k * h
-        k1 = plant_derivative(x, torque, tk)
-        k2 = plant_derivative(x + h / 2 * k1, torque, tk + h / 2)
-        k3 = plant_derivative(x + h / 2 * k2, torque, tk + h / 2)
-        k4 = plant_derivative(x + h * k3, torque, tk + h)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return x
-
-
-def fhan(x1: np.ndarray, x2: np.ndarray, r: float, h: float) -> np.ndarray:
-    """Han's time-optimal synthesis function, eqs. (28)-(29), on arrays."""
-    d = r * h
-    y = x1 + h * x2
-    a0 = np.sqrt(d * d + 8 * r * np.abs(y))
-    a = np.where(np.abs(y) > h * d, x2 + (a0 - d) / 2 * np.sign(y), x2 + y / h)
-    return np.where(np.abs(a) > d, -r * np.sign(a), -r * a / d)
-
-
-def sig(x: float, exponent: float) -> float:
-    """Signed power |x|^a sgn x."""
-    return float(np.sign(x)) * abs(x) ** exponent
-
-
-def terminal(e: float) -> tuple[float, float]:
-    """sig^(q/p)(e) and its slope, with the quadratic inside |e| < BAND."""
-    if abs(e) >= BAND:
-        return sig(e, Q_OVER_P), Q_OVER_P * abs(e) ** (Q_OVER_P - 1)
-    l1 = (2 - Q_OVER_P) * BAND ** (Q_OVER_P - 1)
-    l2 = (Q_OVER_P - 1) * BAND ** (Q_OVER_P - 2)
-    return l1 * e + l2 * e * abs(e), l1 + 2 * l2 * abs(e)
-
-
-class Nnftsmc:
-    """NNFTSMC, eqs. (18)-(34), with the two-stage tracking differentiator, eqs. (26)-(27)."""
-
-    def __init__(self) -> None:
-        self.weights = np.zeros((len(CENTRES), 3))
-        self.td: list[np.ndarray] | None = None  # stage I value and rate, stage II value and rate
-
-    def differentiate(self, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if self.td is None:
-            self.td = [xd.copy(), np.zeros(3), np.zeros(3), np.zeros(3)]
-        v1, v2, w1, w2 = self.td
-        rate = v2 + DT * fhan(v1 - xd, v2, TD_SPEEDS[0], DT)
-        accel = w2 + DT * fhan(w1 - rate, w2, TD_SPEEDS[1], DT)
-        self.td = [v1 + DT * v2, rate, w1 + DT * w2, accel]
-        return rate, accel
-
-    def update(self, angles: np.ndarray, rates: np.ndarray, xd: np.ndarray) -> np.ndarray:
-        rate_d, accel_d = self.differentiate(xd)
-        g, h = g_and_h(angles, rates)
-        b = np.linalg.inv(g)
-        a_x2 = -b @ h @ rates
-        e = angles - xd
-        de = rates - rate_d
-        s = np.zeros(3)
-        v = np.zeros(3)
-        for i in range(3):
-            power, slope = terminal(e[i])
-            s[i] = de[i] + ALPHA[i] * e[i] + BETA[i] * power
-            model = accel_d[i] - a_x2[i] - ALPHA[i] * de[i] - BETA[i] * slope * de[i]
-            v[i] = model - PSI[i] * s[i] - PHI[i] * sig(s[i], N_OVER_M)
-        basis = np.exp(-((rates[None, :] - CENTRES[:, None]) ** 2).sum(axis=1) / (2 * WIDTH**2))
-        torque = g @ v + self.weights.T @ basis
-        self.weights -= DT * np.outer(basis, (s @ b) * GAMMA)
-        return torque
-
 
 def numpy_run() -> np.ndarray:
-    """The whole closed loop; returns the angles at every sample, shape (3, SAMPLES)."""
-    controller = Nnftsmc()
+    """The whole closed loop as a per-step NumPy loop; returns the angles, shape (3, SAMPLES).
+
+    The loop is the NumPy reference of the test suite (``tests/reference.py``), written from the
+    paper's equations independently of the core: what a user writes without this project.
+    """
+    controller = reference.NnftsmcReference()
     x = np.zeros(6)
     angles = np.zeros((3, SAMPLES))
     for k in range(SAMPLES):
         t = k * DT
         angles[:, k] = x[:3]
-        torque = controller.update(x[:3], x[3:], np.full(3, np.sin(np.pi * t)))
-        x = plant_sample(x, torque, t)
+        torque, _ = controller.update(x[:3], x[3:], np.full(3, np.sin(np.pi * t)), DT)
+        x = reference.rk4_sample(x, torque, t, DT, SUBSTEPS, disturbance)
     return angles
+
+
+def disturbance(t: float) -> np.ndarray:
+    """``d_t = sin(πt) + 0.1 sin(20πt)`` on every axis, N·m."""
+    return np.full(3, np.sin(np.pi * t) + 0.1 * np.sin(20 * np.pi * t))
+
+
+def montecarlo_throughput(runs: int, substeps: int) -> dict[str, float | int]:
+    """Five-second NNFTSMC runs per second over all cores (perturbed inertia and friction)."""
+    plant = {"substeps": substeps}
+    widths = {"inertia": 0.2, "max_static": 0.5}
+    _core.batch(CONTROLLER, LOOP, plant, runs=4, perturbations=widths)  # warm-up
+    start = time.perf_counter()
+    _core.batch(CONTROLLER, LOOP, plant, runs=runs, perturbations=widths, seed=1)
+    seconds = time.perf_counter() - start
+    return {
+        "runs": runs,
+        "substeps": substeps,
+        "seconds": seconds,
+        "runs_per_second": runs / seconds,
+    }
 
 
 def core_run(friction_model: str, duration: float = DURATION) -> dict[str, Any]:
@@ -232,6 +130,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--numpy-runs", type=int, default=2, help="runs of the NumPy loop")
     parser.add_argument("--rust-runs", type=int, default=50, help="runs of each Rust case")
+    parser.add_argument(
+        "--montecarlo-runs", type=int, default=1000, help="runs of the Monte Carlo batch"
+    )
     args = parser.parse_args()
 
     numpy_stats, numpy_angles = timed(numpy_run, args.numpy_runs)
@@ -267,6 +168,14 @@ def main() -> None:
             f"{r['best_s'] * 1e3:>8.3f} ms {r['median_s'] * 1e3:>8.3f} ms {ratio}"
         )
 
+    throughput = [montecarlo_throughput(args.montecarlo_runs, n) for n in (SUBSTEPS, 1)]
+    print()
+    for row in throughput:
+        print(
+            f"Monte Carlo, {os.cpu_count()} cores, {row['substeps']:>2} sub-steps: "
+            f"{row['runs_per_second']:.0f} five-second runs per second"
+        )
+
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     report = {
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -287,6 +196,7 @@ def main() -> None:
         },
         "max_angle_difference_rad": angle_gap,
         "cases": results,
+        "montecarlo": throughput,
     }
     RESULTS.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     print(f"\nwritten {RESULTS}")

@@ -106,12 +106,11 @@ fn friction_torque<T: Real>(
     applied: &Vector3<T>,
     candidates: [bool; 3],
 ) -> (Vector3<T>, [bool; 3]) {
-    let mut delta = Vector3::from_fn(|i, _| {
-        if friction.model == FrictionModel::Smooth {
-            friction.smooth(i, rates[i])
-        } else {
-            friction.slip(i, rates[i])
-        }
+    // Candidate axes get their friction from the stick branch below; only the others slip.
+    let mut delta = Vector3::from_fn(|i, _| match friction.model {
+        FrictionModel::Smooth => friction.smooth(i, rates[i]),
+        _ if candidates[i] => T::zero(),
+        _ => friction.slip(i, rates[i]),
     });
     let mut held = candidates;
     if friction.model == FrictionModel::Smooth {
@@ -218,6 +217,13 @@ impl<T: Real> PlantParams<T> {
     }
 }
 
+/// True when roll moving from `from` to `to` (rad) crosses ±90° (mod 180°), where cos θR changes
+/// sign and G is singular: the sub-step jumped over gimbal lock.
+fn crosses_gimbal_lock<T: Real>(from: T, to: T) -> bool {
+    let lock_index = |roll: T| ((roll - T::frac_pi_2()) / T::pi()).floor();
+    lock_index(from) != lock_index(to)
+}
+
 /// The outcome of one integrator sub-step.
 struct SubStep<T> {
     /// State at the end.
@@ -298,8 +304,7 @@ impl<T: Real> Plant<T> {
                 end_disturbance,
             } = self.integrate(&state, torque, time, h, &start_disturbance, &disturbance)?;
             start_disturbance = end_disturbance;
-            // Roll stepping across ±90° within one sub-step crossed the singularity of G.
-            if next.angles.x.cos() * state.angles.x.cos() <= T::zero() {
+            if crosses_gimbal_lock(state.angles.x, next.angles.x) {
                 return Err(Error::GimbalLock);
             }
             first_friction.get_or_insert(friction);
