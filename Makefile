@@ -33,6 +33,7 @@ setup: $(STAMPS)/extension
 lint: setup
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
+	RUSTDOCFLAGS="-D warnings" cargo doc -p gimbalctl-core --no-deps --quiet
 	$(BIN)/ruff check python tests benches
 	$(BIN)/mypy python/gimbalctl
 
