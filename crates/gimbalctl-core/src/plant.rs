@@ -4,7 +4,7 @@
 use crate::Error;
 use crate::friction::{FrictionModel, FrictionParams};
 use crate::math::{Matrix3, Real, Vector3, all_finite, ensure_finite, ensure_step, sign};
-use crate::platform::{Frame, PlatformParams};
+use crate::platform::{Frame, PlatformParams, Trig};
 
 /// Fixed-step integration method of the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -179,25 +179,35 @@ impl<T: Real> PlantParams<T> {
         torque: &Vector3<T>,
         disturbance: &Vector3<T>,
     ) -> Result<Derivative<T>, Error> {
+        ensure_finite(state.angles, "angles")?;
+        ensure_finite(*torque, "torque")?;
+        ensure_finite(*disturbance, "disturbance")?;
+        self.derivative_at(state, &Trig::new(&state.angles), torque, disturbance)
+    }
+
+    /// [`PlantParams::derivative`] with the trig of the angles already known.
+    fn derivative_at(
+        &self,
+        state: &PlantState<T>,
+        trig: &Trig<T>,
+        torque: &Vector3<T>,
+        disturbance: &Vector3<T>,
+    ) -> Result<Derivative<T>, Error> {
         let candidates = state.rates.map(|r| self.friction.in_stick_band(r));
-        self.derivative_with(
-            state,
-            torque,
-            disturbance,
-            [candidates.x, candidates.y, candidates.z],
-        )
+        let candidates = [candidates.x, candidates.y, candidates.z];
+        self.derivative_with(state, trig, torque, disturbance, candidates)
     }
 
     fn derivative_with(
         &self,
         state: &PlantState<T>,
+        trig: &Trig<T>,
         torque: &Vector3<T>,
         disturbance: &Vector3<T>,
         candidates: [bool; 3],
     ) -> Result<Derivative<T>, Error> {
-        ensure_finite(*torque, "torque")?;
-        ensure_finite(*disturbance, "disturbance")?;
-        let frame = self.platform.frame(&state.angles, &state.rates)?;
+        // Torque and disturbance are checked by the callers (`derivative`, `Plant::step`).
+        let frame = self.platform.frame_from(trig, &state.rates)?;
         let input = self.platform.disturbance_input;
         let applied = frame.applied_torque(torque, disturbance, input);
         let (friction, held) =
@@ -291,7 +301,7 @@ impl<T: Real> Plant<T> {
         let mut previous_rates = state.rates;
         let mut first_friction = None;
         // The disturbance at the end of a sub-step is the one at the start of the next.
-        let mut start_disturbance = disturbance(t);
+        let mut start_disturbance = ensure_finite(disturbance(t), "disturbance")?;
         for k in 0..self.params.substeps {
             let time = t + h * nalgebra::convert::<f64, T>(f64::from(k));
             if self.params.friction.model == FrictionModel::StickSlip {
@@ -304,16 +314,16 @@ impl<T: Real> Plant<T> {
                 end_disturbance,
             } = self.integrate(&state, torque, time, h, &start_disturbance, &disturbance)?;
             start_disturbance = end_disturbance;
+            if !(all_finite(&next.angles) && all_finite(&next.rates)) {
+                return Err(Error::NonFinite {
+                    name: "plant state",
+                });
+            }
             if crosses_gimbal_lock(state.angles.x, next.angles.x) {
                 return Err(Error::GimbalLock);
             }
             first_friction.get_or_insert(friction);
             state = next;
-        }
-        if !(all_finite(&state.angles) && all_finite(&state.rates)) {
-            return Err(Error::NonFinite {
-                name: "plant state",
-            });
         }
         self.state = state;
         Ok(first_friction.unwrap_or_else(Vector3::zeros))
@@ -334,9 +344,13 @@ impl<T: Real> Plant<T> {
             now.abs() < band || now * before < T::zero()
         });
         if candidates.iter().any(|c| *c) {
-            let derivative = self
-                .params
-                .derivative_with(state, torque, disturbance, candidates)?;
+            let derivative = self.params.derivative_with(
+                state,
+                &Trig::new(&state.angles),
+                torque,
+                disturbance,
+                candidates,
+            )?;
             for i in 0..3 {
                 if derivative.held[i] {
                     state.rates[i] = T::zero();
@@ -361,8 +375,14 @@ impl<T: Real> Plant<T> {
             angles: s.angles + d.angles * f,
             rates: s.rates + d.rates * f,
         };
-        let k1 = p.derivative(state, torque, start_disturbance)?;
-        let end_disturbance = disturbance(time + h);
+        let base = Trig::new(&state.angles);
+        let k1 = p.derivative_at(state, &base, torque, start_disturbance)?;
+        let end_disturbance = ensure_finite(disturbance(time + h), "disturbance")?;
+        // A stage `state + f·k`, with the trig of its angles shifted from the sub-step start.
+        let stage = |k: &Derivative<T>, f: T| {
+            let next = advance(state, k, f);
+            (next, base.shifted(&state.angles, &(k.angles * f)))
+        };
         match p.integrator {
             Integrator::Euler => Ok(SubStep {
                 state: advance(state, &k1, h),
@@ -372,10 +392,13 @@ impl<T: Real> Plant<T> {
             Integrator::Rk4 => {
                 let two: T = nalgebra::convert(2.0);
                 let half = h / two;
-                let mid = disturbance(time + half);
-                let k2 = p.derivative(&advance(state, &k1, half), torque, &mid)?;
-                let k3 = p.derivative(&advance(state, &k2, half), torque, &mid)?;
-                let k4 = p.derivative(&advance(state, &k3, h), torque, &end_disturbance)?;
+                let mid = ensure_finite(disturbance(time + half), "disturbance")?;
+                let (s2, t2) = stage(&k1, half);
+                let k2 = p.derivative_at(&s2, &t2, torque, &mid)?;
+                let (s3, t3) = stage(&k2, half);
+                let k3 = p.derivative_at(&s3, &t3, torque, &mid)?;
+                let (s4, t4) = stage(&k3, h);
+                let k4 = p.derivative_at(&s4, &t4, torque, &end_disturbance)?;
                 let sixth = h / nalgebra::convert(6.0);
                 let next = PlantState {
                     angles: state.angles
@@ -390,5 +413,26 @@ impl<T: Real> Plant<T> {
                 })
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_disturbance_is_an_error_and_leaves_the_state() {
+        let mut plant = Plant::<f64>::new(PlantParams::default(), PlantState::default()).unwrap();
+        let before = *plant.state();
+        let result = plant.step(&Vector3::new(0.5, 0.0, 0.0), 0.0, 1e-3, |_| {
+            Vector3::new(f64::NAN, 0.0, 0.0)
+        });
+        assert_eq!(
+            result,
+            Err(Error::NonFinite {
+                name: "disturbance"
+            })
+        );
+        assert_eq!(*plant.state(), before);
     }
 }

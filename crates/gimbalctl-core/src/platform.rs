@@ -163,14 +163,21 @@ impl<T: Real> PlatformParams<T> {
     /// (det G = JRxx·JPyy·JYzz·cos θR vanishes there), [`Error::NonFinite`] for non-finite inputs.
     pub fn frame(&self, angles: &Vector3<T>, rates: &Vector3<T>) -> Result<Frame<T>, Error> {
         ensure_finite(*angles, "angles")?;
+        self.frame_from(&Trig::new(angles), rates)
+    }
+
+    /// [`PlatformParams::frame`] from the sines and cosines of the angles.
+    pub(crate) fn frame_from(&self, trig: &Trig<T>, rates: &Vector3<T>) -> Result<Frame<T>, Error> {
         ensure_finite(*rates, "rates")?;
-        let trig = Trig::new(angles);
+        if !trig.is_finite() {
+            return Err(Error::NonFinite { name: "angles" });
+        }
         if trig.c_r.abs() < self.gimbal_lock_margin {
             return Err(Error::GimbalLock);
         }
         Ok(Frame {
-            g: self.g_from(&trig),
-            h: self.h_from(&trig, rates),
+            g: self.g_from(trig),
+            h: self.h_from(trig, rates),
         })
     }
 
@@ -189,18 +196,51 @@ impl<T: Real> PlatformParams<T> {
 }
 
 /// Sines and cosines of roll and pitch, computed once per state.
-struct Trig<T> {
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Trig<T> {
     s_r: T,
     c_r: T,
     s_p: T,
     c_p: T,
 }
 
+/// Largest angle increment (rad) for which [`Trig::shifted`] uses its polynomials: below it the
+/// first omitted Taylor terms (δ⁶/720, δ⁷/5040) are under 1e-20, far below f64 rounding.
+const SMALL_SHIFT: f64 = 1e-3;
+
 impl<T: Real> Trig<T> {
-    fn new(angles: &Vector3<T>) -> Self {
+    pub(crate) fn new(angles: &Vector3<T>) -> Self {
         let (s_r, c_r) = angles.x.sin_cos();
         let (s_p, c_p) = angles.y.sin_cos();
         Self { s_r, c_r, s_p, c_p }
+    }
+
+    fn is_finite(&self) -> bool {
+        self.s_r.is_finite() && self.c_r.is_finite() && self.s_p.is_finite() && self.c_p.is_finite()
+    }
+
+    /// The trig of `angles + delta`, where `self` is that of `angles`: by the angle-addition
+    /// formulas with Taylor polynomials of `sin δ`, `cos δ` when every increment is small (the
+    /// RK4 stages of one plant sub-step), which saves two `sin_cos` per stage.
+    pub(crate) fn shifted(&self, angles: &Vector3<T>, delta: &Vector3<T>) -> Self {
+        let limit: T = lit(SMALL_SHIFT);
+        if !(delta.x.abs() <= limit && delta.y.abs() <= limit) {
+            return Self::new(&(angles + delta));
+        }
+        let small = |d: T| {
+            let d2 = d * d;
+            let sin = d * (T::one() - d2 / lit(6.0) * (T::one() - d2 / lit(20.0)));
+            let cos = T::one() - d2 / lit(2.0) * (T::one() - d2 / lit(12.0));
+            (sin, cos)
+        };
+        let (sd_r, cd_r) = small(delta.x);
+        let (sd_p, cd_p) = small(delta.y);
+        Self {
+            s_r: self.s_r * cd_r + self.c_r * sd_r,
+            c_r: self.c_r * cd_r - self.s_r * sd_r,
+            s_p: self.s_p * cd_p + self.c_p * sd_p,
+            c_p: self.c_p * cd_p - self.s_p * sd_p,
+        }
     }
 }
 
@@ -271,6 +311,31 @@ impl<T: Real> Frame<T> {
         match input {
             DisturbanceInput::Acceleration => torque + self.g * disturbance,
             DisturbanceInput::Torque => torque + disturbance,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shifted_trig_matches_sin_cos() {
+        // Increments up to the polynomial limit and one past it (exact fallback); 2e-16 is one
+        // ulp at 1: the polynomial's own error is below 1e-20, what is left is rounding.
+        for (k, delta) in [1e-3, -7.5e-4, 3e-5, 0.0, 2e-3].into_iter().enumerate() {
+            let angles = Vector3::new(0.3 + k as f64, -1.1 + 0.4 * k as f64, 0.0);
+            let step = Vector3::new(delta, -delta / 2.0, 0.0);
+            let shifted = Trig::new(&angles).shifted(&angles, &step);
+            let exact = Trig::new(&(angles + step));
+            for (a, b) in [
+                (shifted.s_r, exact.s_r),
+                (shifted.c_r, exact.c_r),
+                (shifted.s_p, exact.s_p),
+                (shifted.c_p, exact.c_p),
+            ] {
+                assert!((a - b).abs() < 4e-16, "{a} vs {b} at delta {delta}");
+            }
         }
     }
 }
