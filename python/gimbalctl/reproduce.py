@@ -30,6 +30,8 @@ CONTROLLERS = ("PID", "SMC", "FTSMC", "GFTSMC", "NNFTSMC")
 #: Bandwidths searched for every baseline, rad/s; the top is the fastest pole of the paper's
 #: NNFTSMC (Ψ_roll = 45.65), so no baseline is given more bandwidth than the proposed controller.
 BANDWIDTH_GRID = tuple(float(w) for w in np.round(np.geomspace(2.0, 45.65, 12), 3))
+#: A run whose |e| ever reaches this (rad) counts as diverged (as in Monte Carlo sweeps).
+ERROR_BOUND = 10.0
 #: Relative change of any IAE allowed between 10 and 20 plant sub-steps.
 CONVERGENCE_TOLERANCE = 1e-3
 
@@ -142,17 +144,16 @@ class Run:
 
 
 def _run(scenario: Scenario, label: str, changes: dict[str, Any] | None = None) -> Run:
-    changed = scenario
+    """Controller ``label`` of ``scenario`` with ``changes`` merged in (their ``controllers``
+    part applies to the sliding-mode laws only: PID has no differentiator or error reference)."""
     if changes:
-        controller_changes = changes.get("controllers", {})
-        sliding = {
-            k: controller_changes
-            for k, v in scenario.controllers.items()
-            if v["kind"] not in ("pid",) and controller_changes
-        }
-        changed = scenario.with_changes(changes.get("plant"), changes.get("loop"), sliding)
-    result = simulate(changed, label)
-    bounded = result.stopped is None and bool(np.all(np.abs(result.signals["error"]) < 10.0))
+        table = changes.get("controllers")
+        sliding = scenario.controllers[label]["kind"] != "pid"
+        controllers = {label: table} if table and sliding else None
+        scenario = scenario.with_changes(changes.get("plant"), changes.get("loop"), controllers)
+    result = simulate(scenario, label)
+    error = result.signals["error"]
+    bounded = result.stopped is None and bool(np.all(np.abs(error) < ERROR_BOUND))
     values = {k: v.tolist() for k, v in metrics.of_result(result).items()} if bounded else None
     return Run(label, result, values)
 
