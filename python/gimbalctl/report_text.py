@@ -95,6 +95,11 @@ def _fmt(value: float | None, digits: int = 4) -> str:
     return f"{value:.{digits}f}"
 
 
+def _cell(text: str) -> str:
+    """Text safe inside a Markdown table cell."""
+    return text.replace("|", "\\|")
+
+
 def _yes(flag: bool) -> str:
     return "yes" if flag else "**no**"
 
@@ -176,7 +181,7 @@ def render(report: Report, claims: list[dict[str, Any]]) -> str:
         "| what | chosen | why |",
         "|---|---|---|",
     ]
-    lines += [f"| {a} | {b} | {c} |" for a, b, c in READINGS_CHOSEN]
+    lines += [f"| {_cell(a)} | {_cell(b)} | {_cell(c)} |" for a, b, c in READINGS_CHOSEN]
     lines += [
         "",
         "## How the baselines were tuned",
@@ -244,7 +249,7 @@ def render(report: Report, claims: list[dict[str, Any]]) -> str:
             ("diverged" if v is None else f"{v:+.1f}%") for v in row["change_percent"].values()
         ]
         lines.append(
-            f"| {row['reading']} ({row['what']}) | {row['experiment']} | "
+            f"| {_cell(row['reading'])} ({_cell(row['what'])}) | {row['experiment']} | "
             + " | ".join(cells)
             + f" | {row['lowest_of_paper_four']} |"
         )

@@ -58,9 +58,10 @@ READINGS: tuple[tuple[str, str, dict[str, Any]], ...] = (
         {"plant": {"friction": {"model": "smooth"}}},
     ),
     (
-        "Stribeck e^(-|θ̇|/α1)",
-        "quotient form of the exponent",
-        {"plant": {"friction": {"form": "quotient"}}},
+        "Stribeck e^(-|θ̇|/α1), α1 = 0.01",
+        "α1 read as a Stribeck velocity, 'exceedingly small' as the text says; at α1 = 1 the two"
+        " forms coincide",
+        {"plant": {"friction": {"form": "quotient", "stribeck": 0.01}}},
     ),
     (
         "Fc = 0.5 Fm",
@@ -294,7 +295,10 @@ def sensitivity(
                     change[label] = 0.0 if after == 0.0 else float("inf")
                 else:
                     change[label] = 100.0 * (after - before) / before
-            lowest = min(paper.CONTROLLERS, key=lambda c: _total(runs[c]))
+            totals = {c: _total(runs[c]) for c in paper.CONTROLLERS}
+            best = min(totals.values())
+            tied = [c for c, v in totals.items() if v == best]
+            lowest = tied[0] if len(tied) == 1 else "tie: " + ", ".join(tied)
             rows.append(
                 {
                     "reading": name,
