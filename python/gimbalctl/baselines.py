@@ -4,7 +4,7 @@ The paper gives no gains for its baselines. Here each baseline family has a sing
 parameter, a bandwidth ``ω`` (rad/s), and the same rule maps it onto every family:
 
 - PID: the three closed-loop poles of each axis ``J_i θ̈ = u`` at ``-ω`` (``Kp = 3Jω²``,
-  ``Ki = Jω³``, ``Kd = 3Jω``; done in the core, :func:`gimbalctl-core PidParams::pole_placement`).
+  ``Ki = Jω³``, ``Kd = 3Jω``; done in the core, ``PidParams::pole_placement``).
 - SMC: surface ``s = ė + ω e``; switching gain ``K_i = ρ_i``, the bound of the unmodelled
   acceleration on axis ``i`` (static friction plus viscous friction at the largest reference
   rate plus the largest disturbance, over the axis inertia at θ = 0); one boundary layer
@@ -27,13 +27,8 @@ import numpy as np
 
 from . import _core
 
-#: Table 1 friction defaults mirrored for the bound ρ when the plant table leaves them out.
-_DEFAULT_FRICTION = {"max_static": 0.06, "viscous": 0.5}
 
-
-def _axis_values(value: Any, default: float) -> np.ndarray:
-    if value is None:
-        return np.full(3, default)
+def _axis_values(value: Any) -> np.ndarray:
     return np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
 
 
@@ -56,15 +51,16 @@ def _signal_bound(signal: Any, order: int) -> float:
 
 def uncertainty_bound(plant: Mapping[str, Any], loop: Mapping[str, Any]) -> np.ndarray:
     """``ρ_i`` (rad/s²): the bound of the acceleration the sliding-mode baselines do not model."""
-    friction = plant.get("friction", {})
-    fm = _axis_values(friction.get("max_static"), _DEFAULT_FRICTION["max_static"])
-    kv = _axis_values(friction.get("viscous"), _DEFAULT_FRICTION["viscous"])
+    defaults = _core.defaults()["plant"]
+    friction = {**defaults["friction"], **plant.get("friction", {})}
+    fm = _axis_values(friction["max_static"])
+    kv = _axis_values(friction["viscous"])
     rate = _signal_bound(loop.get("reference"), 1)
     disturbance = _signal_bound(loop.get("disturbance"), 0)
     platform = plant.get("platform", {})
     matrices = _core.dynamics([0.0] * 3, [0.0] * 3, platform=platform)
     inertia = np.diag(matrices["G"])
-    reading = platform.get("disturbance_input", "torque")
+    reading = platform.get("disturbance_input", defaults["platform"]["disturbance_input"])
     disturbance_torque = disturbance if reading == "torque" else disturbance * inertia
     return np.asarray((fm + kv * rate + disturbance_torque) / inertia)
 
