@@ -80,12 +80,12 @@ class Scenario:
     @property
     def sample_time(self) -> float:
         """Control sample time, s."""
-        return float(self.loop.get("sample_time", 1e-3))
+        return float(self.loop.get("sample_time", _core.defaults()["loop"]["sample_time"]))
 
     @property
     def duration(self) -> float:
         """Run length, s."""
-        return float(self.loop.get("duration", 5.0))
+        return float(self.loop.get("duration", _core.defaults()["loop"]["duration"]))
 
     def with_changes(
         self,

@@ -185,6 +185,8 @@ def simulate(
         raise ScenarioError(base.source, str(error)) from None
     result = _result(raw, label)
     result.meta.update(
-        scenario=base.name, controller=table, sample_time=loop.get("sample_time", 1e-3)
+        scenario=base.name,
+        controller=table,
+        sample_time=float(loop.get("sample_time", _core.defaults()["loop"]["sample_time"])),
     )
     return result
