@@ -61,7 +61,7 @@ READINGS_CHOSEN = (
     ),
     (
         "Ŵ(0), integration of Ŵ",
-        "Ŵ(0) = 0, forward Euler at the 1 ms sample, network evaluated before the update",
+        "Ŵ(0) = 0 (`initial_weights`), forward Euler at the 1 ms sample, network evaluated before the update",
         "not stated in the paper",
     ),
     (

@@ -27,6 +27,8 @@ pub struct RbfParams<T, const N: usize> {
     pub leakage: T,
     /// Projection bound on the Frobenius norm of `Ŵ` (N·m); 0 disables it. Default 0 (off).
     pub weight_bound: T,
+    /// `Ŵ(0)`, N·m (the paper does not say). Default zero: no friction assumed before learning.
+    pub initial_weights: SMatrix<T, N, 3>,
 }
 
 impl<T: Real, const N: usize> Default for RbfParams<T, N> {
@@ -45,6 +47,7 @@ impl<T: Real, const N: usize> Default for RbfParams<T, N> {
             gain: Vector3::new(lit(0.02), lit(0.01), lit(0.02)),
             leakage: T::zero(),
             weight_bound: T::zero(),
+            initial_weights: SMatrix::zeros(),
         }
     }
 }
@@ -57,6 +60,9 @@ impl<T: Real, const N: usize> RbfParams<T, N> {
         }
         if !self.centres.iter().all(|c| c.is_finite()) {
             return Err(Error::invalid("centres", "finite"));
+        }
+        if !self.initial_weights.iter().all(|w| w.is_finite()) {
+            return Err(Error::invalid("initial_weights", "finite"));
         }
         ensure_positive(&self.widths, "widths")?;
         ensure_positive(&self.gain, "gain")?;
@@ -72,7 +78,7 @@ impl<T: Real, const N: usize> RbfParams<T, N> {
     }
 }
 
-/// The network: parameters and adapted weights `Ŵ` (N × 3, initially zero).
+/// The network: parameters and adapted weights `Ŵ` (N × 3, starting at `initial_weights`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RbfNetwork<T, const N: usize> {
     params: RbfParams<T, N>,
@@ -80,12 +86,12 @@ pub struct RbfNetwork<T, const N: usize> {
 }
 
 impl<T: Real, const N: usize> RbfNetwork<T, N> {
-    /// A network with zero weights after validating `params`.
+    /// A network at `initial_weights` after validating `params`.
     pub fn new(params: RbfParams<T, N>) -> Result<Self, Error> {
         params.validate()?;
         Ok(Self {
             params,
-            weights: SMatrix::zeros(),
+            weights: params.initial_weights,
         })
     }
 
@@ -99,9 +105,9 @@ impl<T: Real, const N: usize> RbfNetwork<T, N> {
         &self.weights
     }
 
-    /// Sets the weights to zero.
+    /// Back to `initial_weights`.
     pub fn reset(&mut self) {
-        self.weights = SMatrix::zeros();
+        self.weights = self.params.initial_weights;
     }
 
     /// Gaussian basis `h(x)` of eq. (31).
@@ -144,5 +150,29 @@ impl<T: Real, const N: usize> RbfNetwork<T, N> {
                 self.weights *= bound / norm;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_hand_value_and_initial_weights() {
+        let params = RbfParams::<f64, 7> {
+            initial_weights: SMatrix::repeat(0.5),
+            ..Default::default()
+        };
+        let mut net = RbfNetwork::new(params).unwrap();
+        // At zero rates: h_j = exp(-3 c_j² / 32), e.g. h_4 = 1 (c = 0), h_1 = exp(-60.75/32).
+        let h = net.basis(&Vector3::zeros());
+        assert!((h[3] - 1.0).abs() < 1e-15);
+        assert!((h[0] - (-60.75f64 / 32.0).exp()).abs() < 1e-15);
+        let start = net.estimate(&h);
+        assert!((start.x - 0.5 * h.sum()).abs() < 1e-12);
+        net.adapt(&h, &Vector3::new(1.0, 0.0, 0.0), 1e-3, [false; 3]);
+        assert!(net.estimate(&h).x < start.x, "s > 0 lowers the estimate (eq. 33)");
+        net.reset();
+        assert_eq!(net.estimate(&h), start);
     }
 }

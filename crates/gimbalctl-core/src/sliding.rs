@@ -286,7 +286,8 @@ impl<T: Real, const N: usize> SlidingMode<T, N> {
 
 impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
     /// One sample. The network is evaluated with the current weights, then adapted by one
-    /// forward-Euler step of eq. (33) (`Ŵ(0) = 0`); the columns of saturated axes are frozen.
+    /// forward-Euler step of eq. (33) (from `Ŵ(0)` = `initial_weights`); the columns of
+    /// saturated axes are frozen.
     fn update(
         &mut self,
         measurement: &Measurement<T>,

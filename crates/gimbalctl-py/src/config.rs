@@ -348,7 +348,14 @@ const SLIDING_KEYS: &[&str] = &[
     "error_reference",
     "torque_limit",
 ];
-const NETWORK_KEYS: &[&str] = &["centres", "widths", "gain", "leakage", "weight_bound"];
+const NETWORK_KEYS: &[&str] = &[
+    "centres",
+    "widths",
+    "gain",
+    "leakage",
+    "weight_bound",
+    "initial_weights",
+];
 const TD_KEYS: &[&str] = &[
     "speed_first",
     "speed_second",
@@ -533,12 +540,29 @@ fn network(
             gc::nalgebra::SVector::<f64, NEURONS>::from_fn(|j, _| values[j])
         }
     };
+    let initial_weights = match s.raw("initial_weights")? {
+        None => d.initial_weights,
+        Some(v) => {
+            let path = join(s.path(), "initial_weights");
+            let message = "must be a number (every weight) or 7 rows of 3 numbers";
+            let rows: Vec<Vec<f64>> = if let Ok(x) = v.extract::<f64>() {
+                vec![vec![x; 3]; NEURONS]
+            } else {
+                v.extract().map_err(|_| field_error(&path, message))?
+            };
+            if rows.len() != NEURONS || rows.iter().any(|r| r.len() != 3) {
+                return Err(field_error(&path, message));
+            }
+            gc::nalgebra::SMatrix::<f64, NEURONS, 3>::from_fn(|j, k| rows[j][k])
+        }
+    };
     Ok(gc::RbfParams {
         centres,
         widths,
         gain: s.vector("gain", d.gain)?,
         leakage: s.float("leakage", d.leakage)?,
         weight_bound: s.float("weight_bound", d.weight_bound)?,
+        initial_weights,
     })
 }
 

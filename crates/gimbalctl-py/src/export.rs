@@ -99,6 +99,12 @@ fn sliding<'py>(
             t.set_item("gain", vec3(&n.gain))?;
             t.set_item("leakage", n.leakage)?;
             t.set_item("weight_bound", n.weight_bound)?;
+            let weights: Vec<Vec<f64>> = n
+                .initial_weights
+                .row_iter()
+                .map(|row| row.iter().copied().collect())
+                .collect();
+            t.set_item("initial_weights", weights)?;
             Some(t)
         }
     };
