@@ -212,7 +212,7 @@ impl<T: Real> PlantParams<T> {
         let applied = frame.applied_torque(torque, disturbance, input);
         let (friction, held) =
             friction_torque(&self.friction, &frame, &state.rates, &applied, candidates);
-        let mut rates = frame.solve(&(applied - friction - frame.h * state.rates));
+        let mut rates = frame.net_acceleration(&state.rates, &applied, &friction);
         for i in 0..3 {
             if held[i] {
                 rates[i] = T::zero();

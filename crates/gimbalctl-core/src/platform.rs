@@ -297,7 +297,22 @@ impl<T: Real> Frame<T> {
         disturbance: &Vector3<T>,
         input: DisturbanceInput,
     ) -> Vector3<T> {
-        self.solve(&(self.applied_torque(torque, disturbance, input) - friction - self.h * rates))
+        self.net_acceleration(
+            rates,
+            &self.applied_torque(torque, disturbance, input),
+            friction,
+        )
+    }
+
+    /// [`Frame::acceleration`] from the applied torque `T_M (+ d_t)` of
+    /// [`Frame::applied_torque`]: `G⁻¹(applied - δ - H x2)`.
+    pub fn net_acceleration(
+        &self,
+        rates: &Vector3<T>,
+        applied: &Vector3<T>,
+        friction: &Vector3<T>,
+    ) -> Vector3<T> {
+        self.solve(&(applied - friction - self.h * rates))
     }
 
     /// The generalised torque that is not friction, `T_M (+ d_t)` in torque space: what the
@@ -318,6 +333,33 @@ impl<T: Real> Frame<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn acceleration_is_eq_10() {
+        // ẋ2 = A x2 + B (T_M - δ) + d_t with the matrices of `dynamics`, for d_t an acceleration
+        // and as a torque (then B d_t); 1e-12 rad/s² covers the rounding of two solution paths.
+        let p = PlatformParams::<f64>::default();
+        let (angles, rates) = (Vector3::new(0.4, -0.7, 1.0), Vector3::new(1.5, -2.0, 0.5));
+        let (torque, friction, d) = (
+            Vector3::new(0.3, -0.2, 0.1),
+            Vector3::new(0.05, 0.01, -0.02),
+            Vector3::new(1.0, 2.0, -1.0),
+        );
+        let m = p.dynamics(&angles, &rates).unwrap();
+        let frame = p.frame(&angles, &rates).unwrap();
+        let as_acceleration = m.a * rates + m.b * (torque - friction) + d;
+        let as_torque = m.a * rates + m.b * (torque - friction + d);
+        let got = frame.acceleration(
+            &rates,
+            &torque,
+            &friction,
+            &d,
+            DisturbanceInput::Acceleration,
+        );
+        assert!((got - as_acceleration).amax() < 1e-12);
+        let got = frame.acceleration(&rates, &torque, &friction, &d, DisturbanceInput::Torque);
+        assert!((got - as_torque).amax() < 1e-12);
+    }
 
     #[test]
     fn shifted_trig_matches_sin_cos() {

@@ -171,7 +171,10 @@ mod tests {
         let start = net.estimate(&h);
         assert!((start.x - 0.5 * h.sum()).abs() < 1e-12);
         net.adapt(&h, &Vector3::new(1.0, 0.0, 0.0), 1e-3, [false; 3]);
-        assert!(net.estimate(&h).x < start.x, "s > 0 lowers the estimate (eq. 33)");
+        assert!(
+            net.estimate(&h).x < start.x,
+            "s > 0 lowers the estimate (eq. 33)"
+        );
         net.reset();
         assert_eq!(net.estimate(&h), start);
     }
