@@ -511,17 +511,10 @@ fn network(
     let centres = match s.raw("centres")? {
         None => d.centres,
         Some(v) => {
-            let path = join(s.path(), "centres");
-            let rows: Vec<Vec<f64>> = if let Ok(row) = v.extract::<Vec<f64>>() {
-                vec![row.clone(), row.clone(), row]
-            } else {
-                v.extract()
-                    .map_err(|_| field_error(&path, "must be 7 numbers or 3 rows of 7"))?
-            };
-            if rows.len() != 3 || rows.iter().any(|r| r.len() != NEURONS) {
-                return Err(field_error(&path, "must be 7 numbers or 3 rows of 7"));
-            }
-            nalgebra_matrix(&rows)
+            let row = v.extract::<Vec<f64>>().ok();
+            let shorthand = row.map(|r| vec![r; 3]);
+            let message = "must be 7 numbers or 3 rows of 7";
+            matrix_from(&v, &join(s.path(), "centres"), message, shorthand)?
         }
     };
     let widths = match s.raw("widths")? {
@@ -543,17 +536,9 @@ fn network(
     let initial_weights = match s.raw("initial_weights")? {
         None => d.initial_weights,
         Some(v) => {
-            let path = join(s.path(), "initial_weights");
+            let shorthand = v.extract::<f64>().ok().map(|x| vec![vec![x; 3]; NEURONS]);
             let message = "must be a number (every weight) or 7 rows of 3 numbers";
-            let rows: Vec<Vec<f64>> = if let Ok(x) = v.extract::<f64>() {
-                vec![vec![x; 3]; NEURONS]
-            } else {
-                v.extract().map_err(|_| field_error(&path, message))?
-            };
-            if rows.len() != NEURONS || rows.iter().any(|r| r.len() != 3) {
-                return Err(field_error(&path, message));
-            }
-            gc::nalgebra::SMatrix::<f64, NEURONS, 3>::from_fn(|j, k| rows[j][k])
+            matrix_from(&v, &join(s.path(), "initial_weights"), message, shorthand)?
         }
     };
     Ok(gc::RbfParams {
@@ -566,8 +551,22 @@ fn network(
     })
 }
 
-fn nalgebra_matrix(rows: &[Vec<f64>]) -> gc::nalgebra::SMatrix<f64, 3, NEURONS> {
-    gc::nalgebra::SMatrix::from_fn(|i, j| rows[i][j])
+/// An `R × C` matrix from `R` rows of `C` numbers, or from `shorthand` (the rows a shorter form
+/// of the value stands for) when there is one.
+fn matrix_from<const R: usize, const C: usize>(
+    value: &Bound<'_, PyAny>,
+    path: &str,
+    message: &str,
+    shorthand: Option<Vec<Vec<f64>>>,
+) -> PyResult<gc::nalgebra::SMatrix<f64, R, C>> {
+    let rows: Vec<Vec<f64>> = match shorthand {
+        Some(rows) => rows,
+        None => value.extract().map_err(|_| field_error(path, message))?,
+    };
+    if rows.len() != R || rows.iter().any(|r| r.len() != C) {
+        return Err(field_error(path, message));
+    }
+    Ok(gc::nalgebra::SMatrix::from_fn(|i, j| rows[i][j]))
 }
 
 const AXIS_KEYS: &[&str] = &["offset", "terms", "window"];

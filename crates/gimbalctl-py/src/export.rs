@@ -12,6 +12,13 @@ fn vec3(v: &Vector3<f64>) -> Vec<f64> {
     v.as_slice().to_vec()
 }
 
+/// A matrix as a list of its rows.
+fn rows<const R: usize, const C: usize>(m: &gc::nalgebra::SMatrix<f64, R, C>) -> Vec<Vec<f64>> {
+    m.row_iter()
+        .map(|row| row.iter().copied().collect())
+        .collect()
+}
+
 fn platform<'py>(py: Python<'py>, p: &gc::PlatformParams<f64>) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("roll_inertia", vec3(&p.roll_inertia))?;
@@ -89,22 +96,12 @@ fn sliding<'py>(
         None => None,
         Some(n) => {
             let t = PyDict::new(py);
-            let rows: Vec<Vec<f64>> = n
-                .centres
-                .row_iter()
-                .map(|row| row.iter().copied().collect())
-                .collect();
-            t.set_item("centres", rows)?;
+            t.set_item("centres", rows(&n.centres))?;
             t.set_item("widths", n.widths.as_slice().to_vec())?;
             t.set_item("gain", vec3(&n.gain))?;
             t.set_item("leakage", n.leakage)?;
             t.set_item("weight_bound", n.weight_bound)?;
-            let weights: Vec<Vec<f64>> = n
-                .initial_weights
-                .row_iter()
-                .map(|row| row.iter().copied().collect())
-                .collect();
-            t.set_item("initial_weights", weights)?;
+            t.set_item("initial_weights", rows(&n.initial_weights))?;
             Some(t)
         }
     };
