@@ -1,5 +1,6 @@
 //! Fixtures shared by the criterion benchmarks (`benches/core.rs`) and the allocation check
-//! (`tests/no_alloc.rs`): the sine-tracking experiment of section 5.2 at `f32` or `f64`, the five
+//! (`tests/no_alloc.rs`): the sine-tracking experiment of section 5.2 (`LoopParams::sine_tracking`)
+//! at `f32` or `f64`, the five
 //! controllers as the bindings build them, and recorded controller inputs.
 //!
 //! The experiment: `xd = sin(πt)` on every axis, `d_t = sin(πt) + 0.1 sin(20πt)` read as a torque,
@@ -8,9 +9,9 @@
 
 use gimbalctl_core::math::lit;
 use gimbalctl_core::{
-    AnyController, AxisSignal, ClosedLoop, ControlOutput, Controller, FrictionModel, LoopParams,
-    Measurement, NoiseParams, Pid, PidParams, Plant, PlantParams, PlantState, Real, Reference,
-    ReferenceDerivatives, Signal3, SineTerm, SlidingMode, SlidingModeParams, Vector3, Waveform,
+    AnyController, ClosedLoop, ControlOutput, Controller, FrictionModel, LoopParams, Measurement,
+    Pid, PidParams, Plant, PlantParams, PlantState, Real, Reference, SlidingMode,
+    SlidingModeParams, Vector3,
 };
 
 /// Neurons of the NNFTSMC network (the paper's seven, as in the bindings).
@@ -86,28 +87,6 @@ impl Kind {
     }
 }
 
-/// `amplitude · sin(2π·0.5·t)` terms of the experiment: `sin(πt)` is 0.5 Hz.
-fn sine_signal<T: Real>(terms: &[(f64, f64)]) -> Signal3<T> {
-    let waveform = terms
-        .iter()
-        .enumerate()
-        .fold(Waveform::zero(), |w, (i, &(amplitude, hz))| {
-            w.with_term(i, SineTerm::new(lit(amplitude), lit(hz)))
-        });
-    Signal3::uniform(AxisSignal::always(waveform))
-}
-
-/// The loop of the sine-tracking experiment (module docs).
-pub fn sine_tracking<T: Real>() -> LoopParams<T> {
-    LoopParams {
-        reference: sine_signal(&[(1.0, 0.5)]),
-        disturbance: sine_signal(&[(1.0, 0.5), (0.1, 10.0)]),
-        noise: NoiseParams::default(),
-        sample_time: lit(SAMPLE_TIME),
-        reference_derivatives: ReferenceDerivatives::Controller,
-    }
-}
-
 /// The default plant (Table 1, RK4) with `substeps` sub-steps and the friction `model`, at rest.
 pub fn plant<T: Real>(substeps: u32, model: FrictionModel) -> Plant<T> {
     let mut params = PlantParams::<T> {
@@ -122,7 +101,7 @@ pub fn plant<T: Real>(substeps: u32, model: FrictionModel) -> Plant<T> {
 /// the sine of the experiment.
 pub fn closed_loop<T: Real>(kind: Kind, substeps: u32) -> Loop<T> {
     let plant = plant(substeps, FrictionModel::default());
-    ClosedLoop::new(plant, kind.build(), sine_tracking()).expect("valid loop")
+    ClosedLoop::new(plant, kind.build(), LoopParams::sine_tracking()).expect("valid loop")
 }
 
 /// Steps `closed` `samples` times, returning the last sample's controller output.

@@ -15,10 +15,8 @@ use std::alloc::System;
 use std::hint::black_box;
 use std::process::ExitCode;
 
-use gimbalctl_benches::{
-    AnyCtl, Kind, Recorded, SAMPLE_TIME, closed_loop, plant, recorded, sine_tracking,
-};
-use gimbalctl_core::{Controller, FrictionModel};
+use gimbalctl_benches::{AnyCtl, Kind, Recorded, SAMPLE_TIME, closed_loop, plant, recorded};
+use gimbalctl_core::{Controller, FrictionModel, LoopParams};
 use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
 
 #[global_allocator]
@@ -60,7 +58,7 @@ fn controller_update(kind: Kind, inputs: &[Recorded<f64>]) -> usize {
 
 fn main() -> ExitCode {
     let inputs = recorded::<f64>(WARM_UP + CALLS, SUBSTEPS);
-    let disturbance = sine_tracking::<f64>().disturbance;
+    let disturbance = LoopParams::<f64>::sine_tracking().disturbance;
     let mut checks: Vec<(String, usize, usize)> = Vec::new();
     // The counter itself: one allocation and one deallocation per call.
     let counted = allocator_calls(|_| drop(black_box(Vec::<u8>::with_capacity(16))));

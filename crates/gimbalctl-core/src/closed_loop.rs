@@ -4,7 +4,9 @@ use crate::Error;
 use crate::controller::{ControlOutput, Controller, Measurement, Reference};
 use crate::math::{Real, Vector3, ensure_step, lit};
 use crate::plant::{Plant, PlantState};
-use crate::signal::{NoiseParams, NoiseSource, PreparedSignal, Signal3};
+use crate::signal::{
+    AxisSignal, NoiseParams, NoiseSource, PreparedSignal, Signal3, SineTerm, Waveform,
+};
 
 /// Where the controller's reference derivatives come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -32,6 +34,42 @@ pub struct LoopParams<T> {
 }
 
 impl<T: Real> LoopParams<T> {
+    /// Section 5.2, sine tracking: `xd = sin(πt)` on each axis, `d_t = sin(πt) + 0.1 sin(20πt)`,
+    /// 1 kHz, no noise, the controller deriving `ẋd`, `ẍd`.
+    pub fn sine_tracking() -> Self {
+        let sine = Waveform::sine(T::one(), lit(0.5));
+        let disturbance = sine.with_term(1, SineTerm::new(lit(0.1), lit(10.0)));
+        Self::section_5(
+            Signal3::uniform(AxisSignal::always(sine)),
+            Signal3::uniform(AxisSignal::always(disturbance)),
+        )
+    }
+
+    /// Section 5.3, attitude locking: `xd = 0`; `d_t = 0.5 sin(πt)` on every axis, except on
+    /// `3 ≤ t ≤ 3.2` s where `d_tx = d_ty = sin(5πt)` (`d_tz` stays `0.5 sin(πt)`); 1 kHz.
+    pub fn attitude_locking() -> Self {
+        let base = Waveform::sine(lit(0.5), lit(0.5));
+        let burst = Waveform::sine(T::one(), lit(2.5));
+        let windowed = AxisSignal::windowed(base, burst, lit(3.0), lit(3.2));
+        Self::section_5(
+            Signal3::zero(),
+            Signal3 {
+                axes: [windowed, windowed, AxisSignal::always(base)],
+            },
+        )
+    }
+
+    /// The loop of section 5 around `reference` and `disturbance`.
+    fn section_5(reference: Signal3<T>, disturbance: Signal3<T>) -> Self {
+        Self {
+            reference,
+            disturbance,
+            noise: NoiseParams::default(),
+            sample_time: lit(1e-3),
+            reference_derivatives: ReferenceDerivatives::Controller,
+        }
+    }
+
     /// Validates the signals, the noise and the sample time.
     pub fn validate(&self) -> Result<(), Error> {
         self.reference.validate("reference")?;
@@ -153,5 +191,27 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             friction,
             disturbance: disturbance.value(t),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn section_5_signals_match_the_paper() {
+        use core::f64::consts::PI;
+        let sine = LoopParams::<f64>::sine_tracking();
+        let t = 0.3;
+        assert!((sine.reference.value(t).y - (PI * t).sin()).abs() < 1e-15);
+        let d = (PI * t).sin() + 0.1 * (20.0 * PI * t).sin();
+        assert!((sine.disturbance.value(t).z - d).abs() < 1e-15);
+        let locking = LoopParams::<f64>::attitude_locking();
+        let (inside, outside) = (3.1, 2.0 + 1.0 / 3.0);
+        let burst = locking.disturbance.value(inside);
+        assert!((burst.x - (5.0 * PI * inside).sin()).abs() < 1e-14);
+        assert!((burst.z - 0.5 * (PI * inside).sin()).abs() < 1e-14);
+        assert!((locking.disturbance.value(outside).y - 0.5 * (PI * outside).sin()).abs() < 1e-15);
+        assert_eq!(locking.reference.value(inside), Vector3::zeros());
     }
 }

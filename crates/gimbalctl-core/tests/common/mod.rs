@@ -6,9 +6,9 @@
 
 use gimbalctl_core::math::lit;
 use gimbalctl_core::{
-    AnyController, AxisSignal, ClosedLoop, Controller, LoopParams, NoiseParams, Pid, PidParams,
-    Plant, PlantParams, PlantState, Real, ReferenceDerivatives, Sample, Signal3, SineTerm,
-    SlidingMode, SlidingModeParams, Vector3, Waveform,
+    AnyController, ClosedLoop, Controller, LoopParams, NoiseParams, Pid, PidParams, Plant,
+    PlantParams, PlantState, Real, ReferenceDerivatives, Sample, Signal3, SlidingMode,
+    SlidingModeParams, Vector3, Waveform,
 };
 
 /// Control sample time of section 5 (1 kHz), s.
@@ -24,24 +24,7 @@ pub fn sin_pi_t<T: Real>(amplitude: f64) -> Waveform<T> {
 
 /// Section 5.2 reference: `xd = sin(πt)` on each axis, rad.
 pub fn sine_reference<T: Real>() -> Signal3<T> {
-    Signal3::uniform(AxisSignal::always(sin_pi_t(1.0)))
-}
-
-/// Section 5.2 disturbance: `d_t = sin(πt) + 0.1 sin(20πt)` on each axis.
-pub fn sine_disturbance<T: Real>() -> Signal3<T> {
-    let waveform = sin_pi_t(1.0).with_term(1, SineTerm::new(lit(0.1), lit(10.0)));
-    Signal3::uniform(AxisSignal::always(waveform))
-}
-
-/// Section 5.3 disturbance: `0.5 sin(πt)` on every axis outside `3 ≤ t ≤ 3.2`; inside it
-/// `d_tx = d_ty = sin(5πt)`, `d_tz = 0.5 sin(πt)`.
-pub fn locking_disturbance<T: Real>() -> Signal3<T> {
-    let base = sin_pi_t(0.5);
-    let burst = Waveform::sine(lit(1.0), lit(2.5));
-    let windowed = AxisSignal::windowed(base, burst, lit(3.0), lit(3.2));
-    Signal3 {
-        axes: [windowed, windowed, AxisSignal::always(base)],
-    }
+    LoopParams::sine_tracking().reference
 }
 
 /// Loop parameters at 1 kHz, no noise, the controller deriving the reference derivatives.
@@ -55,14 +38,14 @@ pub fn loop_params<T: Real>(reference: Signal3<T>, disturbance: Signal3<T>) -> L
     }
 }
 
-/// Section 5.2: sine tracking.
+/// Section 5.2: sine tracking (the core's preset).
 pub fn sine_tracking<T: Real>() -> LoopParams<T> {
-    loop_params(sine_reference(), sine_disturbance())
+    LoopParams::sine_tracking()
 }
 
-/// Section 5.3: attitude locking.
+/// Section 5.3: attitude locking (the core's preset).
 pub fn attitude_locking<T: Real>() -> LoopParams<T> {
-    loop_params(Signal3::zero(), locking_disturbance())
+    LoopParams::attitude_locking()
 }
 
 /// The default plant (Table 1, stick-slip friction, RK4, 10 sub-steps) at rest at zero.
