@@ -56,6 +56,18 @@ def batch(
     trajectories: bool = False,
     settling_time: float = 1.0,
     error_bound: float = 10.0,
+    stop_when_unbounded: bool = False,
+) -> dict[str, Any]: ...
+def batch_gains(
+    controllers: Sequence[_Table],
+    loop: _Table,
+    plant: _Table | None = None,
+    *,
+    variants: Sequence[_Table] | None = None,
+    threads: int = 0,
+    settling_time: float = 1.0,
+    error_bound: float = 10.0,
+    stop_when_unbounded: bool = True,
 ) -> dict[str, Any]: ...
 def differentiate(
     samples: npt.ArrayLike,

@@ -9,7 +9,9 @@ import argparse
 import os
 import sys
 from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -116,7 +118,69 @@ def _parser() -> argparse.ArgumentParser:
         "('local' starts a local cluster; needs gimbalctl[dask])",
     )
     mc.add_argument("--quiet", action="store_true", help="no progress bar")
+    _tune_parser(verbs)
     return parser
+
+
+def _tune_parser(verbs: Any) -> None:
+    from . import tune
+
+    tn = verbs.add_parser(
+        "tune",
+        help="tune every gain of a controller by the one procedure shared by all",
+        description=(
+            "Tunes every gain of each chosen controller with scipy's differential evolution in "
+            "log-gain space: the same evaluation budget, restarts, torque limit and torque-"
+            "variation budget for every controller; objective over the tuning variants "
+            "(nominal, plant inertia ±20 %% with the model unchanged, sensor noise). Writes per "
+            "controller LABEL.toml (a drop-in [controllers.LABEL] table), LABEL.md (restarts, "
+            "gains on a bound, held-out results, ±10 %% sensitivity, network ablation), "
+            "LABEL.json and LABEL_convergence.png. Reproducible bit for bit for a seed."
+        ),
+    )
+    tn.add_argument("scenario", type=Path, help="scenario TOML file")
+    tn.add_argument(
+        "--controller", action="append", default=None, help="only this label (repeatable)"
+    )
+    tn.add_argument(
+        "--budget",
+        type=int,
+        default=tune.EVALUATIONS,
+        help=f"gain sets evaluated per restart (default {tune.EVALUATIONS}, at least "
+        f"{tune.POPULATION})",
+    )
+    tn.add_argument("--restarts", type=int, default=tune.RESTARTS, help=f"default {tune.RESTARTS}")
+    tn.add_argument("--seed", type=int, default=0, help="default 0")
+    tn.add_argument("--metric", choices=tune.OBJECTIVES, default="iae_sum")
+    tn.add_argument("--aggregate", choices=tune.AGGREGATES, default="mean")
+    tn.add_argument(
+        "--torque-limit",
+        type=float,
+        default=tune.TORQUE_LIMIT,
+        help=f"shared torque limit, N·m (default {tune.TORQUE_LIMIT:g})",
+    )
+    tn.add_argument(
+        "--variation-factor",
+        type=float,
+        default=tune.VARIATION_FACTOR,
+        help="torque-variation budget per axis as a multiple of the ideal feedforward torque's "
+        f"(default {tune.VARIATION_FACTOR:g})",
+    )
+    tn.add_argument("--out", type=Path, default=Path("tune"), help="output folder (default tune/)")
+    tn.add_argument(
+        "--scenario-out",
+        type=Path,
+        default=None,
+        help="also write the scenario with every tuned controller to this file",
+    )
+    tn.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
+    tn.add_argument(
+        "--dask",
+        default=None,
+        metavar="ADDRESS",
+        help="evaluate on a dask scheduler (see montecarlo)",
+    )
+    tn.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _perturbations(
@@ -138,7 +202,7 @@ def _perturbations(
 
 def _montecarlo(args: argparse.Namespace) -> int:
     from .montecarlo import sweep, write
-    from .reproduce import Progress
+    from .progress import Progress
 
     scenario = load(args.scenario)
     source = str(args.scenario)
@@ -222,6 +286,57 @@ def _executor(address: str | None) -> tuple[object, Callable[[], None]]:
     return remote, remote.close
 
 
+def _tune(args: argparse.Namespace) -> int:
+    from . import tune, tune_report
+    from .progress import Progress
+
+    scenario = load(args.scenario)
+    source = str(args.scenario)
+    labels = args.controller or list(scenario.controllers)
+    if not labels:
+        raise ScenarioError(source, "controllers: the scenario has none to tune")
+    for label in labels:
+        tune.check_label(scenario, label)
+    restarts = max(args.restarts, 1)
+    per_label = restarts * (args.budget // tune.POPULATION) * tune.POPULATION
+    progress = Progress(per_label * len(labels), enabled=not args.quiet)
+    executor, closer = _executor(args.dask)
+    results = []
+    try:
+        for label in labels:
+            try:
+                result = tune.tune(
+                    scenario,
+                    label,
+                    evaluations=args.budget,
+                    restarts=args.restarts,
+                    seed=args.seed,
+                    metric=args.metric,
+                    aggregate=args.aggregate,
+                    torque_limit=args.torque_limit if args.torque_limit > 0 else None,
+                    variation_factor=args.variation_factor,
+                    executor=executor,
+                    threads=args.threads,
+                    progress=partial(progress.advance, f"tuning {label}"),
+                )
+            except ValueError as error:
+                raise ScenarioError(source, str(error)) from None
+            results.append(result)
+            best, worst = result.spread
+            print(
+                f"{label:<10} best {tune_report.score_text(best)}  worst restart "
+                f"{tune_report.score_text(worst)}  on a bound: {', '.join(result.on_bound) or '-'}"
+            )
+            for path in tune_report.write(result, args.out):
+                print(f"wrote {path}")
+    finally:
+        closer()
+    if args.scenario_out is not None:
+        args.scenario_out.write_text(tune_report.scenario_toml(scenario, results), encoding="utf-8")
+        print(f"wrote {args.scenario_out}")
+    return EXIT_OK if all(r.best.feasible for r in results) else EXIT_RUN_FAILED
+
+
 def _run(args: argparse.Namespace) -> int:
     scenario = load(args.scenario)
     labels = args.controller or list(scenario.controllers)
@@ -293,6 +408,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.verb == "montecarlo":
             return _montecarlo(args)
+        if args.verb == "tune":
+            return _tune(args)
         return _reproduce(args)
     except ScenarioError as error:
         print(f"gimbalctl: error: {error}", file=sys.stderr)

@@ -29,15 +29,21 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "max_error_settled": ("max |e| after the settling time", "rad"),
     "effort": ("∫|u|dt", "N·m·s"),
     "peak_torque": ("max |u|", "N·m"),
-    "chattering": ("Σ|u_k - u_(k-1)|", "N·m"),
+    "chattering": ("Σ|u_k - u_(k-1)|, the torque's total variation", "N·m"),
+    "saturated_share": ("share of samples with the torque clipped by its limit", "1"),
 }
 
 
 def compute(
-    time: Array, error: Array, torque: Array, settling_time: float = 1.0
+    time: Array,
+    error: Array,
+    torque: Array,
+    settling_time: float = 1.0,
+    saturated: npt.ArrayLike | None = None,
 ) -> dict[str, Array]:
     """Every metric for signal-major ``error`` and ``torque`` of shape ``(3, n)`` sampled at
-    ``time`` (uniform step). Returns metric name → array of 3 (roll, pitch, yaw).
+    ``time`` (uniform step), and ``saturated`` (the same shape, bool: the torque limit clipped
+    the axis; none clipped if not given). Returns metric name → array of 3 (roll, pitch, yaw).
 
     ``max_error_settled`` is taken over ``t ≥ settling_time`` (0 if no sample is that late, as
     in the core's streaming metrics).
@@ -49,6 +55,7 @@ def compute(
     abs_error = np.abs(error)
     settled = time >= settling_time
     max_settled = abs_error[:, settled].max(axis=1) if settled.any() else np.zeros(error.shape[0])
+    clipped = np.zeros(error.shape, dtype=bool) if saturated is None else np.asarray(saturated)
     return {
         "iae_sum": abs_error.sum(axis=1),
         "ise_sum": (error**2).sum(axis=1),
@@ -60,9 +67,16 @@ def compute(
         "effort": np.abs(torque).sum(axis=1) * dt,
         "peak_torque": np.abs(torque).max(axis=1),
         "chattering": np.abs(np.diff(torque, axis=1)).sum(axis=1),
+        "saturated_share": clipped.sum(axis=1) / max(time.size, 1),
     }
 
 
 def of_result(result: SimulationResult, settling_time: float = 1.0) -> dict[str, Array]:
     """:func:`compute` on a simulation result."""
-    return compute(result.time, result.signals["error"], result.signals["torque"], settling_time)
+    return compute(
+        result.time,
+        result.signals["error"],
+        result.signals["torque"],
+        settling_time,
+        result.saturated,
+    )

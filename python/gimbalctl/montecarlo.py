@@ -37,6 +37,7 @@ METRICS = (
     "effort",
     "peak_torque",
     "chattering",
+    "saturated_share",
 )
 
 

@@ -11,7 +11,6 @@ plant step. Writes ``REPORT.md``, ``results.json``, ``figures/*.png`` and every 
 from __future__ import annotations
 
 import json
-import sys
 import time as clock
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -22,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from . import _core, metrics, paper, plots
+from .progress import Progress
 from .scenario import Scenario, bundled_dir, load
 from .simulate import AXES, SimulationResult, simulate
 
@@ -98,33 +98,6 @@ READINGS: tuple[tuple[str, str, dict[str, Any]], ...] = (
         {"plant": {"integrator": "euler"}},
     ),
 )
-
-
-class Progress:
-    """A one-line progress bar on stderr (silent when ``enabled`` is false)."""
-
-    def __init__(self, total: int, enabled: bool = True) -> None:
-        self.total = max(total, 1)
-        self.done = 0
-        self.enabled = enabled
-        self.start = clock.perf_counter()
-        self.drawn = 0.0
-
-    def advance(self, label: str) -> None:
-        self.done += 1
-        now = clock.perf_counter()
-        # Redraw at most ten times a second, and always at the end.
-        if not self.enabled or (now - self.drawn < 0.1 and self.done < self.total):
-            return
-        self.drawn = now
-        width = 30
-        filled = int(width * self.done / self.total)
-        elapsed = clock.perf_counter() - self.start
-        bar = "#" * filled + "." * (width - filled)
-        sys.stderr.write(f"\r[{bar}] {self.done:4d}/{self.total} {elapsed:5.1f}s {label:<40.40}")
-        if self.done >= self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
 
 
 @dataclass

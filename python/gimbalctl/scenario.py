@@ -14,6 +14,8 @@ A scenario has four tables, each passed to the Rust core as it is:
     nnftsmc).
 ``name``, ``description``
     free text.
+``[tuning]``
+    optional record of how the controllers were tuned (written by ``gimbalctl tune``).
 
 A signal is ``{offset, terms = [[amplitude, frequency_hz(, phase_rad)], ...], window = {start,
 end, offset, terms}}`` for all three axes, or a list of three such tables. Every field is checked
@@ -42,6 +44,7 @@ TOP_LEVEL_KEYS = (
     "controllers",
     "differentiator",
     "montecarlo",
+    "tuning",
 )
 MONTECARLO_KEYS = ("runs", "seed", "perturbations", "settling_time", "error_bound")
 
@@ -76,6 +79,9 @@ class Scenario:
     source: str = "<scenario>"
     differentiator: dict[str, float] = field(default_factory=dict)
     montecarlo: dict[str, Any] = field(default_factory=dict)
+    #: How the controllers were tuned (``gimbalctl tune --scenario-out`` writes it): a record
+    #: per label, read by the report, never by a run.
+    tuning: dict[str, Any] = field(default_factory=dict)
 
     @property
     def sample_time(self) -> float:
@@ -106,6 +112,7 @@ class Scenario:
             source=self.source,
             differentiator=dict(self.differentiator),
             montecarlo=copy.deepcopy(self.montecarlo),
+            tuning=copy.deepcopy(self.tuning),
         )
 
 
@@ -161,6 +168,7 @@ def from_dict(data: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
         source=source,
         differentiator=differentiator,
         montecarlo=_montecarlo(data.get("montecarlo"), source),
+        tuning=copy.deepcopy(_table(data.get("tuning", {}), source, "tuning")),
     )
     validate(scenario)
     return scenario

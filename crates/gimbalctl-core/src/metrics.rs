@@ -19,6 +19,7 @@ pub struct MetricsAccumulator<T> {
     torque_abs_sum: Vector3<T>,
     peak_torque: Vector3<T>,
     chattering: Vector3<T>,
+    saturated_samples: [u64; 3],
     last_torque: Option<Vector3<T>>,
 }
 
@@ -43,27 +44,46 @@ pub struct RunMetrics<T> {
     pub effort: Vector3<T>,
     /// `max |u|`, N·m.
     pub peak_torque: Vector3<T>,
-    /// `Σ|u_k - u_(k-1)|`, N·m.
+    /// `Σ|u_k - u_(k-1)|`, N·m: the torque's total variation, the chattering measure.
     pub chattering: Vector3<T>,
+    /// Share of the samples at which the torque limit clipped the axis, in `[0, 1]`.
+    pub saturated_share: Vector3<T>,
     /// Samples accumulated.
     pub samples: u64,
 }
 
 impl<T: Real> RunMetrics<T> {
-    /// Every per-axis metric with its name, in a fixed order.
-    pub fn named(&self) -> [(&'static str, Vector3<T>); 10] {
-        [
-            ("iae_sum", self.iae_sum),
-            ("ise_sum", self.ise_sum),
-            ("iae", self.iae),
-            ("ise", self.ise),
-            ("itae", self.itae),
-            ("rms", self.rms),
-            ("max_error_settled", self.max_error_settled),
-            ("effort", self.effort),
-            ("peak_torque", self.peak_torque),
-            ("chattering", self.chattering),
-        ]
+    /// Names of the per-axis metrics, in the order of [`RunMetrics::named`].
+    pub const NAMES: [&'static str; 11] = [
+        "iae_sum",
+        "ise_sum",
+        "iae",
+        "ise",
+        "itae",
+        "rms",
+        "max_error_settled",
+        "effort",
+        "peak_torque",
+        "chattering",
+        "saturated_share",
+    ];
+
+    /// Every per-axis metric with its name, in the order of [`RunMetrics::NAMES`].
+    pub fn named(&self) -> [(&'static str, Vector3<T>); 11] {
+        let values = [
+            self.iae_sum,
+            self.ise_sum,
+            self.iae,
+            self.ise,
+            self.itae,
+            self.rms,
+            self.max_error_settled,
+            self.effort,
+            self.peak_torque,
+            self.chattering,
+            self.saturated_share,
+        ];
+        core::array::from_fn(|j| (Self::NAMES[j], values[j]))
     }
 }
 
@@ -81,12 +101,14 @@ impl<T: Real> MetricsAccumulator<T> {
             torque_abs_sum: z,
             peak_torque: z,
             chattering: z,
+            saturated_samples: [0; 3],
             last_torque: None,
         }
     }
 
-    /// Adds the sample at time `t` with error `error` and torque `torque`.
-    pub fn add(&mut self, t: T, error: &Vector3<T>, torque: &Vector3<T>) {
+    /// Adds the sample at time `t` with error `error`, torque `torque` and the axes the torque
+    /// limit clipped, `saturated`.
+    pub fn add(&mut self, t: T, error: &Vector3<T>, torque: &Vector3<T>, saturated: &[bool; 3]) {
         let abs_error = error.abs();
         let abs_torque = torque.abs();
         self.samples += 1;
@@ -102,6 +124,9 @@ impl<T: Real> MetricsAccumulator<T> {
             self.chattering += (torque - last).abs();
         }
         self.last_torque = Some(*torque);
+        for (count, clipped) in self.saturated_samples.iter_mut().zip(saturated) {
+            *count += u64::from(*clipped);
+        }
     }
 
     /// The metrics for sample step `dt`.
@@ -118,6 +143,9 @@ impl<T: Real> MetricsAccumulator<T> {
             effort: self.torque_abs_sum * dt,
             peak_torque: self.peak_torque,
             chattering: self.chattering,
+            saturated_share: Vector3::from_fn(|i, _| {
+                lit::<T>(self.saturated_samples[i] as f64) / n
+            }),
             samples: self.samples,
         }
     }

@@ -49,6 +49,9 @@ pub struct Batch {
     pub error_bound: f64,
     /// Whether to keep angles and torques of every run.
     pub trajectories: bool,
+    /// Whether a run ends at the first sample whose `|e|` exceeds `error_bound` (its metrics then
+    /// cover the samples up to that one): a tuner needs no more of a diverging run.
+    pub stop_when_unbounded: bool,
 }
 
 /// The outcome of one run.
@@ -208,10 +211,13 @@ impl Batch {
                 Ok(s) => {
                     let error = s.state.angles - s.reference;
                     within &= error.amax() <= self.error_bound;
-                    metrics.add(s.time, &error, &s.output.torque);
+                    metrics.add(s.time, &error, &s.output.torque, &s.output.saturated);
                     if let Some(t) = &mut trajectory {
                         t.angles.push(s.state.angles);
                         t.torque.push(s.output.torque);
+                    }
+                    if !within && self.stop_when_unbounded {
+                        break;
                     }
                 }
                 Err(e) => {
@@ -260,5 +266,90 @@ impl Batch {
             }
             Ok(all)
         })
+    }
+}
+
+/// One scenario variant of a gain-set batch: a plant, its initial state and a loop.
+#[derive(Debug, Clone, Copy)]
+pub struct Variant {
+    /// Plant.
+    pub plant: gc::PlantParams<f64>,
+    /// Initial state.
+    pub initial: gc::PlantState<f64>,
+    /// Loop.
+    pub loop_params: gc::LoopParams<f64>,
+    /// Samples per run.
+    pub samples: usize,
+}
+
+/// Every controller on every variant, unperturbed: what a tuner evaluates for one population.
+#[derive(Debug, Clone)]
+pub struct GainSets {
+    /// The controllers (gain sets).
+    pub controllers: Vec<gc::AnyController<f64, NEURONS>>,
+    /// The scenario variants each controller runs on.
+    pub variants: Vec<Variant>,
+    /// `max |e|` is taken after this time, s.
+    pub settling_time: f64,
+    /// A run whose `|e|` ever exceeds this (rad) counts as unbounded.
+    pub error_bound: f64,
+    /// Whether an unbounded run stops at the bound (see [`Batch::stop_when_unbounded`]).
+    pub stop_when_unbounded: bool,
+}
+
+impl GainSets {
+    /// Run `index` (controller `index / variants`, variant `index % variants`) as the one
+    /// unperturbed run of a [`Batch`], so it equals `batch(runs=1)` of that pair bit for bit.
+    fn run(&self, index: usize) -> Result<RunOutcome, gc::Error> {
+        let variant = &self.variants[index % self.variants.len()];
+        let job = Batch {
+            plant: variant.plant,
+            initial: variant.initial,
+            controller: self.controllers[index / self.variants.len()],
+            loop_params: variant.loop_params,
+            samples: variant.samples,
+            perturbations: Perturbations::default(),
+            seed: 0,
+            settling_time: self.settling_time,
+            error_bound: self.error_bound,
+            trajectories: false,
+            stop_when_unbounded: self.stop_when_unbounded,
+        };
+        job.run(0)
+    }
+
+    /// Every run, controller-major, over `threads` threads that take the next run as they
+    /// finish one (runs that diverge end early, so a static split would leave threads idle).
+    pub fn run_all(&self, threads: usize) -> Result<Vec<RunOutcome>, gc::Error> {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        let total = self.controllers.len() * self.variants.len();
+        let next = AtomicUsize::new(0);
+        let threads = threads.clamp(1, total.max(1));
+        let mut done: Vec<(usize, RunOutcome)> = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..threads)
+                .map(|_| {
+                    scope.spawn(|| {
+                        let mut mine = Vec::new();
+                        loop {
+                            let index = next.fetch_add(1, Ordering::Relaxed);
+                            if index >= total {
+                                return Ok(mine);
+                            }
+                            mine.push((index, self.run(index)?));
+                        }
+                    })
+                })
+                .collect();
+            let mut all = Vec::with_capacity(total);
+            for handle in handles {
+                let part: Result<Vec<_>, gc::Error> = handle
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+                all.extend(part?);
+            }
+            Ok::<_, gc::Error>(all)
+        })?;
+        done.sort_unstable_by_key(|(index, _)| *index);
+        Ok(done.into_iter().map(|(_, outcome)| outcome).collect())
     }
 }

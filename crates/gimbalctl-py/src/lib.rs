@@ -167,9 +167,10 @@ mod _core {
     /// generator seeded by `(seed, i)`: the same seed gives the same results bit for bit however
     /// the runs are split. Returns per-run metrics `(runs, 3)`, `bounded` and `stopped` per run, the
     /// drawn `factors` `(runs, k)` with `factor_names`, and with `trajectories=True` the
-    /// `angles` and `torque` `(runs, 3, n)`.
+    /// `angles` and `torque` `(runs, 3, n)`. With `stop_when_unbounded=True` a run ends at the
+    /// first sample whose `|e|` exceeds `error_bound`.
     #[pyfunction]
-    #[pyo3(signature = (controller, r#loop, plant=None, *, runs, first_run=0, seed=0, perturbations=None, threads=0, trajectories=false, settling_time=1.0, error_bound=10.0))]
+    #[pyo3(signature = (controller, r#loop, plant=None, *, runs, first_run=0, seed=0, perturbations=None, threads=0, trajectories=false, settling_time=1.0, error_bound=10.0, stop_when_unbounded=false))]
     #[allow(clippy::too_many_arguments)] // the Python signature: positional plus keyword-only
     fn batch<'py>(
         py: Python<'py>,
@@ -184,6 +185,7 @@ mod _core {
         trajectories: bool,
         settling_time: f64,
         error_bound: f64,
+        stop_when_unbounded: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let plant_config = config::plant(plant, "plant")?;
         let controller = config::controller(controller, "controller")?;
@@ -200,16 +202,123 @@ mod _core {
             settling_time,
             error_bound,
             trajectories,
+            stop_when_unbounded,
         };
-        let threads = if threads == 0 {
+        let outcomes = py
+            .detach(move || job.run_range(first_run, runs, thread_count(threads)))
+            .map_err(to_py_err)?;
+        super::record::batch_dict(py, &outcomes)
+    }
+
+    /// `threads`, or every core for 0.
+    fn thread_count(threads: usize) -> usize {
+        if threads == 0 {
             std::thread::available_parallelism().map_or(1, usize::from)
         } else {
             threads
+        }
+    }
+
+    /// Every controller table of `controllers` (a list: the gain sets of a tuner's population)
+    /// on every scenario variant, unperturbed, spread over `threads` threads (0: all cores)
+    /// with the GIL released.
+    ///
+    /// `variants` is a list of tables with `loop` and/or `plant`, each replacing the `loop` or
+    /// `plant` given here for that variant; without it the one variant is (`loop`, `plant`).
+    /// Run (c, v) equals `batch(controllers[c], loop_v, plant_v, runs=1,
+    /// perturbations={"noise_seed": False})` bit for bit. Returns every metric of `batch` with
+    /// shape `(controllers, variants, 3)`, `bounded` and `samples` `(controllers, variants)` and
+    /// `stopped` as a list of lists. With `stop_when_unbounded=True` (the default here) a run
+    /// ends at the first sample whose `|e|` exceeds `error_bound`.
+    #[pyfunction]
+    #[pyo3(signature = (controllers, r#loop, plant=None, *, variants=None, threads=0, settling_time=1.0, error_bound=10.0, stop_when_unbounded=true))]
+    #[allow(clippy::too_many_arguments)] // the Python signature: positional plus keyword-only
+    fn batch_gains<'py>(
+        py: Python<'py>,
+        controllers: &Bound<'py, PyAny>,
+        r#loop: &Bound<'py, PyAny>,
+        plant: Option<&Bound<'py, PyAny>>,
+        variants: Option<&Bound<'py, PyAny>>,
+        threads: usize,
+        settling_time: f64,
+        error_bound: f64,
+        stop_when_unbounded: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        use super::batch::{GainSets, Variant};
+        let tables: Vec<Bound<'py, PyAny>> = controllers
+            .extract()
+            .map_err(|_| field_error("controllers", "must be a list of controller tables"))?;
+        if tables.is_empty() {
+            return Err(field_error("controllers", "must hold at least one table"));
+        }
+        let controllers = tables
+            .iter()
+            .enumerate()
+            .map(|(i, t)| config::controller(t, &format!("controllers[{i}]")))
+            .collect::<PyResult<Vec<_>>>()?;
+        let variant = |loop_table: &Bound<'py, PyAny>,
+                       plant_table: Option<&Bound<'py, PyAny>>,
+                       path: &str|
+         -> PyResult<Variant> {
+            let plant = config::plant(plant_table, &config::join(path, "plant"))?;
+            let (loop_params, samples) =
+                config::loop_params(loop_table, &config::join(path, "loop"))?;
+            Ok(Variant {
+                plant: plant.params,
+                initial: plant.initial,
+                loop_params,
+                samples,
+            })
+        };
+        let variants = match variants {
+            None => vec![variant(r#loop, plant, "")?],
+            Some(list) => {
+                let items: Vec<Bound<'py, PyAny>> = list.extract().map_err(|_| {
+                    field_error(
+                        "variants",
+                        "must be a list of tables with loop and/or plant",
+                    )
+                })?;
+                if items.is_empty() {
+                    return Err(field_error("variants", "must hold at least one table"));
+                }
+                let mut out = Vec::with_capacity(items.len());
+                for (i, item) in items.iter().enumerate() {
+                    let path = format!("variants[{i}]");
+                    let s = Section::new(item, &path, &["loop", "plant"])?;
+                    let loop_table = s.raw("loop")?;
+                    let plant_table = s.raw("plant")?;
+                    out.push(variant(
+                        loop_table.as_ref().unwrap_or(r#loop),
+                        plant_table.as_ref().or(plant),
+                        &path,
+                    )?);
+                }
+                out
+            }
+        };
+        let (rows, columns) = (controllers.len(), variants.len());
+        let job = GainSets {
+            controllers,
+            variants,
+            settling_time,
+            error_bound,
+            stop_when_unbounded,
         };
         let outcomes = py
-            .detach(move || job.run_range(first_run, runs, threads))
+            .detach(move || job.run_all(thread_count(threads)))
             .map_err(to_py_err)?;
-        super::record::batch_dict(py, &outcomes)
+        let out = super::record::outcome_dict(py, &outcomes, &[rows, columns])?;
+        let stopped: Vec<Vec<Option<String>>> = outcomes
+            .chunks(columns)
+            .map(|row| {
+                row.iter()
+                    .map(|o| o.stopped.map(|e| e.to_string()))
+                    .collect()
+            })
+            .collect();
+        out.set_item("stopped", stopped)?;
+        Ok(out)
     }
 
     /// Runs the two-stage tracking differentiator (eqs. 26-27) over a sampled signal `samples`

@@ -117,30 +117,48 @@ pub fn into_dict<'py>(py: Python<'py>, r: &Recording) -> PyResult<Bound<'py, PyD
     Ok(out)
 }
 
+/// Per-run metrics, `bounded`, `stopped` and `samples` of `outcomes` as a dict, each array shaped
+/// `leading` (+ `(3,)` for per-axis metrics); `outcomes` are in row-major order of `leading`.
+pub fn outcome_dict<'py>(
+    py: Python<'py>,
+    outcomes: &[crate::batch::RunOutcome],
+    leading: &[usize],
+) -> PyResult<Bound<'py, PyDict>> {
+    use numpy::ndarray::{ArrayD, IxDyn};
+    let shape_error =
+        |e: numpy::ndarray::ShapeError| pyo3::exceptions::PyRuntimeError::new_err(e.to_string());
+    let out = PyDict::new(py);
+    let per_axis: Vec<usize> = leading.iter().copied().chain([3]).collect();
+    for (j, name) in gc::RunMetrics::<f64>::NAMES.iter().enumerate() {
+        let flat: Vec<f64> = outcomes
+            .iter()
+            .flat_map(|o| o.metrics.named()[j].1.iter().copied().collect::<Vec<_>>())
+            .collect();
+        let values = ArrayD::from_shape_vec(IxDyn(&per_axis), flat).map_err(shape_error)?;
+        out.set_item(*name, values.into_pyarray(py))?;
+    }
+    let bounded: Vec<bool> = outcomes.iter().map(|o| o.bounded).collect();
+    let bounded = ArrayD::from_shape_vec(IxDyn(leading), bounded).map_err(shape_error)?;
+    out.set_item("bounded", bounded.into_pyarray(py))?;
+    let samples: Vec<u64> = outcomes.iter().map(|o| o.metrics.samples).collect();
+    let samples = ArrayD::from_shape_vec(IxDyn(leading), samples).map_err(shape_error)?;
+    out.set_item("samples", samples.into_pyarray(py))?;
+    let stopped: Vec<Option<String>> = outcomes
+        .iter()
+        .map(|o| o.stopped.map(|e| e.to_string()))
+        .collect();
+    out.set_item("stopped", stopped)?;
+    Ok(out)
+}
+
 /// Batch outcomes as a dict of numpy arrays (see `batch`).
 pub fn batch_dict<'py>(
     py: Python<'py>,
     outcomes: &[crate::batch::RunOutcome],
 ) -> PyResult<Bound<'py, PyDict>> {
     use numpy::ndarray::{Array2, Array3};
-    let out = PyDict::new(py);
     let n = outcomes.len();
-    let names = outcomes
-        .first()
-        .map(|o| o.metrics.named().map(|(name, _)| name));
-    for (j, name) in names.into_iter().flatten().enumerate() {
-        let values = Array2::from_shape_fn((n, 3), |(r, i)| outcomes[r].metrics.named()[j].1[i]);
-        out.set_item(name, values.into_pyarray(py))?;
-    }
-    let bounded: Vec<bool> = outcomes.iter().map(|o| o.bounded).collect();
-    out.set_item("bounded", bounded.into_pyarray(py))?;
-    let stopped: Vec<Option<String>> = outcomes
-        .iter()
-        .map(|o| o.stopped.map(|e| e.to_string()))
-        .collect();
-    out.set_item("stopped", stopped)?;
-    let samples: Vec<u64> = outcomes.iter().map(|o| o.metrics.samples).collect();
-    out.set_item("samples", samples.into_pyarray(py))?;
+    let out = outcome_dict(py, outcomes, &[n])?;
     let k = crate::batch::FACTORS;
     out.set_item(
         "factors",

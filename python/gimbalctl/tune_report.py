@@ -1,0 +1,245 @@
+"""The outputs of ``gimbalctl tune``: the tuned table as TOML, a summary in Markdown, the result
+as JSON and the convergence plot."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .scenario import Scenario
+from .simulate import AXES
+from .tune import HELD_OUT_METRICS, PENALTY, TuneResult
+
+
+def _without_none(value: Any) -> Any:
+    """TOML has no null: keys whose value is ``None`` (an option left at its default) go."""
+    if isinstance(value, Mapping):
+        return {k: _without_none(v) for k, v in value.items() if v is not None}
+    if isinstance(value, (list, tuple)):
+        return [_without_none(v) for v in value]
+    return value
+
+
+def controller_toml(result: TuneResult) -> str:
+    """``[controllers.<label>]`` with the tuned gains, ready to paste into a scenario file."""
+    import tomli_w
+
+    low, high = result.spread
+    header = (
+        f"# {result.label}: tuned by `gimbalctl tune` on {Path(result.source).name}, seed "
+        f"{result.seed}, {len(result.restarts)} restarts of {result.evaluations} gain sets; "
+        f"objective {result.aggregate} total {result.metric} = {low:.6g} (worst restart "
+        f"{high:.6g})\n"
+    )
+    body = tomli_w.dumps({"controllers": {result.label: _without_none(result.table)}})
+    return header + body
+
+
+def score_text(value: float | None) -> str:
+    """A score as text: ``infeasible`` for a penalty."""
+    if value is None:
+        return "infeasible"
+    return "infeasible" if value >= PENALTY else f"{value:.6g}"
+
+
+def _percent(value: float | None) -> str:
+    return "infeasible" if value is None else f"{value:+.2f} %"
+
+
+def summary(result: TuneResult) -> str:
+    """A Markdown account of the tuning: procedure, restarts, gains, held-out results,
+    sensitivity and (NNFTSMC) the network ablation."""
+    low, high = result.spread
+    limit = "none" if result.torque_limit is None else f"{result.torque_limit:g} N·m"
+    lines = [
+        f"# Tuning of {result.label} ({result.kind})",
+        "",
+        f"Scenario `{Path(result.source).name}`; objective: {result.aggregate} over the variants "
+        f"of the total {result.metric} (three axes); torque limit {limit}; torque variation per "
+        f"axis within {result.variation_factor:g}× that of the ideal feedforward torque; "
+        f"{len(result.restarts)} restarts of differential evolution with {result.evaluations} "
+        f"gain sets each, seed {result.seed}; {result.seconds:.1f} s.",
+        "",
+        "| variant | variation budget roll / pitch / yaw [N·m] |",
+        "|---|---|",
+    ]
+    for name, budget in zip(result.variants, result.budgets, strict=True):
+        lines.append(f"| {name} | {' / '.join(f'{b:.1f}' for b in budget)} |")
+    lines += [
+        "",
+        f"Score of the table's own gains: {score_text(result.start_score)}. "
+        f"Best restart: {score_text(low)}; worst restart: {score_text(high)}.",
+        "",
+        "| restart | score | feasible |",
+        "|---:|---:|---|",
+    ]
+    lines += [f"| {r.seed} | {score_text(r.score)} | {r.feasible} |" for r in result.restarts]
+    lines += ["", "| gain | tuned | search bounds | on a bound |", "|---|---:|---|---|"]
+    best = result.best.best
+    for gain, x in zip(result.gains, best, strict=True):
+        flag = "yes" if gain.name in result.on_bound else ""
+        lines.append(f"| {gain.name} | {10.0**x:.5g} | [{gain.low:g}, {gain.high:g}] | {flag} |")
+    lines += ["", "## Held-out scenarios (not used in tuning)", ""]
+    lines += _held_out_table(result.held_out)
+    lines += [
+        "",
+        "## Sensitivity: each gain alone ×0.9 and ×1.1",
+        "",
+        "| gain | value | score change ×0.9 | ×1.1 |",
+        "|---|---:|---:|---:|",
+    ]
+    for row in result.sensitivity:
+        lines.append(
+            f"| {row['gain']} | {row['value']:.5g} | {_percent(row['minus'])} | "
+            f"{_percent(row['plus'])} |"
+        )
+    if result.ablation is not None:
+        lines += [
+            "",
+            "## Ablation: the tuned gains without the network",
+            "",
+            f"Score on the tuning variants: {score_text(result.ablation['score'])} "
+            f"(with the network: {score_text(low)}).",
+            "",
+        ]
+        lines += _held_out_table(result.ablation["held_out"])
+    return "\n".join(lines) + "\n"
+
+
+def _held_out_table(held_out: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    head = " | ".join(HELD_OUT_METRICS)
+    lines = [
+        f"Per axis (roll / pitch / yaw): {head}.",
+        "",
+        "| scenario | bounded | " + head + " |",
+        "|---|---|" + "---:|" * len(HELD_OUT_METRICS),
+    ]
+    for name, row in held_out.items():
+        cells = [" / ".join(f"{v:.4g}" for v in row[m]) for m in HELD_OUT_METRICS]
+        lines.append(f"| {name} | {row['bounded']} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def as_json(result: TuneResult) -> dict[str, Any]:
+    """The result as plain JSON values (infeasible scores as ``None``)."""
+
+    def score(value: float) -> float | None:
+        return None if value >= PENALTY or not np.isfinite(value) else value
+
+    return {
+        "label": result.label,
+        "kind": result.kind,
+        "scenario": Path(result.source).name,
+        "metric": result.metric,
+        "aggregate": result.aggregate,
+        "evaluations": result.evaluations,
+        "seed": result.seed,
+        "torque_limit": result.torque_limit,
+        "variation_factor": result.variation_factor,
+        "variants": result.variants,
+        "budgets": result.budgets.tolist(),
+        "start_score": score(result.start_score),
+        "restarts": [
+            {
+                "seed": r.seed,
+                "score": score(r.score),
+                "feasible": r.feasible,
+                "gains": {
+                    g.name: float(10.0**x) for g, x in zip(result.gains, r.best, strict=True)
+                },
+                "history": [[n, score(s)] for n, s in r.history],
+            }
+            for r in result.restarts
+        ],
+        "best": score(result.spread[0]),
+        "worst": score(result.spread[1]),
+        "on_bound": result.on_bound,
+        "table": _without_none(result.table),
+        "held_out": result.held_out,
+        "sensitivity": result.sensitivity,
+        "ablation": result.ablation,
+        "axes": list(AXES),
+        "seconds": result.seconds,
+    }
+
+
+def convergence_plot(result: TuneResult) -> tuple[Any, Any]:
+    """Best score against gain sets evaluated, one line per restart (feasible scores only)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.subplots()
+    for restart in result.restarts:
+        points = [(n, s) for n, s in restart.history if s < PENALTY]
+        if points:
+            n, s = zip(*points, strict=True)
+            ax.step(n, s, where="post", label=f"restart {restart.seed}")
+    ax.set_yscale("log")
+    ax.set_xlabel("gain sets evaluated")
+    ax.set_ylabel(f"best {result.aggregate} total {result.metric}")
+    ax.set_title(f"Tuning {result.label}: best feasible score per restart")
+    ax.grid(True, which="both", alpha=0.3)
+    if ax.lines:
+        ax.legend()
+    else:
+        ax.text(0.5, 0.5, "no feasible gain set found", ha="center", transform=ax.transAxes)
+    return fig, ax
+
+
+def scenario_toml(scenario: Scenario, results: Sequence[TuneResult]) -> str:
+    """``scenario`` with the tuned controllers in place of its own (other controllers kept) and a
+    ``[tuning]`` table recording how each was tuned."""
+    import tomli_w
+
+    controllers = dict(scenario.controllers)
+    tuning: dict[str, Any] = {}
+    for result in results:
+        controllers[result.label] = _without_none(result.table)
+        best, worst = result.spread
+        tuning[result.label] = {
+            "seed": result.seed,
+            "restarts": len(result.restarts),
+            "evaluations": result.evaluations,
+            "metric": result.metric,
+            "aggregate": result.aggregate,
+            "variation_factor": result.variation_factor,
+            "variants": result.variants,
+            "best": best,
+            "worst": worst,
+            "feasible": result.best.feasible,
+            "on_bound": result.on_bound,
+        }
+    document = {
+        "name": scenario.name,
+        "description": scenario.description,
+        "plant": scenario.plant,
+        "loop": scenario.loop,
+        "controllers": controllers,
+        "tuning": tuning,
+    }
+    labels = ", ".join(r.label for r in results)
+    header = (
+        f"# {scenario.name} with {labels} tuned by `gimbalctl tune` ({Path(scenario.source).name},"
+        " see [tuning] at the end for seeds, budgets and scores). Made by `make tune`.\n"
+    )
+    return header + tomli_w.dumps(_without_none(document))
+
+
+def write(result: TuneResult, out: Path) -> list[Path]:
+    """``<label>.toml``, ``<label>.md``, ``<label>.json`` and ``<label>_convergence.png``."""
+    import json
+
+    out.mkdir(parents=True, exist_ok=True)
+    stem = out / result.label
+    paths = [stem.with_suffix(".toml"), stem.with_suffix(".md"), stem.with_suffix(".json")]
+    paths[0].write_text(controller_toml(result), encoding="utf-8")
+    paths[1].write_text(summary(result), encoding="utf-8")
+    paths[2].write_text(json.dumps(as_json(result), indent=2), encoding="utf-8")
+    fig, _ = convergence_plot(result)
+    png = out / f"{result.label}_convergence.png"
+    fig.savefig(png, dpi=100)
+    paths.append(png)
+    return paths

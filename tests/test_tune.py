@@ -1,0 +1,239 @@
+"""The tuning procedure: batches over gain sets, feasibility, the feedforward budget, the search
+and its outputs."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gimbalctl
+from gimbalctl import _core, metrics, tune, tune_report
+from gimbalctl.scenario import bundled_dir
+
+SCENARIOS = bundled_dir()
+
+
+@pytest.fixture(scope="module")
+def short() -> gimbalctl.Scenario:
+    scenario = gimbalctl.load(SCENARIOS / "sine_tracking.toml")
+    return scenario.with_changes(loop={"duration": 0.5}, plant={"substeps": 2})
+
+
+def _tables(scenario: gimbalctl.Scenario) -> list[dict[str, object]]:
+    return [tune.check_label(scenario, label) for label in scenario.controllers]
+
+
+def test_batch_over_gain_sets_equals_the_runs_one_by_one(short: gimbalctl.Scenario) -> None:
+    """Every (gain set, variant) pair equals `batch(runs=1)` of that pair bit for bit, on any
+    number of threads."""
+    tables = _tables(short)
+    variants = tune.tuning_variants(short)
+    together = _core.batch_gains(
+        tables, short.loop, short.plant, variants=[v.table() for v in variants], threads=2
+    )
+    alone = _core.batch_gains(
+        tables, short.loop, short.plant, variants=[v.table() for v in variants], threads=1
+    )
+    assert together["iae_sum"].shape == (len(tables), len(variants), 3)
+    for c, table in enumerate(tables):
+        for v, variant in enumerate(variants):
+            one = _core.batch(
+                table, variant.loop, variant.plant, runs=1, perturbations={"noise_seed": False}
+            )
+            for name in metrics.DESCRIPTIONS:
+                np.testing.assert_array_equal(together[name][c, v], one[name][0])
+                np.testing.assert_array_equal(alone[name][c, v], one[name][0])
+            assert together["bounded"][c, v] == one["bounded"][0]
+
+
+def test_streaming_saturation_and_variation_match_the_recorded_run(
+    short: gimbalctl.Scenario,
+) -> None:
+    """With a torque limit that clips, the core's saturated share and torque variation equal
+    those counted on the recorded signals with NumPy."""
+    table = {**tune.check_label(short, "PID"), "torque_limit": 0.5}
+    streamed = _core.batch_gains([table], short.loop, short.plant)
+    result = gimbalctl.simulate(short.with_changes(controllers={"PID": table}), "PID")
+    share = result.saturated.mean(axis=1)
+    assert 0.05 < share.max() < 1.0  # the limit does clip, not always
+    np.testing.assert_allclose(streamed["saturated_share"][0, 0], share, rtol=0, atol=1e-15)
+    variation = np.abs(np.diff(result.signals["torque"], axis=1)).sum(axis=1)
+    np.testing.assert_allclose(streamed["chattering"][0, 0], variation, rtol=1e-12)
+    assert np.all(streamed["peak_torque"][0, 0] <= 0.5)
+
+
+def test_batch_gains_names_the_bad_table(short: gimbalctl.Scenario) -> None:
+    bad = {**tune.check_label(short, "SMC"), "alpha": -1.0}
+    with pytest.raises(ValueError, match=r"^controllers\[1\]\.alpha"):
+        _core.batch_gains([tune.check_label(short, "SMC"), bad], short.loop, short.plant)
+    with pytest.raises(ValueError, match=r"^variants\[0\]\.plant\.substeps"):
+        _core.batch_gains(
+            [tune.check_label(short, "SMC")],
+            short.loop,
+            short.plant,
+            variants=[{"plant": {**short.plant, "substeps": "x"}}],
+        )
+
+
+def test_feedforward_torque_drives_the_open_loop_plant_along_the_reference() -> None:
+    """The feedforward torque, applied open loop from the reference's initial state, keeps the
+    plant on sin(πt) within 1e-3 rad over 1 s, while 5 % less torque does not (> 1e-2 rad)."""
+    scenario = gimbalctl.load(SCENARIOS / "sine_tracking.toml").with_changes(
+        loop={"duration": 1.0}, plant={"initial_rates": [np.pi] * 3}
+    )
+    torque = tune.feedforward_torque(scenario.plant, scenario.loop)
+    # Held over [t_k, t_k+1): the mean of the two ends is second-order accurate.
+    held = torque.copy()
+    held[:, :-1] = 0.5 * (torque[:, :-1] + torque[:, 1:])
+
+    def worst_error(scale: float) -> float:
+        run = _core.simulate_open_loop(
+            np.ascontiguousarray(scale * held.T),
+            scenario.sample_time,
+            plant=scenario.plant,
+            disturbance=scenario.loop["disturbance"],
+        )
+        return float(np.abs(run["angles"] - np.sin(np.pi * run["time"])).max())
+
+    assert worst_error(1.0) < 1e-3
+    assert worst_error(0.95) > 1e-2
+
+
+def test_infeasible_gain_sets_never_win(short: gimbalctl.Scenario) -> None:
+    """A diverging set and an over-budget set score above a feasible one however small their
+    error, and divergence ranks below a budget miss."""
+    variants = tune.tuning_variants(short)[:1]
+    problem = tune.Problem(tune.check_label(short, "SMC"), variants, np.full((1, 3), 10.0))
+    evaluation = tune.Evaluation(
+        metrics={
+            "iae_sum": np.array([[[1e3] * 3], [[1e-3] * 3], [[1e-3] * 3]]),
+            "chattering": np.array([[[5.0] * 3], [[5.0] * 3], [[10.5, 5.0, 5.0]]]),
+        },
+        bounded=np.array([[True], [False], [True]]),
+        samples=np.array([[500], [100], [500]]),
+    )
+    scores, feasible = problem.score(evaluation)
+    assert feasible.tolist() == [True, False, False]
+    assert scores[0] == pytest.approx(3e3)
+    assert scores[2] == pytest.approx(tune.PENALTY * 1.05)
+    assert scores[1] > scores[2] > scores[0]
+    # A real diverging gain set: a switching gain far beyond what 1 kHz sampling sustains.
+    wild = problem.table_at(problem.upper.copy())
+    real_scores, real_feasible, _ = problem.score_tables([wild])
+    assert not real_feasible[0] and real_scores[0] >= tune.PENALTY
+
+
+def test_search_space_covers_every_gain_of_each_law() -> None:
+    counts = {kind: len(tune.gains_of(kind)) for kind in tune.SEARCH_SPACE}
+    # PID kp, ki, kd per axis and the filter; SMC/FTSMC surface and switching per axis and
+    # the layer; GFTSMC α, β, Ψ, Φ per axis; NNFTSMC also Γ per axis.
+    assert counts == {"pid": 10, "smc": 7, "ftsmc": 7, "gftsmc": 12, "nnftsmc": 15}
+    table: dict[str, object] = {"network": {"gain": 0.02}}
+    gain = tune.Gain("network.gain", 1, 1e-4, 10.0)
+    gain.write(table, 0.5)
+    assert table == {"network": {"gain": [0.02, 0.5, 0.02]}}
+    assert gain.read(table) == 0.5
+
+
+def test_tuner_improves_a_bad_start_and_is_deterministic(short: gimbalctl.Scenario) -> None:
+    """From a sluggish SMC (surface slope 0.2, small switching gain), 60 gain sets find a
+    feasible table at least 2× better over 0.5 s; the same seed repeats it bit for bit, on any executor."""
+    bad = short.with_changes(
+        controllers={"SMC": {"kind": "smc", "alpha": 0.2, "switching": 0.5, "boundary_layer": 1.0}}
+    )
+    kwargs = {"evaluations": 60, "restarts": 1, "seed": 3, "held_out": []}
+    first = tune.tune(bad, "SMC", **kwargs)  # type: ignore[arg-type]
+    assert first.best.feasible
+    assert first.best.score < first.start_score / 2
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        again = tune.tune(bad, "SMC", executor=pool, **kwargs)  # type: ignore[arg-type]
+    assert again.table == first.table
+    assert again.best.history == first.best.history
+    # The tuned table reproduces its score when run on its own.
+    nominal = gimbalctl.simulate(bad.with_changes(controllers={"SMC": first.table}), "SMC")
+    iae = metrics.of_result(nominal)["iae_sum"].sum()
+    assert iae < first.start_score / 2
+
+
+def test_cli_tune_writes_a_drop_in_table(tmp_path: Path, short: gimbalctl.Scenario) -> None:
+    """`gimbalctl tune` writes LABEL.toml that pastes into a scenario file unchanged, and a
+    scenario with every tuned controller that loads and runs."""
+    source = tmp_path / "short.toml"
+    text = (SCENARIOS / "sine_tracking.toml").read_text(encoding="utf-8")
+    source.write_text(
+        text.replace("duration = 5.0", "duration = 0.3").replace("substeps = 10", "substeps = 2"),
+        encoding="utf-8",
+    )
+    out = tmp_path / "tuned"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gimbalctl.cli",
+            "tune",
+            str(source),
+            "--controller",
+            "FTSMC",
+            "--budget",
+            "20",
+            "--restarts",
+            "2",
+            "--out",
+            str(out),
+            "--scenario-out",
+            str(tmp_path / "all.toml"),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode in (0, 1), done.stderr
+    assert "FTSMC" in done.stdout
+    for name in ("FTSMC.toml", "FTSMC.md", "FTSMC.json", "FTSMC_convergence.png"):
+        assert (out / name).stat().st_size > 0
+    pasted = tmp_path / "pasted.toml"
+    head = text.split("[controllers.PID]")[0].replace("duration = 5.0", "duration = 0.3")
+    pasted.write_text(head + (out / "FTSMC.toml").read_text(encoding="utf-8"), encoding="utf-8")
+    scenario = gimbalctl.load(pasted)
+    assert scenario.controllers["FTSMC"]["torque_limit"] == tune.TORQUE_LIMIT
+    assert gimbalctl.simulate(scenario, "FTSMC").stopped is None
+    combined = gimbalctl.load(tmp_path / "all.toml")
+    assert combined.tuning["FTSMC"]["restarts"] == 2
+    assert set(combined.controllers) == set(short.controllers)
+
+
+def test_cli_tune_rejects_an_unknown_controller(tmp_path: Path) -> None:
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gimbalctl.cli",
+            "tune",
+            str(SCENARIOS / "sine_tracking.toml"),
+            "--controller",
+            "LQR",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 2
+    assert "controllers.LQR: no such controller" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_summary_names_every_part(short: gimbalctl.Scenario) -> None:
+    result = tune.tune(short, "NNFTSMC", evaluations=20, restarts=1, held_out=[])
+    text = tune_report.summary(result)
+    for part in ("Tuning of NNFTSMC", "worst restart", "on a bound", "Sensitivity", "Ablation"):
+        assert part in text
+    assert result.ablation is not None
+    assert len(result.sensitivity) == 15
