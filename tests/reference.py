@@ -35,19 +35,38 @@ def g_matrix(theta: np.ndarray, g32: str = "sin") -> np.ndarray:
     return g
 
 
-def h_matrix(theta: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """H(θ, θ̇) of eqs. (8)-(9)."""
+def h_matrix(
+    theta: np.ndarray, omega: np.ndarray, h11: str = "list", h33: str = "derivative"
+) -> np.ndarray:
+    """H(θ, θ̇) of eqs. (8)-(9).
+
+    ``h11``: ``"list"`` is θ̇P (JRzz - JRyy) sin θP as the list under eq. (8) prints it,
+    ``"eq6"`` is θ̇P (JRyy - JRzz) sin θP from eq. (6). ``h33``: ``"derivative"`` is
+    -(JYyy - JYxx)(θ̇P cos θR sin θP + θ̇R sin θR cos θP), ``"printed"`` is
+    (JYyy - JYxx)(θ̇P cos θR sin θP - θ̇R sin θR cos θP), the list with only its operator lost.
+    The defaults make each row of H a constant times d/dt of the same row of G.
+    """
     r, p = theta[0], theta[1]
     dr, dp = omega[0], omega[1]
     j = TABLE1
     k_roll = j["JRyy"] - j["JRzz"]
     k_yaw = j["JYyy"] - j["JYxx"]
     h = np.zeros((3, 3))
-    h[0, 0] = dp * k_roll * np.sin(p)
+    if h11 == "list":
+        h[0, 0] = dp * (j["JRzz"] - j["JRyy"]) * np.sin(p)
+    elif h11 == "eq6":
+        h[0, 0] = dp * k_roll * np.sin(p)
+    else:
+        raise ValueError(f"h11 = {h11!r}")
     h[0, 2] = dp * k_roll * np.cos(p)
     h[2, 0] = k_yaw * (dr * np.sin(r) * np.sin(p) - dp * np.cos(r) * np.cos(p))
     h[2, 1] = k_yaw * dr * np.cos(r)
-    h[2, 2] = k_yaw * (dp * np.cos(r) * np.sin(p) - dr * np.sin(r) * np.cos(p))
+    if h33 == "derivative":
+        h[2, 2] = -k_yaw * (dp * np.cos(r) * np.sin(p) + dr * np.sin(r) * np.cos(p))
+    elif h33 == "printed":
+        h[2, 2] = k_yaw * (dp * np.cos(r) * np.sin(p) - dr * np.sin(r) * np.cos(p))
+    else:
+        raise ValueError(f"h33 = {h33!r}")
     return h
 
 

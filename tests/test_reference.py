@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gimbalctl import _core
-from reference import NnftsmcReference, g_matrix, h_matrix, rk4_sample
+from reference import TABLE1, NnftsmcReference, g_matrix, h_matrix, rk4_sample
 
 SMOOTH_PLANT = {"friction": {"model": "smooth"}, "substeps": 4}
 
@@ -24,6 +24,38 @@ def test_matrices_match_reference(seed: int) -> None:
         1.579e-2 * 1.112e-2 * 4.297e-2 * np.cos(theta[0]), rel=1e-12
     )
     np.testing.assert_allclose(d["G"] @ d["B"], np.eye(3), atol=1e-12)
+
+
+@pytest.mark.parametrize("h11", ["list", "eq6"])
+@pytest.mark.parametrize("h33", ["derivative", "printed"])
+def test_h_readings_match_reference(h11: str, h33: str) -> None:
+    """Every reading of h11 and h33 (the platform keys ``h11``, ``h33``) at random states."""
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        theta = rng.uniform(-1.2, 1.2, 3)
+        omega = rng.uniform(-3, 3, 3)
+        d = _core.dynamics(theta.tolist(), omega.tolist(), platform={"h11": h11, "h33": h33})
+        np.testing.assert_allclose(
+            d["H"], h_matrix(theta, omega, h11=h11, h33=h33), rtol=0, atol=1e-15
+        )
+
+
+def test_reference_h_is_derivative_of_g() -> None:
+    """The reference's default H is diag(kR, 0, kY)·dG/dt, kR = (JRyy - JRzz)/JRxx,
+    kY = (JYyy - JYxx)/JYzz, against a central difference of ``g_matrix`` along
+    θ(t) = θ0 + θ̇ t with angle increments of at most s = 1e-5 rad (τ = s/Ω, Ω = |θ̇R| + |θ̇P|).
+    With |k|·J ≤ 0.032 kg·m² and Ω ≤ 6 rad/s: truncation ≤ |k| J Ω s²/6 ≤ 3e-12, rounding
+    ≤ |k| J Ω eps (2|θ| + 6)/s ≤ 5e-11 (measured 2e-12); tolerance 1e-10, against departures of
+    order 1e-2 for the other readings."""
+    j = TABLE1
+    k = np.array([(j["JRyy"] - j["JRzz"]) / j["JRxx"], 0.0, (j["JYyy"] - j["JYxx"]) / j["JYzz"]])
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        theta = rng.uniform(-3, 3, 3)
+        omega = rng.uniform(-3, 3, 3)
+        tau = 1e-5 / (abs(omega[0]) + abs(omega[1]))
+        dg = (g_matrix(theta + omega * tau) - g_matrix(theta - omega * tau)) / (2 * tau)
+        np.testing.assert_allclose(h_matrix(theta, omega), k[:, None] * dg, rtol=0, atol=1e-10)
 
 
 def test_nnftsmc_closed_loop_matches_numpy_reference() -> None:

@@ -28,7 +28,9 @@ pub use math::{Matrix3, Real, Vector3};
 pub use metrics::{MetricsAccumulator, RunMetrics};
 pub use pid::{DerivativeOn, Pid, PidParams};
 pub use plant::{Derivative, Integrator, Plant, PlantParams, PlantState};
-pub use platform::{DisturbanceInput, Dynamics, Frame, G32Reading, PlatformParams};
+pub use platform::{
+    DisturbanceInput, Dynamics, Frame, G32Reading, H11Reading, H33Reading, PlatformParams,
+};
 pub use rbf::{RbfNetwork, RbfParams};
 pub use signal::{
     AxisSignal, NoiseKind, NoiseParams, NoiseSource, PreparedSignal, Signal3, SineTerm, Waveform,

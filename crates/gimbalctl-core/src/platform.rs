@@ -10,13 +10,43 @@
 //! terms is read as a minus, and a leading sign is fixed by the identities the paper states:
 //! - `g31 = -JYzz cos θR sin θP`: the only sign for which det G = JRxx·JPyy·JYzz·cos θR (eq. 9).
 //! - `g13 = +JRxx sin θP` (eq. 6, printed with `+`).
-//! - `h11 = θ̇P (JRyy - JRzz) sin θP`, `h13 = θ̇P (JRyy - JRzz) cos θP`: eq. (6) subtracts
-//!   `θ̇P (JRzz - JRyy)(sin θP ωPx + cos θP ωPz)`; the list under eq. (8) agrees for h13.
-//! - `h31 = (JYyy - JYxx)(θ̇R sin θR sin θP - θ̇P cos θR cos θP)`,
-//!   `h33 = (JYyy - JYxx)(θ̇P cos θR sin θP - θ̇R sin θR cos θP)`: the lost operator inside each
-//!   bracket is a minus; these are the time derivatives of the yaw row of G up to the factor,
-//!   which is the structure of a gyroscopic term.
 //! - `g32`: the list prints `JYzz cos θR`, eq. (5) prints `ω̇Py JYzz sin θR`; see [`G32Reading`].
+//! - `h13 = θ̇P (JRyy - JRzz) cos θP`: eq. (6) subtracts `θ̇P (JRzz - JRyy) cos θP ωPz`, and the
+//!   list under eq. (8) prints `θ̇P (JRyy JRzz) cos θP`; both give this one reading.
+//! - `h11`: eq. (6) subtracts `θ̇P (JRzz - JRyy) sin θP ωPx`, so `h11 = θ̇P (JRyy - JRzz) sin θP`;
+//!   the list prints `θ̇P (JRzz JRyy) sin θP`, the difference in the other order than its own
+//!   h13, so `h11 = θ̇P (JRzz - JRyy) sin θP`. Opposite signs; see [`H11Reading`].
+//! - `h31 = (JYyy - JYxx)(θ̇R sin θR sin θP - θ̇P cos θR cos θP)` and
+//!   `h32 = (JYyy - JYxx) θ̇R cos θR`, as the list prints them (the lost operator a minus). The
+//!   ωPx and ωPy terms of eq. (5) are garbled beyond use as alternatives (`θ̇P` where the list has
+//!   `θ̇R`, and `sin θR · sin θR`), so these two have no option.
+//! - `h33`: the list prints `(JYyy JYxx)(θ̇P cos θR sin θP θ̇R sin θR cos θP)`. Read with only
+//!   the operator lost it is `(JYyy - JYxx)(θ̇P cos θR sin θP - θ̇R sin θR cos θP)`; read with the
+//!   bracket's leading minus lost as well it is
+//!   `-(JYyy - JYxx)(θ̇P cos θR sin θP + θ̇R sin θR cos θP)`. Eq. (5) joins its two ωPz terms,
+//!   `θ̇P sin θR (… + wPz cos θP) + θ̇P cos θR (wPz sin θP + …)`, by printed plus signs (which the
+//!   extraction keeps): the same sign for both terms, as in the second reading. See
+//!   [`H33Reading`].
+//!
+//! # The rule for the defaults: H is the gyroscopic derivative of G
+//! Every entry of H that the paper prints unambiguously is a constant times the time derivative
+//! of the same entry of G along the motion, row by row:
+//!
+//! `H = diag(kR, 0, kY) · dG/dt`, `dG/dt = ∂G/∂θR · θ̇R + ∂G/∂θP · θ̇P`,
+//! `kR = (JRyy - JRzz) / JRxx`, `kY = (JYyy - JYxx) / JYzz`:
+//! h13 = kR·d/dt(JRxx sin θP), h31 = kY·d/dt(-JYzz cos θR sin θP) and, with g32 = JYzz sin θR,
+//! h32 = kY·d/dt(JYzz sin θR); the pitch row of G is constant and that of H zero. For each open
+//! entry the default is the printed reading that keeps this structure: `h11 = kR·d/dt(JRxx cos θP)`
+//! is the list's reading ([`H11Reading::List`]), not eq. (6)'s, and
+//! `h33 = kY·d/dt(JYzz cos θR cos θP)` is [`H33Reading::Derivative`]. The other readings are
+//! kept as options; with any of them (or with [`G32Reading::CosRoll`]) the structure fails.
+//!
+//! For the roll row Euler's equation (eq. 3) gives the same answer independently: the roll
+//! frame turns against the platform about the pitch axis, so its rate about its own x axis is
+//! `cos θP ωPx + sin θP ωPz` (the G row over JRxx) and about its z axis
+//! `±(-sin θP ωPx + cos θP ωPz)`; the gyroscopic term `(JRzz - JRyy) ωRy ωRz`, with `ωRy` the
+//! pitch joint rate `±θ̇P` to first order, makes `h11 : h13 = -sin θP : cos θP` whatever the
+//! signs. The list has that ratio, eq. (6) has `sin θP : cos θP`, which no single product gives.
 
 use crate::Error;
 use crate::math::{Matrix3, Real, Vector3, ensure_finite, ensure_positive, lit};
@@ -32,6 +62,38 @@ pub enum G32Reading {
     SinRoll,
     /// `g32 = JYzz cos θR`, as printed in the list under eq. (8).
     CosRoll,
+}
+
+/// The open reading of `h11`, the `θ̇P ωPx` term of the roll row: eq. (6) and the list under
+/// eq. (8) print it with opposite signs (module docs). `h13` is the same in both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum H11Reading {
+    /// `h11 = θ̇P (JRzz - JRyy) sin θP`, as the list under eq. (8) prints it. Default: with it the
+    /// roll row of H is `(JRyy - JRzz)/JRxx` times the time derivative of the roll row of G,
+    /// `[JRxx cos θP, 0, JRxx sin θP]`, the structure every unambiguous entry of H has (module
+    /// docs); h13 already is that derivative in both printings.
+    #[default]
+    List,
+    /// `h11 = θ̇P (JRyy - JRzz) sin θP`, from eq. (6), which subtracts
+    /// `θ̇P (JRzz - JRyy) sin θP ωPx` (the code's only reading before this option existed).
+    Eq6,
+}
+
+/// The open reading of `h33`, the `ωPz` term of the yaw row: the list under eq. (8) prints
+/// `(JYyy JYxx)(θ̇P cos θR sin θP θ̇R sin θR cos θP)` with every minus sign lost (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum H33Reading {
+    /// `h33 = -(JYyy - JYxx)(θ̇P cos θR sin θP + θ̇R sin θR cos θP)`
+    /// `= (JYyy - JYxx)/JYzz · d/dt (JYzz cos θR cos θP)`: the list with the bracket's leading
+    /// minus lost as well as its operator. Default: it makes the yaw row of H the derivative of
+    /// the yaw row of G times `(JYyy - JYxx)/JYzz`, as h31 and h32 are, and it matches the signs
+    /// of eq. (5), which joins its two ωPz terms with printed plus signs.
+    #[default]
+    Derivative,
+    /// `h33 = (JYyy - JYxx)(θ̇P cos θR sin θP - θ̇R sin θR cos θP)`: the list with only the
+    /// operator inside the bracket lost (the code's only reading before this option existed).
+    /// Its `θ̇P` term has the opposite sign of `d/dt g33`.
+    Printed,
 }
 
 /// How the external disturbance `d_t` of eq. (10) enters the plant.
@@ -61,6 +123,10 @@ pub struct PlatformParams<T> {
     pub yaw_inertia: Vector3<T>,
     /// Reading of `g32`, see [`G32Reading`].
     pub g32: G32Reading,
+    /// Reading of `h11`, see [`H11Reading`].
+    pub h11: H11Reading,
+    /// Reading of `h33`, see [`H33Reading`].
+    pub h33: H33Reading,
     /// How `d_t` enters, see [`DisturbanceInput`].
     pub disturbance_input: DisturbanceInput,
     /// Smallest admitted `|cos θR|`; below it the dynamics return [`Error::GimbalLock`]
@@ -76,6 +142,8 @@ impl<T: Real> Default for PlatformParams<T> {
             pitch_inertia: Vector3::new(lit(1.794e-2), lit(1.112e-2), lit(2.482e-2)),
             yaw_inertia: Vector3::new(lit(4.763e-2), lit(5.929e-2), lit(4.297e-2)),
             g32: G32Reading::SinRoll,
+            h11: H11Reading::List,
+            h33: H33Reading::Derivative,
             disturbance_input: DisturbanceInput::Torque,
             gimbal_lock_margin: lit(1e-4),
         }
@@ -146,15 +214,24 @@ impl<T: Real> PlatformParams<T> {
 
     fn h_from(&self, t: &Trig<T>, rates: &Vector3<T>) -> Matrix3<T> {
         let (rate_r, rate_p) = (rates.x, rates.y);
-        let roll_diff = self.roll_inertia.y - self.roll_inertia.z; // JRyy - JRzz
-        let yaw_diff = self.yaw_inertia.y - self.yaw_inertia.x; // JYyy - JYxx
+        let (j_r, j_y) = (&self.roll_inertia, &self.yaw_inertia);
+        let roll_diff = j_r.y - j_r.z; // JRyy - JRzz
+        let yaw_diff = j_y.y - j_y.x; // JYyy - JYxx
+        let h11 = match self.h11 {
+            H11Reading::List => rate_p * (j_r.z - j_r.y) * t.s_p,
+            H11Reading::Eq6 => rate_p * roll_diff * t.s_p,
+        };
+        let h33 = match self.h33 {
+            H33Reading::Derivative => -yaw_diff * (rate_p * t.c_r * t.s_p + rate_r * t.s_r * t.c_p),
+            H33Reading::Printed => yaw_diff * (rate_p * t.c_r * t.s_p - rate_r * t.s_r * t.c_p),
+        };
         #[rustfmt::skip]
         let h = Matrix3::new(
-            rate_p * roll_diff * t.s_p, T::zero(), rate_p * roll_diff * t.c_p,
-            T::zero(),                  T::zero(), T::zero(),
+            h11,        T::zero(), rate_p * roll_diff * t.c_p,
+            T::zero(),  T::zero(), T::zero(),
             yaw_diff * (rate_r * t.s_r * t.s_p - rate_p * t.c_r * t.c_p),
             yaw_diff * rate_r * t.c_r,
-            yaw_diff * (rate_p * t.c_r * t.s_p - rate_r * t.s_r * t.c_p),
+            h33,
         );
         h
     }

@@ -1,12 +1,14 @@
 //! Platform dynamics (eqs. 3-10): the determinant identity of eq. (9), `B = G⁻¹`, `A = -G⁻¹H`,
-//! gimbal lock and non-finite inputs, at `f32` and `f64`.
+//! the derivative structure of H (the rule for the default `h11`, `h33` readings) and the printed
+//! formulas of the other readings, gimbal lock and non-finite inputs, at `f32` and `f64`.
 
 mod common;
 
 use common::{eps, f64_of, proptest_config, vector};
 use gimbalctl_core::math::lit;
 use gimbalctl_core::{
-    Error, G32Reading, Matrix3, PlantParams, PlantState, PlatformParams, Real, Vector3,
+    Error, G32Reading, H11Reading, H33Reading, Matrix3, PlantParams, PlantState, PlatformParams,
+    Real, Vector3,
 };
 use proptest::prelude::*;
 
@@ -90,6 +92,207 @@ proptest! {
     fn determinant_inverse_and_a_matrix_f32(a in angles(), r in rates()) {
         check_state::<f32>(a, r)?;
     }
+}
+
+/// Largest angle magnitude the strategies produce (rad), for the rounding bound below.
+const ANGLE_RANGE: f64 = 10.0;
+
+/// How far `p`'s H departs from the derivative structure of the module docs,
+/// `H = diag(kR, 0, kY) · dG/dt` with `kR = (JRyy - JRzz)/JRxx`, `kY = (JYyy - JYxx)/JYzz`,
+/// measured independently of H's formulas: dG/dt is the central difference of `g_matrix` along
+/// the trajectory `θ(t) = θ0 + θ̇ t` over `t = ±τ`, `τ = step / Ω`, `Ω = |θ̇R| + |θ̇P|` (so the
+/// angles move by at most `step`). Returns the largest `|h_ij - k_i ΔG_ij / 2τ|` over the
+/// tolerance of row i (pitch row: H must be exactly 0, G constant):
+///
+/// `tol_i = |k_i| J_i Ω (step²/6 + eps (2·ANGLE_RANGE + 6) / step)`, `J_i` = JRxx, JPyy, JYzz.
+///
+/// Every entry of G is `J_i` times a product of two sines or cosines of θR, θP, so along the
+/// trajectory its third derivative is at most `J_i Ω³`: the truncation of the central difference
+/// is at most `J_i Ω³ τ²/6 = J_i Ω step²/6`. Rounding: each angle `θ0 ± θ̇τ` is within
+/// `eps (|θ| + step)` and each G entry within `J_i eps (2|θ| + 5)` (two trig factors carrying the
+/// angle error, their own 1 ulp, two products); the difference of two such entries over 2τ is
+/// off by at most `J_i eps (2|θ| + 5) Ω / step`, and H's own rounding adds under `J_i eps Ω`.
+/// Measured over 20000 random states: at most 0.17 (f64) and 0.39 (f32) of the tolerance.
+fn derivative_mismatch<T: Real>(
+    p: &PlatformParams<T>,
+    angles: [f64; 3],
+    rates: [f64; 3],
+    step: f64,
+) -> f64 {
+    let (theta, rate) = (vector::<T>(angles), vector::<T>(rates));
+    let omega = f64_of(rate.x.abs() + rate.y.abs());
+    let tau: T = lit(step / omega);
+    let g_plus = p.g_matrix(&(theta + rate * tau));
+    let g_minus = p.g_matrix(&(theta - rate * tau));
+    let h = p.h_matrix(&theta, &rate);
+    let (jr, jp, jy) = (p.roll_inertia, p.pitch_inertia, p.yaw_inertia);
+    let factor = [
+        f64_of(jr.y - jr.z) / f64_of(jr.x),
+        0.0,
+        f64_of(jy.y - jy.x) / f64_of(jy.z),
+    ];
+    let inertia = [f64_of(jr.x), f64_of(jp.y), f64_of(jy.z)];
+    let rounding = eps::<T>() * (2.0 * ANGLE_RANGE + 6.0) / step;
+    let mut worst = 0.0f64;
+    for i in 0..3 {
+        let tol = factor[i].abs() * inertia[i] * omega * (step * step / 6.0 + rounding);
+        for j in 0..3 {
+            let dg = (f64_of(g_plus[(i, j)]) - f64_of(g_minus[(i, j)])) / (2.0 * f64_of(tau));
+            let err = (f64_of(h[(i, j)]) - factor[i] * dg).abs();
+            let ratio = if err == 0.0 { 0.0 } else { err / tol };
+            worst = worst.max(ratio);
+        }
+    }
+    worst
+}
+
+/// Central-difference step (largest angle increment, rad) per type: near the optimum
+/// `(3 eps (2·ANGLE_RANGE + 6))^(1/3)` for `f32` (tolerance 2.2e-4 of |k| J Ω); small for `f64`
+/// (tolerance 5.9e-10 of |k| J Ω).
+fn derivative_step<T: Real>() -> f64 {
+    if eps::<T>() > 1e-10 { 2e-2 } else { 1e-5 }
+}
+
+/// Rates with `Ω = |θ̇R| + |θ̇P|` away from 0 (the step is `step / Ω`).
+fn moving_rates() -> impl Strategy<Value = [f64; 3]> {
+    rates().prop_filter("Ω > 1e-3", |r| r[0].abs() + r[1].abs() > 1e-3)
+}
+
+/// The default readings (`g32` sin, `h11` list, `h33` derivative) satisfy the structure.
+fn check_default_is_derivative<T: Real>(
+    angles: [f64; 3],
+    rates: [f64; 3],
+) -> Result<(), TestCaseError> {
+    let worst = derivative_mismatch(
+        &PlatformParams::<T>::default(),
+        angles,
+        rates,
+        derivative_step::<T>(),
+    );
+    prop_assert!(
+        worst <= 1.0,
+        "H departs from diag(kR, 0, kY)·dG/dt by {worst} tolerances"
+    );
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(proptest_config(512))]
+
+    #[test]
+    fn default_h_is_derivative_of_g_f64(a in angles(), r in moving_rates()) {
+        check_default_is_derivative::<f64>(a, r)?;
+    }
+
+    #[test]
+    fn default_h_is_derivative_of_g_f32(a in angles(), r in moving_rates()) {
+        check_default_is_derivative::<f32>(a, r)?;
+    }
+}
+
+/// Each non-default reading breaks the structure at a generic state, by far more than the
+/// tolerance (so the check above tells the readings apart): at this state the departures are
+/// 2·|JRyy - JRzz|·|θ̇P sin θP| = 2.1e-2 (h11 eq. 6), 2·|JYyy - JYxx|·|θ̇P cos θR sin θP| = 7.5e-3
+/// (h33 printed) and |JYyy - JYxx|·|θ̇R|·|cos θR + sin θR| = 1.7e-2 (g32 cos), against
+/// tolerances below 2e-5; asserted above 100 tolerances.
+fn non_default_readings_break_the_structure<T: Real>() {
+    let (angles, rates) = ([0.3, -0.5, 0.2], [1.2, -0.7, 0.4]);
+    let step = derivative_step::<T>();
+    let default = PlatformParams::<T>::default();
+    assert!(derivative_mismatch(&default, angles, rates, step) <= 1.0);
+    for p in [
+        PlatformParams {
+            h11: H11Reading::Eq6,
+            ..default
+        },
+        PlatformParams {
+            h33: H33Reading::Printed,
+            ..default
+        },
+        PlatformParams {
+            g32: G32Reading::CosRoll,
+            ..default
+        },
+    ] {
+        let worst = derivative_mismatch(&p, angles, rates, step);
+        assert!(worst > 100.0, "{p:?}: only {worst} tolerances off");
+    }
+}
+
+#[test]
+fn non_default_readings_break_the_structure_f64() {
+    non_default_readings_break_the_structure::<f64>();
+}
+
+#[test]
+fn non_default_readings_break_the_structure_f32() {
+    non_default_readings_break_the_structure::<f32>();
+}
+
+/// Every reading of `h11` and `h33` at one state, against the printed formulas worked out by hand
+/// (checked with python3). State θR = 0.3, θP = -0.5, θ̇R = 1.2, θ̇P = -0.7:
+/// sin θR = 0.295520, cos θR = 0.955336, sin θP = -0.479426, cos θP = 0.877583,
+/// JRyy - JRzz = 0.05125 - 0.01980 = 0.03145, JYyy - JYxx = 0.05929 - 0.04763 = 0.01166.
+/// - Eq. (6): h11 = θ̇P (JRyy - JRzz) sin θP = (-0.7)(0.03145)(-0.479426) = 0.0105546.
+/// - List (eq. 8): h11 = θ̇P (JRzz - JRyy) sin θP = -0.0105546.
+/// - Printed: h33 = (JYyy - JYxx)(θ̇P cos θR sin θP - θ̇R sin θR cos θP)
+///   = 0.01166 (0.320609 - 0.311212) = 1.09567e-4.
+/// - Derivative: h33 = -(JYyy - JYxx)(θ̇P cos θR sin θP + θ̇R sin θR cos θP)
+///   = -0.01166 (0.320609 + 0.311212) = -7.36703e-3.
+/// - Common to all: h13 = θ̇P (JRyy - JRzz) cos θP = -1.93200e-2,
+///   h31 = (JYyy - JYxx)(θ̇R sin θR sin θP - θ̇P cos θR cos θP) = 4.86053e-3,
+///   h32 = (JYyy - JYxx) θ̇R cos θR = 1.33671e-2.
+///
+/// The literals are these values to 16 digits. Tolerance 16 eps of `|JYyy - JYxx|·(|θ̇R| + |θ̇P|)`
+/// (the size of the terms, which cancel in the printed h33): rounding of the inputs, of the
+/// inertia differences (1.6 eps relative) and of three products.
+fn readings_give_printed_formulas<T: Real>() {
+    let (angles, rates) = (vector::<T>([0.3, -0.5, 0.2]), vector::<T>([1.2, -0.7, 0.4]));
+    let tol = 16.0 * eps::<T>() * 0.01166 * 1.9;
+    let close = |got: T, want: f64, what: &str| {
+        let got = f64_of(got);
+        assert!(
+            (got - want).abs() <= tol,
+            "{what}: {got:e}, expected {want:e}"
+        );
+    };
+    for h11 in [H11Reading::List, H11Reading::Eq6] {
+        for h33 in [H33Reading::Derivative, H33Reading::Printed] {
+            let p = PlatformParams::<T> {
+                h11,
+                h33,
+                ..PlatformParams::default()
+            };
+            let h = p.h_matrix(&angles, &rates);
+            let what = format!("{h11:?}, {h33:?}");
+            let want_h11 = match h11 {
+                H11Reading::List => -0.010554553232371526,
+                H11Reading::Eq6 => 0.010554553232371526,
+            };
+            let want_h33 = match h33 {
+                H33Reading::Derivative => -0.007367032319626412,
+                H33Reading::Printed => 0.00010956717224478432,
+            };
+            close(h[(0, 0)], want_h11, &format!("h11 {what}"));
+            close(h[(2, 2)], want_h33, &format!("h33 {what}"));
+            close(h[(0, 2)], -0.01931998010001655, &format!("h13 {what}"));
+            close(h[(2, 0)], 0.004860526145031334, &format!("h31 {what}"));
+            close(h[(2, 1)], 0.013367068155845483, &format!("h32 {what}"));
+            for (i, j) in [(0, 1), (1, 0), (1, 1), (1, 2)] {
+                assert_eq!(h[(i, j)], T::zero(), "h{}{} {what}", i + 1, j + 1);
+            }
+        }
+    }
+}
+
+#[test]
+fn readings_give_printed_formulas_f64() {
+    readings_give_printed_formulas::<f64>();
+}
+
+#[test]
+fn readings_give_printed_formulas_f32() {
+    readings_give_printed_formulas::<f32>();
 }
 
 /// Roll within 1e-3 rad of ±π/2: either gimbal lock or a finite result, never NaN.

@@ -5,7 +5,10 @@ mod common;
 
 use common::{f64_of, plant_with};
 use gimbalctl_core::math::lit;
-use gimbalctl_core::{FrictionParams, Integrator, PlantParams, PlantState, Real, Vector3};
+use gimbalctl_core::{
+    FrictionParams, H11Reading, H33Reading, Integrator, PlantParams, PlantState, PlatformParams,
+    Real, Vector3,
+};
 
 /// Control samples of the run and their length, s (the run lasts 1 s).
 const SAMPLES: usize = 10;
@@ -13,9 +16,16 @@ const SAMPLE: f64 = 0.1;
 
 /// Frictionless plant from a tilted, spinning start (every coupling term of G and H acts: roll
 /// ends at 1.14 rad and 1.68 rad/s) under a constant motor torque and a smooth disturbance
-/// torque passed as a closure; returns the state after 1 s.
+/// torque passed as a closure; returns the state after 1 s. The H readings `eq6`/`printed` give
+/// this milder run (the default readings spin roll up to 3.8 rad/s), for which these steps lie in
+/// RK4's asymptotic range even at f32; the integrator is the same for every reading.
 fn simulate<T: Real>(integrator: Integrator, substeps: u32) -> PlantState<T> {
     let params = PlantParams {
+        platform: PlatformParams {
+            h11: H11Reading::Eq6,
+            h33: H33Reading::Printed,
+            ..PlatformParams::default()
+        },
         friction: FrictionParams::frictionless(),
         integrator,
         substeps,

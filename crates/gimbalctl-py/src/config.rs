@@ -170,6 +170,15 @@ pub const G32: &[(&str, gc::G32Reading)] = &[
     ("sin", gc::G32Reading::SinRoll),
     ("cos", gc::G32Reading::CosRoll),
 ];
+/// Names of [`H11Reading`] in scenario files: the list under eq. (8) or eq. (6).
+pub const H11: &[(&str, gc::H11Reading)] =
+    &[("list", gc::H11Reading::List), ("eq6", gc::H11Reading::Eq6)];
+/// Names of [`H33Reading`] in scenario files: the derivative reading of the list or the list
+/// with only its operator lost.
+pub const H33: &[(&str, gc::H33Reading)] = &[
+    ("derivative", gc::H33Reading::Derivative),
+    ("printed", gc::H33Reading::Printed),
+];
 /// Names of [`DisturbanceInput`] in scenario files.
 pub const DISTURBANCE_INPUT: &[(&str, gc::DisturbanceInput)] = &[
     ("torque", gc::DisturbanceInput::Torque),
@@ -219,6 +228,8 @@ pub const PLATFORM_KEYS: &[&str] = &[
     "pitch_inertia",
     "yaw_inertia",
     "g32",
+    "h11",
+    "h33",
     "disturbance_input",
     "gimbal_lock_margin",
 ];
@@ -232,6 +243,8 @@ pub fn platform(section: Option<Section<'_>>) -> PyResult<gc::PlatformParams<f64
         pitch_inertia: s.vector("pitch_inertia", d.pitch_inertia)?,
         yaw_inertia: s.vector("yaw_inertia", d.yaw_inertia)?,
         g32: s.choice("g32", G32, d.g32)?,
+        h11: s.choice("h11", H11, d.h11)?,
+        h33: s.choice("h33", H33, d.h33)?,
         disturbance_input: s.choice("disturbance_input", DISTURBANCE_INPUT, d.disturbance_input)?,
         gimbal_lock_margin: s.float("gimbal_lock_margin", d.gimbal_lock_margin)?,
     };

@@ -25,6 +25,8 @@ fn platform<'py>(py: Python<'py>, p: &gc::PlatformParams<f64>) -> PyResult<Bound
     d.set_item("pitch_inertia", vec3(&p.pitch_inertia))?;
     d.set_item("yaw_inertia", vec3(&p.yaw_inertia))?;
     d.set_item("g32", name_of(config::G32, p.g32))?;
+    d.set_item("h11", name_of(config::H11, p.h11))?;
+    d.set_item("h33", name_of(config::H33, p.h33))?;
     d.set_item(
         "disturbance_input",
         name_of(config::DISTURBANCE_INPUT, p.disturbance_input),
