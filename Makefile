@@ -11,7 +11,7 @@ STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
 PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1"
 
-.PHONY: all setup test test-rust test-python lint reproduce bench clean
+.PHONY: all setup test test-rust test-python lint reproduce tune bench clean
 
 all: test
 
@@ -53,9 +53,16 @@ test: lint test-rust test-python
 reproduce: setup
 	MPLBACKEND=Agg $(BIN)/gimbalctl reproduce --out report
 
+# The shipped tuned gains (python/gimbalctl/scenarios/sine_tracking_tuned.toml): every controller
+# of sine_tracking.toml tuned by the one procedure, with a larger budget than the command's default.
+TUNE_OPTIONS := --budget 2000 --restarts 3 --seed 1
+tune: setup
+	MPLBACKEND=Agg $(BIN)/gimbalctl tune scenarios/sine_tracking.toml $(TUNE_OPTIONS) --out tune \
+	    --scenario-out python/gimbalctl/scenarios/sine_tracking_tuned.toml
+
 bench: setup
 	cargo bench -p gimbalctl-benches
 	MPLBACKEND=Agg $(BIN)/python benches/python_vs_numpy.py
 
 clean:
-	rm -rf $(STAMPS) report target $(VENV)
+	rm -rf $(STAMPS) report tune target $(VENV)

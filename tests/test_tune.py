@@ -67,6 +67,22 @@ def test_streaming_saturation_and_variation_match_the_recorded_run(
     assert np.all(streamed["peak_torque"][0, 0] <= 0.5)
 
 
+def test_a_run_stops_where_its_variation_passes_the_limit(short: gimbalctl.Scenario) -> None:
+    """With a variation limit the run ends at the first sample past it: its metrics equal
+    those of the same run cut to that many samples, and the variation just exceeds the limit."""
+    table = tune.check_label(short, "PID")
+    full = _core.batch_gains([table], short.loop, short.plant)
+    limit = 0.3 * float(full["chattering"][0, 0].max())
+    cut = _core.batch_gains([table], short.loop, short.plant, variants=[{"variation_limit": limit}])
+    samples = int(cut["samples"][0, 0])
+    assert 1 < samples < int(full["samples"][0, 0])
+    assert cut["chattering"][0, 0].max() > limit
+    shorter = {**short.loop, "duration": samples * short.sample_time}
+    again = _core.batch_gains([table], shorter, short.plant)
+    assert int(again["samples"][0, 0]) == samples
+    np.testing.assert_array_equal(again["iae_sum"][0, 0], cut["iae_sum"][0, 0])
+
+
 def test_batch_gains_names_the_bad_table(short: gimbalctl.Scenario) -> None:
     bad = {**tune.check_label(short, "SMC"), "alpha": -1.0}
     with pytest.raises(ValueError, match=r"^controllers\[1\]\.alpha"):

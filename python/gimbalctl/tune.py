@@ -29,6 +29,7 @@ client). A seed gives the same result bit for bit. :mod:`gimbalctl.tune_report` 
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -291,6 +292,7 @@ class Problem:
         torque_limit: float | None = TORQUE_LIMIT,
         executor: Any = None,
         threads: int = 0,
+        stop_over_budget: bool = True,
     ) -> None:
         if metric not in OBJECTIVES:
             raise ValueError(f"metric: must be one of {', '.join(OBJECTIVES)}")
@@ -306,11 +308,18 @@ class Problem:
         self.aggregate = aggregate
         self.executor = _as_executor(executor)
         self.threads = threads
+        self.stop_over_budget = stop_over_budget
         self.lower = np.log10([g.low for g in self.gains])
         self.upper = np.log10([g.high for g in self.gains])
+        # As the core counts them: t_k = k·dt for t_k < duration.
+        defaults = _core.defaults()["loop"]
         self.samples = np.array(
             [
-                round(float(v.loop.get("duration", 5.0)) / float(v.loop.get("sample_time", 1e-3)))
+                math.ceil(
+                    float(v.loop.get("duration", defaults["duration"]))
+                    / float(v.loop.get("sample_time", defaults["sample_time"]))
+                    - 1e-9
+                )
                 for v in self.variants
             ]
         )
@@ -332,8 +341,13 @@ class Problem:
         return table
 
     def evaluate_tables(self, tables: Sequence[Mapping[str, Any]]) -> Evaluation:
-        """Every table on every variant, here or chunk by chunk on the executor."""
+        """Every table on every variant, here or chunk by chunk on the executor. A run over its
+        variation budget stops there (it is infeasible already) unless ``stop_over_budget`` is
+        off."""
         variants = [v.table() for v in self.variants]
+        if self.stop_over_budget:
+            for table, budget in zip(variants, self.budgets, strict=True):
+                table["variation_limit"] = budget.tolist()
         payloads = [{"tables": list(tables), "variants": variants, "threads": self.threads}]
         if self.executor is not None:
             size = max(1, -(-len(tables) // 8))
@@ -354,13 +368,16 @@ class Problem:
         )
 
     def score(self, evaluation: Evaluation) -> tuple[Array, npt.NDArray[np.bool_]]:
-        """Scores (lower is better) and feasibility of each gain set."""
+        """Scores (lower is better) and feasibility of each gain set. The violation of an
+        infeasible set adds, over the variants, the relative excess of the variation over its
+        budget, the share of the run not reached (a budget blown early is worse) and 1 for a
+        diverged or stopped run."""
         totals = evaluation.metrics[self.metric].sum(axis=2)
         variation = evaluation.metrics["chattering"]
         excess = np.maximum(variation / self.budgets[None, :, :] - 1.0, 0.0).sum(axis=2)
         unfinished = 1.0 - evaluation.samples / np.maximum(self.samples[None, :], 1)
         diverged = ~evaluation.bounded
-        violation = excess + diverged * (1.0 + unfinished)
+        violation = excess + unfinished + diverged
         feasible = ~diverged.any(axis=1) & (excess.sum(axis=1) == 0.0)
         objective = totals.mean(axis=1) if self.aggregate == "mean" else totals.max(axis=1)
         scores = np.where(feasible, objective, PENALTY * (1.0 + violation.sum(axis=1)))
@@ -458,13 +475,16 @@ def check_label(scenario: Scenario, label: str) -> dict[str, Any]:
     return _with_defaults(scenario.controllers[label], scenario)
 
 
-def held_out_variants(scenario: Scenario, spread: float = INERTIA_SPREAD) -> list[Variant]:
-    """The default held-out set, none of it used in tuning: section 5.3's attitude locking (the
-    bundled scenario's plant and loop), the tuning scenario with the reference ``0.5 sin(2πt)``,
-    and attitude locking with every plant inertia ×(1 ± ``spread``), the model unchanged."""
+def held_out_variants(
+    scenario: Scenario, spread: float = INERTIA_SPREAD, locking: Scenario | None = None
+) -> list[Variant]:
+    """The default held-out set, none of it used in tuning: section 5.3's attitude locking
+    (``locking``, default the bundled scenario), the tuning scenario with the reference
+    ``0.5 sin(2πt)``, and attitude locking with every plant inertia ×(1 ± ``spread``), the
+    model unchanged."""
     from .scenario import bundled_dir, load
 
-    locking = load(bundled_dir() / "attitude_locking.toml")
+    locking = locking or load(bundled_dir() / "attitude_locking.toml")
     faster = copy.deepcopy(scenario.loop)
     faster["reference"] = {"terms": [[0.5, 1.0]]}
     return [
@@ -537,6 +557,7 @@ def _held_out(problem: Problem, table: Mapping[str, Any], variants: Sequence[Var
         torque_limit=None,
         executor=problem.executor,
         threads=problem.threads,
+        stop_over_budget=False,
     )
     evaluation = checks.evaluate_tables([table])
     return {

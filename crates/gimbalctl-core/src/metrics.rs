@@ -129,6 +129,12 @@ impl<T: Real> MetricsAccumulator<T> {
         }
     }
 
+    /// `Σ|u_k - u_(k-1)|` so far, N·m per axis: lets a caller stop a run once its torque has
+    /// varied more than a budget allows.
+    pub fn variation(&self) -> Vector3<T> {
+        self.chattering
+    }
+
     /// The metrics for sample step `dt`.
     pub fn finish(&self, dt: T) -> RunMetrics<T> {
         let n: T = lit(self.samples.max(1) as f64);

@@ -52,6 +52,9 @@ pub struct Batch {
     /// Whether a run ends at the first sample whose `|e|` exceeds `error_bound` (its metrics then
     /// cover the samples up to that one): a tuner needs no more of a diverging run.
     pub stop_when_unbounded: bool,
+    /// A run also ends at the first sample where `Σ|u_k - u_(k-1)|` on an axis exceeds this
+    /// (N·m): a tuner's variation budget, already missed.
+    pub variation_limit: Option<Vector3<f64>>,
 }
 
 /// The outcome of one run.
@@ -219,6 +222,15 @@ impl Batch {
                     if !within && self.stop_when_unbounded {
                         break;
                     }
+                    if let Some(limit) = &self.variation_limit
+                        && metrics
+                            .variation()
+                            .iter()
+                            .zip(limit.iter())
+                            .any(|(v, l)| v > l)
+                    {
+                        break;
+                    }
                 }
                 Err(e) => {
                     stopped = Some(e);
@@ -280,6 +292,8 @@ pub struct Variant {
     pub loop_params: gc::LoopParams<f64>,
     /// Samples per run.
     pub samples: usize,
+    /// Where the run stops for too much torque variation (see [`Batch::variation_limit`]).
+    pub variation_limit: Option<Vector3<f64>>,
 }
 
 /// Every controller on every variant, unperturbed: what a tuner evaluates for one population.
@@ -314,6 +328,7 @@ impl GainSets {
             error_bound: self.error_bound,
             trajectories: false,
             stop_when_unbounded: self.stop_when_unbounded,
+            variation_limit: variant.variation_limit,
         };
         job.run(0)
     }

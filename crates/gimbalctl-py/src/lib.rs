@@ -203,6 +203,7 @@ mod _core {
             error_bound,
             trajectories,
             stop_when_unbounded,
+            variation_limit: None,
         };
         let outcomes = py
             .detach(move || job.run_range(first_run, runs, thread_count(threads)))
@@ -224,7 +225,9 @@ mod _core {
     /// with the GIL released.
     ///
     /// `variants` is a list of tables with `loop` and/or `plant`, each replacing the `loop` or
-    /// `plant` given here for that variant; without it the one variant is (`loop`, `plant`).
+    /// `plant` given here for that variant, and optionally `variation_limit` (N·m, a number or
+    /// three): the run ends at the first sample where the torque's total variation on an axis
+    /// exceeds it. Without `variants` the one variant is (`loop`, `plant`).
     /// Run (c, v) equals `batch(controllers[c], loop_v, plant_v, runs=1,
     /// perturbations={"noise_seed": False})` bit for bit. Returns every metric of `batch` with
     /// shape `(controllers, variants, 3)`, `bounded` and `samples` `(controllers, variants)` and
@@ -268,6 +271,7 @@ mod _core {
                 initial: plant.initial,
                 loop_params,
                 samples,
+                variation_limit: None,
             })
         };
         let variants = match variants {
@@ -285,14 +289,25 @@ mod _core {
                 let mut out = Vec::with_capacity(items.len());
                 for (i, item) in items.iter().enumerate() {
                     let path = format!("variants[{i}]");
-                    let s = Section::new(item, &path, &["loop", "plant"])?;
+                    let s = Section::new(item, &path, &["loop", "plant", "variation_limit"])?;
                     let loop_table = s.raw("loop")?;
                     let plant_table = s.raw("plant")?;
-                    out.push(variant(
+                    let mut one = variant(
                         loop_table.as_ref().unwrap_or(r#loop),
                         plant_table.as_ref().or(plant),
                         &path,
-                    )?);
+                    )?;
+                    if s.raw("variation_limit")?.is_some() {
+                        let limit = s.vector("variation_limit", Vector3::zeros())?;
+                        if limit.iter().any(|l| *l <= 0.0) {
+                            return Err(field_error(
+                                &config::join(&path, "variation_limit"),
+                                "must be > 0 (N·m)",
+                            ));
+                        }
+                        one.variation_limit = Some(limit);
+                    }
+                    out.push(one);
                 }
                 out
             }
