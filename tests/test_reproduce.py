@@ -34,10 +34,13 @@ def test_reproduce_writes_every_promised_file(tmp_path: Path) -> None:
     report = (out / "REPORT.md").read_text(encoding="utf-8")
     for heading in (
         "## Readings chosen",
-        "## How the baselines were tuned",
-        "## Tables 2-5",
+        "## How the controllers were tuned",
+        "## Tables 2-5 beside the paper: paper gains",
+        "## Tables 2-5 beside the paper: all tuned",
         "## The claims, cell by cell",
+        "## Held-out runs",
         "## Sensitivity",
+        "## What it takes to get the paper's numbers",
         "## Convergence",
         "## Figures",
     ):
@@ -45,10 +48,16 @@ def test_reproduce_writes_every_promised_file(tmp_path: Path) -> None:
     for number in range(4, 16):
         assert f"### Figure {number}" in report
     results = json.loads((out / "results.json").read_text(encoding="utf-8"))
-    assert set(results["metrics"]) == {"sine_tracking", "attitude_locking"}
-    assert len(results["claims"]) == 12
+    assert set(results["comparisons"]) == {"paper gains", "all tuned"}
+    for comparison in results["comparisons"].values():
+        assert set(comparison["metrics"]) == {"sine_tracking", "attitude_locking"}
+        assert len(comparison["claims"]) == 12
+        assert {c["nnftsmc_lowest"] for c in comparison["claims"]} <= {"yes", "tie", "no"}
+    assert set(results["tuned"]) == {"PID", "SMC", "FTSMC", "GFTSMC", "NNFTSMC"}
     for path in results["figures"].values():
         assert (out / path).is_file()
     for experiment in ("sine_tracking", "attitude_locking"):
         for label in ("PID", "SMC", "FTSMC", "GFTSMC", "NNFTSMC"):
             assert (out / f"{experiment}_{label}.npz").is_file()
+        for label in ("GFTSMC", "NNFTSMC"):
+            assert (out / f"{experiment}_{label}_tuned.npz").is_file()

@@ -158,7 +158,8 @@ def test_search_space_covers_every_gain_of_each_law() -> None:
 
 def test_tuner_improves_a_bad_start_and_is_deterministic(short: gimbalctl.Scenario) -> None:
     """From a sluggish SMC (surface slope 0.2, small switching gain), 60 gain sets find a
-    feasible table at least 2× better over 0.5 s; the same seed repeats it bit for bit, on any executor."""
+    feasible table at least 2× better over 0.5 s; the same seed repeats it bit for bit, on any
+    executor."""
     bad = short.with_changes(
         controllers={"SMC": {"kind": "smc", "alpha": 0.2, "switching": 0.5, "boundary_layer": 1.0}}
     )

@@ -3,12 +3,13 @@
 After Feng & Zhang, "Controller Design for Three-Axis Stabilized Platform Using Adaptive Global
 Fast Terminal Sliding Mode Control with Non-Linear Differentiator", Energies 2021, 14(20), 6532.
 The dynamics, friction, differentiator and controllers live in a Rust core (``gimbalctl._core``);
-this package holds scenarios, metrics, plots, the report and the ``gimbalctl`` command.
+this package holds scenarios, metrics, plots, Monte Carlo sweeps, tuning, the report and the
+``gimbalctl`` command.
 """
 
 from __future__ import annotations
 
-from . import metrics
+from . import metrics, montecarlo, tune
 from ._core import __version__
 from .errors import ScenarioError
 from .scenario import Scenario, from_dict, load
@@ -22,5 +23,7 @@ __all__ = [
     "from_dict",
     "load",
     "metrics",
+    "montecarlo",
     "simulate",
+    "tune",
 ]

@@ -389,10 +389,13 @@ def _reproduce(args: argparse.Namespace) -> int:
     report = reproduce(
         args.out, args.scenarios, args.duration, show_progress=not args.quiet, write=print
     )
+    from .comparison import COMPARISONS
     from .reproduce import claims
 
-    for line in iter_claim_summary(claims(report)):
-        print(line)
+    for name in COMPARISONS:
+        print(f"{name}:")
+        for line in iter_claim_summary(claims(report, name)):
+            print(f"  {line}")
     return EXIT_OK
 
 

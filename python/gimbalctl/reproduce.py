@@ -1,11 +1,15 @@
 """``gimbalctl reproduce``: section 5 of the paper, run, tabulated beside the published numbers,
 and judged claim by claim.
 
-Steps: the differentiator experiment (5.1), the search that tunes every baseline by one rule,
-sine tracking (5.2) and attitude locking (5.3) for PID, SMC, FTSMC, GFTSMC and NNFTSMC, Tables
-2-5, Figures 4-15, a sensitivity table over the open readings, and a convergence check of the
-plant step. Writes ``REPORT.md``, ``results.json``, ``figures/*.png`` and every run's signals as
-``<experiment>_<controller>.npz``.
+Steps: the differentiator experiment (5.1); sine tracking (5.2) and attitude locking (5.3) for
+PID, SMC, FTSMC, GFTSMC and NNFTSMC in two comparisons (:mod:`gimbalctl.comparison`: the
+paper's GFTSMC/NNFTSMC gains beside baselines tuned by :mod:`gimbalctl.tune`, and every
+controller tuned by that procedure), Tables 2-5 for both with verdicts, held-out runs, the
+network ablation, Figures 4-15, a sensitivity table over the open readings, the search for what
+it takes to get the paper's numbers (:mod:`gimbalctl.paper_fit`), a convergence check of the
+plant step, and the former single-bandwidth rule as a documented row. Writes ``REPORT.md``,
+``results.json``, ``figures/*.png`` and every run's signals as ``<experiment>_<controller>.npz``
+(``..._tuned.npz`` for the tuned GFTSMC and NNFTSMC).
 """
 
 from __future__ import annotations
@@ -14,24 +18,35 @@ import json
 import time as clock
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from . import _core, metrics, paper, plots
+from . import _core, baselines, metrics, paper, paper_fit
+from .comparison import (
+    HOLDS,
+    PAPER_GAINS,
+    TIE,
+    TUNED_FILE,
+    ablation,
+    controller_sets,
+    held_out,
+    spreads,
+    with_controllers,
+)
+from .comparison import claims as comparison_claims
 from .progress import Progress
+from .report_figures import figures
 from .scenario import Scenario, bundled_dir, load
-from .simulate import AXES, SimulationResult, simulate
+from .simulate import SimulationResult, simulate
+from .tune import ERROR_BOUND, held_out_variants
 
 BASELINES = ("PID", "SMC", "FTSMC")
 CONTROLLERS = ("PID", "SMC", "FTSMC", "GFTSMC", "NNFTSMC")
 #: Bandwidths searched for every baseline, rad/s; the top is the fastest pole of the paper's
 #: NNFTSMC (Ψ_roll = 45.65), so no baseline is given more bandwidth than the proposed controller.
 BANDWIDTH_GRID = tuple(float(w) for w in np.round(np.geomspace(2.0, 45.65, 12), 3))
-#: A run whose |e| ever reaches this (rad) counts as diverged (as in Monte Carlo sweeps).
-ERROR_BOUND = 10.0
 #: Relative change of any IAE allowed between 10 and 20 plant sub-steps.
 CONVERGENCE_TOLERANCE = 1e-3
 
@@ -41,6 +56,16 @@ READINGS: tuple[tuple[str, str, dict[str, Any]], ...] = (
         "g32 = JYzz cos θR",
         "list under eq. (8) instead of eq. (5)",
         {"plant": {"platform": {"g32": "cos"}}},
+    ),
+    (
+        "h11 as eq. (6)",
+        "θ̇P (JRyy - JRzz) sin θP instead of the list's (JRzz - JRyy)",
+        {"plant": {"platform": {"h11": "eq6"}}},
+    ),
+    (
+        "h33 as printed",
+        "(JYyy - JYxx)(θ̇P cos θR sin θP - θ̇R sin θR cos θP): only the inner minus restored",
+        {"plant": {"platform": {"h33": "printed"}}},
     ),
     (
         "d_t as acceleration",
@@ -117,14 +142,8 @@ class Run:
         return float("inf") if self.metrics is None else self.metrics[metric][axis]
 
 
-def _run(scenario: Scenario, label: str, changes: dict[str, Any] | None = None) -> Run:
-    """Controller ``label`` of ``scenario`` with ``changes`` merged in (their ``controllers``
-    part applies to the sliding-mode laws only: PID has no differentiator or error reference)."""
-    if changes:
-        table = changes.get("controllers")
-        sliding = scenario.controllers[label]["kind"] != "pid"
-        controllers = {label: table} if table and sliding else None
-        scenario = scenario.with_changes(changes.get("plant"), changes.get("loop"), controllers)
+def _run(scenario: Scenario, label: str) -> Run:
+    """Controller ``label`` of ``scenario``, recorded, with the NumPy metrics."""
     result = simulate(scenario, label)
     error = result.signals["error"]
     bounded = result.stopped is None and bool(np.all(np.abs(error) < ERROR_BOUND))
@@ -142,12 +161,22 @@ class Report:
 
     scenarios: dict[str, str] = field(default_factory=dict)
     differentiator: dict[str, Any] = field(default_factory=dict)
-    tuning: dict[str, Any] = field(default_factory=dict)
-    runs: dict[str, dict[str, Run]] = field(default_factory=dict)
+    bandwidth_rule: dict[str, Any] = field(default_factory=dict)
+    comparisons: dict[str, dict[str, dict[str, Run]]] = field(default_factory=dict)
+    spreads: dict[str, dict[str, float]] = field(default_factory=dict)
+    tuned_record: dict[str, Any] = field(default_factory=dict)
+    held_out: dict[str, Any] = field(default_factory=dict)
+    ablation: dict[str, Any] = field(default_factory=dict)
+    paper_fit: paper_fit.FitResult | None = None
     sensitivity: list[dict[str, Any]] = field(default_factory=list)
     convergence: dict[str, Any] = field(default_factory=dict)
     figures: dict[str, str] = field(default_factory=dict)
     seconds: float = 0.0
+
+    @property
+    def runs(self) -> dict[str, dict[str, Run]]:
+        """The runs of the first comparison (the paper's gains), which the figures show."""
+        return self.comparisons["paper gains"]
 
 
 def differentiator_experiment(scenario: Scenario) -> dict[str, Any]:
@@ -188,9 +217,9 @@ def differentiator_experiment(scenario: Scenario) -> dict[str, Any]:
     return cases
 
 
-def tune_baselines(scenario: Scenario, progress: Progress) -> dict[str, Any]:
-    """The one procedure for every baseline: its bandwidth ω from :data:`BANDWIDTH_GRID` with
-    the lowest total Σ|e| (three axes) on sine tracking."""
+def bandwidth_rule(scenario: Scenario, progress: Progress) -> dict[str, Any]:
+    """The former single-bandwidth rule, kept as a documented row: every baseline's total Σ|e|
+    (three axes) on sine tracking for each bandwidth ω of :data:`BANDWIDTH_GRID`, and the best."""
     table: dict[str, Any] = {
         "grid": list(BANDWIDTH_GRID),
         "criterion": "total iae_sum",
@@ -203,74 +232,68 @@ def tune_baselines(scenario: Scenario, progress: Progress) -> dict[str, Any]:
         for omega in BANDWIDTH_GRID:
             trial = scenario.with_changes(controllers={label: {"kind": kind, "bandwidth": omega}})
             scores.append(_total(_run(trial, label)))
-            progress.advance(f"tuning {label} ω={omega:g}")
+            progress.advance(f"rule {label} ω={omega:g}")
         table["scores"][label] = scores
         chosen[label] = BANDWIDTH_GRID[int(np.argmin(scores))]
     table["chosen"] = chosen
     return table
 
 
-def _with_bandwidths(scenario: Scenario, chosen: dict[str, float]) -> Scenario:
-    return scenario.with_changes(
-        controllers={label: {"bandwidth": omega} for label, omega in chosen.items()}
-    )
-
-
-def run_all(
-    scenario: Scenario, progress: Progress, changes: dict[str, Any] | None = None
-) -> dict[str, Run]:
+def run_all(scenario: Scenario, progress: Progress) -> dict[str, Run]:
+    """Every controller of :data:`CONTROLLERS` in ``scenario``."""
     runs = {}
     for label in CONTROLLERS:
-        runs[label] = _run(scenario, label, changes)
+        runs[label] = _run(scenario, label)
         progress.advance(f"{scenario.name} {label}")
     return runs
 
 
-def claims(report: Report) -> list[dict[str, Any]]:
-    """Per table cell (table, axis): our values and whether each claim holds."""
-    rows = []
-    for number, (experiment, metric, published) in paper.TABLES.items():
-        runs = report.runs[experiment]
-        for axis_index, axis in enumerate(AXES):
-            ours = {c: runs[c].value(metric, axis_index) for c in paper.CONTROLLERS}
-            theirs = {c: published[c][axis_index] for c in paper.CONTROLLERS}
-            order = paper.CLAIMED_ORDER
-            rows.append(
-                {
-                    "table": number,
-                    "experiment": experiment,
-                    "metric": metric,
-                    "axis": axis,
-                    "ours": ours,
-                    "paper": theirs,
-                    "nnftsmc_lowest": all(ours["NNFTSMC"] < ours[c] for c in order[1:]),
-                    "full_order": all(ours[a] < ours[b] for a, b in pairwise(order)),
-                    "paper_nnftsmc_lowest": all(theirs["NNFTSMC"] < theirs[c] for c in order[1:]),
-                    "paper_full_order": all(theirs[a] < theirs[b] for a, b in pairwise(order)),
-                }
-            )
-    return rows
+def claims(report: Report, comparison: str = "paper gains") -> list[dict[str, Any]]:
+    """Per table cell of one comparison: our values and whether each claim holds (ties by the
+    restart spread, see :mod:`gimbalctl.comparison`)."""
+    return comparison_claims(report.comparisons[comparison], report.spreads[comparison])
 
 
-def sensitivity(
-    scenarios: dict[str, Scenario], base: dict[str, dict[str, Run]], progress: Progress
-) -> list[dict[str, Any]]:
+def _totals(scenario: Scenario, changes: dict[str, Any] | None = None) -> dict[str, float]:
+    """Total Σ|e| (three axes) of every controller of ``scenario`` with ``changes`` merged in
+    (their ``controllers`` part applies to the sliding-mode laws only: PID has no
+    differentiator or error reference); infinite when a run diverged. One batch on all cores."""
+    changes = changes or {}
+    changed = scenario.with_changes(changes.get("plant"), changes.get("loop"))
+    tables = []
+    for label, table in scenario.controllers.items():
+        if changes.get("controllers") and table["kind"] != "pid":
+            table = changed.with_changes(controllers={label: changes["controllers"]}).controllers[
+                label
+            ]
+        tables.append(baselines.resolve(table, changed.plant, changed.loop))
+    raw = _core.batch_gains(tables, changed.loop, changed.plant, error_bound=ERROR_BOUND)
+    return {
+        label: float(raw["iae_sum"][i, 0].sum()) if raw["bounded"][i, 0] else float("inf")
+        for i, label in enumerate(scenario.controllers)
+    }
+
+
+def sensitivity(scenarios: dict[str, Scenario], progress: Progress) -> list[dict[str, Any]]:
+    """Change of each controller's total Σ|e| when one reading of :data:`READINGS` is switched."""
     rows = []
+    base = {experiment: _totals(scenario) for experiment, scenario in scenarios.items()}
     for name, what, changes in READINGS:
         for experiment, scenario in scenarios.items():
-            runs = run_all(scenario, progress, changes)
+            totals = _totals(scenario, changes)
+            progress.advance(f"reading {name}", len(totals))
             change: dict[str, float | None] = {}
-            for label in CONTROLLERS:
-                before, after = _total(base[experiment][label]), _total(runs[label])
-                if not np.isfinite(after):
+            for label, after in totals.items():
+                before = base[experiment][label]
+                if not (np.isfinite(after) and np.isfinite(before)):
                     change[label] = None
                 elif before == 0.0:
                     change[label] = 0.0 if after == 0.0 else float("inf")
                 else:
                     change[label] = 100.0 * (after - before) / before
-            totals = {c: _total(runs[c]) for c in paper.CONTROLLERS}
-            best = min(totals.values())
-            tied = [c for c, v in totals.items() if v == best]
+            four = {c: totals[c] for c in paper.CONTROLLERS}
+            best = min(four.values())
+            tied = [c for c, v in four.items() if v == best]
             lowest = tied[0] if len(tied) == 1 else "tie: " + ", ".join(tied)
             rows.append(
                 {
@@ -284,22 +307,24 @@ def sensitivity(
     return rows
 
 
-def convergence(
-    scenarios: dict[str, Scenario], base: dict[str, dict[str, Run]], progress: Progress
-) -> dict[str, Any]:
-    """Total Σ|e| at 10 (the scenarios'), 20 and 40 plant sub-steps per sample.
+def convergence(scenarios: dict[str, Scenario], progress: Progress) -> dict[str, Any]:
+    """Total Σ|e| at the scenario's plant sub-steps per sample n, at 2n and at 4n.
 
-    The check is 10 against 20 sub-steps; 20 against 40 tells whether a case above the tolerance
-    is still converging (the change shrinks) or not."""
+    The check is n against 2n; 2n against 4n tells whether a case above the tolerance is still
+    converging (the change shrinks) or not."""
     out: dict[str, Any] = {"tolerance": CONVERGENCE_TOLERANCE, "cases": []}
     for experiment, scenario in scenarios.items():
-        refined = {n: run_all(scenario, progress, {"plant": {"substeps": n}}) for n in (20, 40)}
-        for label in CONTROLLERS:
-            iae = [_total(base[experiment][label])] + [_total(refined[n][label]) for n in (20, 40)]
+        n = int(scenario.plant.get("substeps", _core.defaults()["plant"]["substeps"]))
+        steps = (n, 2 * n, 4 * n)
+        totals = [_totals(scenario, {"plant": {"substeps": k}}) for k in steps]
+        progress.advance(f"{experiment} convergence", 3 * len(scenario.controllers))
+        for label in scenario.controllers:
+            iae = [t[label] for t in totals]
             out["cases"].append(
                 {
                     "experiment": experiment,
                     "controller": label,
+                    "substeps": list(steps),
                     "iae": iae,
                     "relative_10_20": _relative(iae[0], iae[1]),
                     "relative_20_40": _relative(iae[1], iae[2]),
@@ -316,94 +341,10 @@ def _relative(a: float, b: float) -> float:
     return abs(b - a) / max(abs(a), 1e-12)
 
 
-def _save(fig: Any, path: Path) -> None:
-    fig.savefig(path, dpi=110)
-
-
-def _experiment_figures(
-    runs: dict[str, Run], first: int, experiment: str
-) -> list[tuple[int, str, tuple[Any, Any]]]:
-    """Figures ``first`` to ``first + 4`` of one closed-loop experiment (6-10 or 11-15)."""
-    results = [r.result for r in runs.values()]
-    nn = runs["NNFTSMC"].result
-    title = experiment.replace("_", " ")
-    disturbance = [
-        ("d_t", nn.signals["disturbance"], "N·m"),
-        ("NNFTSMC rate", nn.signals["rates"], "rad/s"),
-    ]
-    angle = [
-        ("reference", nn.signals["reference"], "rad"),
-        ("NNFTSMC angle", nn.signals["angles"], "rad"),
-    ]
-    return [
-        (
-            first,
-            "disturbance_and_rate",
-            plots.signals_panel(
-                nn.time, disturbance, f"Figure {first}: disturbance and platform rate ({title})"
-            ),
-        ),
-        (
-            first + 1,
-            "angle",
-            plots.signals_panel(
-                nn.time, angle, f"Figure {first + 1}: platform angle under NNFTSMC ({title})"
-            ),
-        ),
-        (
-            first + 2,
-            "error",
-            plots.compare(results, "error", f"Figure {first + 2}: tracking error ({title})"),
-        ),
-        (
-            first + 3,
-            "attitude",
-            plots.compare(
-                results, "angles", f"Figure {first + 3}: attitude ({title})", reference=True
-            ),
-        ),
-        (
-            first + 4,
-            "rate",
-            plots.compare(results, "rates", f"Figure {first + 4}: angular velocity ({title})"),
-        ),
-    ]
-
-
-def figures(report: Report, out: Path) -> dict[str, str]:
-    fig_dir = out / "figures"
-    fig_dir.mkdir(parents=True, exist_ok=True)
-    made: dict[str, str] = {}
-    for number, case in ((4, "noise_free"), (5, "noisy")):
-        c = report.differentiator[case]
-        title = f"Figure {number}: rate of sin(πt) at 500 Hz, {case.replace('_', '-')}"
-        fig, _ = plots.differentiator(c["time"], c["truth"], c["td"], c["quotient"], title)
-        name = f"figure{number:02d}_differentiator_{case}.png"
-        _save(fig, fig_dir / name)
-        made[f"Figure {number}"] = f"figures/{name}"
-    for first, experiment in ((6, "sine_tracking"), (11, "attitude_locking")):
-        for number, suffix, (fig, _) in _experiment_figures(
-            report.runs[experiment], first, experiment
-        ):
-            name = f"figure{number:02d}_{experiment}_{suffix}.png"
-            _save(fig, fig_dir / name)
-            made[f"Figure {number}"] = f"figures/{name}"
-    for experiment, runs in report.runs.items():
-        fig, _ = plots.compare(
-            [r.result for r in runs.values()],
-            "torque",
-            f"Motor torque ({experiment.replace('_', ' ')})",
-        )
-        name = f"torque_{experiment}.png"
-        _save(fig, fig_dir / name)
-        made[f"torque {experiment}"] = f"figures/{name}"
-    return made
-
-
 def write_report(report: Report, out: Path) -> None:
     from .report_text import render
 
-    (out / "REPORT.md").write_text(render(report, claims(report)), encoding="utf-8")
+    (out / "REPORT.md").write_text(render(report), encoding="utf-8")
 
 
 def results_json(report: Report) -> dict[str, Any]:
@@ -412,14 +353,24 @@ def results_json(report: Report) -> dict[str, Any]:
         "paper": "Feng & Zhang, Energies 2021, 14(20), 6532",
         "scenarios": report.scenarios,
         "differentiator": diff,
-        "tuning": report.tuning,
-        "metrics": {
-            exp: {label: run.metrics for label, run in runs.items()}
-            for exp, runs in report.runs.items()
+        "single_bandwidth_rule": report.bandwidth_rule,
+        "tuned": report.tuned_record,
+        "comparisons": {
+            name: {
+                "metrics": {
+                    exp: {label: run.metrics for label, run in runs.items()}
+                    for exp, runs in comparison.items()
+                },
+                "restart_spread": report.spreads[name],
+                "claims": claims(report, name),
+                "held_out": report.held_out[name],
+                "network_ablation": report.ablation[name],
+            }
+            for name, comparison in report.comparisons.items()
         },
-        "claims": claims(report),
         "sensitivity": report.sensitivity,
         "convergence": report.convergence,
+        "paper_fit": report.paper_fit.to_json() if report.paper_fit else None,
         "figures": report.figures,
         "seconds": report.seconds,
     }
@@ -442,6 +393,26 @@ def _clean(value: Any) -> Any:
     return value
 
 
+def _tuned_scenario(folder: Path) -> Scenario:
+    """The tuned controllers: ``sine_tracking_tuned.toml`` in ``folder``, else the bundled one."""
+    path = folder / TUNED_FILE
+    return load(path if path.exists() else bundled_dir() / TUNED_FILE)
+
+
+def run_comparisons(
+    closed: dict[str, Scenario], tuned: Scenario, progress: Progress
+) -> tuple[dict[str, dict[str, dict[str, Run]]], dict[str, dict[str, float]]]:
+    """Every controller of both comparisons in both experiments, and their restart spreads."""
+    sets = controller_sets(closed["sine_tracking"], tuned)
+    runs = {}
+    for name, tables in sets.items():
+        runs[name] = {
+            experiment: run_all(with_controllers(scenario, tables), progress)
+            for experiment, scenario in closed.items()
+        }
+    return runs, {name: spreads(tuned, tables, name) for name, tables in sets.items()}
+
+
 def reproduce(
     out: str | Path = "report",
     scenarios: str | Path | None = None,
@@ -456,26 +427,47 @@ def reproduce(
     folder = Path(scenarios) if scenarios else bundled_dir()
     td = load(folder / "differentiator.toml")
     closed = {name: load(folder / f"{name}.toml") for name in ("sine_tracking", "attitude_locking")}
+    tuned = _tuned_scenario(folder)
     if duration is not None:
         closed = {k: v.with_changes(loop={"duration": duration}) for k, v in closed.items()}
         settle = min(float(td.differentiator["settling_time"]), duration / 2)
         short = {**td.differentiator, "duration": duration, "settling_time": settle}
         td = Scenario(td.name, {}, {}, {}, td.description, td.source, short)
-    total = len(BASELINES) * len(BANDWIDTH_GRID) + len(CONTROLLERS) * 2 * (1 + len(READINGS) + 2)
+    labels = len(CONTROLLERS) + len(PAPER_GAINS)
+    total = (
+        len(BASELINES) * len(BANDWIDTH_GRID)
+        + len(CONTROLLERS) * 2 * (2 + 2 * len(READINGS))
+        + 2 * 3 * labels
+    )
     progress = Progress(total, show_progress)
     report = Report(
-        scenarios={k: v.source for k, v in closed.items()} | {"differentiator": td.source}
+        scenarios={k: v.source for k, v in closed.items()}
+        | {"differentiator": td.source, "tuned": tuned.source}
     )
     report.differentiator = differentiator_experiment(td)
-    report.tuning = tune_baselines(closed["sine_tracking"], progress)
-    closed = {k: _with_bandwidths(v, report.tuning["chosen"]) for k, v in closed.items()}
-    report.runs = {name: run_all(s, progress) for name, s in closed.items()}
-    report.sensitivity = sensitivity(closed, report.runs, progress)
-    report.convergence = convergence(closed, report.runs, progress)
+    report.bandwidth_rule = bandwidth_rule(closed["sine_tracking"], progress)
+    report.tuned_record = tuned.tuning
+    report.comparisons, report.spreads = run_comparisons(closed, tuned, progress)
+    sets = controller_sets(closed["sine_tracking"], tuned)
+    first = {name: with_controllers(s, sets["paper gains"]) for name, s in closed.items()}
+    variants = held_out_variants(closed["sine_tracking"], locking=closed["attitude_locking"])
+    report.held_out = {
+        name: held_out(tables, closed["sine_tracking"], variants) for name, tables in sets.items()
+    }
+    report.ablation = ablation(sets, closed)
+    report.sensitivity = sensitivity(first, progress)
+    every = sets["paper gains"] | {f"{c} tuned": sets["all tuned"][c] for c in PAPER_GAINS}
+    report.convergence = convergence(
+        {name: with_controllers(s, every) for name, s in closed.items()}, progress
+    )
+    report.paper_fit = paper_fit.search(first["sine_tracking"], first["attitude_locking"])
     report.figures = figures(report, out)
-    for experiment, runs in report.runs.items():
-        for label, run in runs.items():
-            run.result.to_npz(out / f"{experiment}_{label}.npz")
+    for name, suffix in (("paper gains", ""), ("all tuned", "_tuned")):
+        for experiment, runs in report.comparisons[name].items():
+            for label, run in runs.items():
+                if suffix and label not in PAPER_GAINS:
+                    continue  # the tuned baselines are the same runs in both comparisons
+                run.result.to_npz(out / f"{experiment}_{label}{suffix}.npz")
     report.seconds = clock.perf_counter() - started
     write_report(report, out)
     (out / "results.json").write_text(
@@ -487,11 +479,15 @@ def reproduce(
 
 
 def iter_claim_summary(rows: Iterable[dict[str, Any]]) -> Iterable[str]:
-    """One line per table: how many cells hold each claim."""
+    """One line per table: in how many cells each claim holds (ties counted apart)."""
     by_table: dict[int, list[dict[str, Any]]] = {}
     for row in rows:
         by_table.setdefault(row["table"], []).append(row)
     for number, cells in by_table.items():
-        lowest = sum(c["nnftsmc_lowest"] for c in cells)
-        order = sum(c["full_order"] for c in cells)
-        yield f"Table {number}: NNFTSMC lowest in {lowest}/3 axes, full ordering in {order}/3"
+        lowest = sum(c["nnftsmc_lowest"] == HOLDS for c in cells)
+        ties = sum(c["nnftsmc_lowest"] == TIE for c in cells)
+        order = sum(c["full_order"] == HOLDS for c in cells)
+        yield (
+            f"Table {number}: NNFTSMC lowest in {lowest}/3 axes ({ties} tied), full ordering in "
+            f"{order}/3"
+        )

@@ -37,10 +37,50 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from . import _core, baselines
-from .errors import ScenarioError
+from . import _core
+from .gains import SEARCH_SPACE, Gain, check_label, gains_of
 from .montecarlo import _as_executor
 from .scenario import Scenario
+from .variants import (
+    INERTIA_SPREAD,
+    SENSOR_NOISE,
+    VARIATION_FACTOR,
+    Variant,
+    feedforward_torque,
+    held_out_variants,
+    scaled_inertia,
+    tuning_variants,
+    variation_budget,
+)
+
+__all__ = [
+    "AGGREGATES",
+    "EVALUATIONS",
+    "INERTIA_SPREAD",
+    "OBJECTIVES",
+    "PENALTY",
+    "POPULATION",
+    "RESTARTS",
+    "SEARCH_SPACE",
+    "SENSOR_NOISE",
+    "TORQUE_LIMIT",
+    "VARIATION_FACTOR",
+    "Evaluation",
+    "Gain",
+    "Problem",
+    "Restart",
+    "TuneResult",
+    "Variant",
+    "check_label",
+    "feedforward_torque",
+    "gains_of",
+    "held_out_variants",
+    "scaled_inertia",
+    "search",
+    "tune",
+    "tuning_variants",
+    "variation_budget",
+]
 
 Array = npt.NDArray[np.float64]
 
@@ -48,9 +88,6 @@ Array = npt.NDArray[np.float64]
 #: the largest torque of the paper's NNFTSMC on sine tracking (2.9 N·m, yaw), so the limit does
 #: not touch the paper's controller.
 TORQUE_LIMIT = 3.0
-#: Allowed total variation of the torque per axis, as a multiple of the ideal feedforward
-#: torque's (sine tracking: 26 N·m per axis, so 78 N·m; the paper's NNFTSMC uses 27-52).
-VARIATION_FACTOR = 3.0
 #: Gain sets evaluated per restart (default): the population times the generations plus one.
 EVALUATIONS = 400
 #: Restarts (default), each an independent search from its own seed.
@@ -62,199 +99,10 @@ POPULATION = 20
 PENALTY = 1e6
 #: A run whose |e| reaches this (rad) diverged (as in the report and Monte Carlo sweeps).
 ERROR_BOUND = 10.0
-#: Relative change of every plant inertia in the inertia variants (the controllers' model stays).
-INERTIA_SPREAD = 0.2
-#: Sensor noise of the noise variant (uniform): 1e-4 rad on angles (a 16-bit encoder's step) and
-#: 1e-3 rad/s on rates (a MEMS gyro's noise over a 1 kHz sample).
-SENSOR_NOISE = {"angle_amplitude": 1e-4, "rate_amplitude": 1e-3}
 #: Metrics a tuner may minimise.
 OBJECTIVES = ("iae_sum", "ise_sum", "iae", "ise", "itae", "rms", "max_error_settled")
 #: How the objective combines the variants.
 AGGREGATES = ("mean", "worst")
-
-#: Searched gains per kind: (table key, lower bound, upper bound, one per axis). Keys with a dot
-#: are inside a sub-table (``network.gain`` is Γ). Units: PID kp N·m/rad, ki N·m/(rad·s), kd
-#: N·m·s/rad, derivative_filter s; alpha, psi 1/s; beta rad^(1-q/p)/s; phi (rad/s)^(1-n/m)/s;
-#: switching rad/s²; boundary_layer rad/s; Γ per axis of the adaptive law (33).
-SEARCH_SPACE: dict[str, tuple[tuple[str, float, float, bool], ...]] = {
-    "pid": (
-        ("kp", 1e-2, 1e4, True),
-        ("ki", 1e-3, 1e5, True),
-        ("kd", 1e-4, 1e2, True),
-        ("derivative_filter", 1e-4, 1e-1, False),
-    ),
-    "smc": (
-        ("alpha", 1e-1, 1e3, True),
-        ("switching", 1e-1, 1e5, True),
-        ("boundary_layer", 1e-4, 1e1, False),
-    ),
-    "ftsmc": (
-        ("beta", 1e-1, 1e3, True),
-        ("switching", 1e-1, 1e5, True),
-        ("boundary_layer", 1e-4, 1e1, False),
-    ),
-    "gftsmc": (
-        ("alpha", 1e-2, 1e3, True),
-        ("beta", 1e-2, 1e3, True),
-        ("psi", 1e-1, 1e3, True),
-        ("phi", 1e-2, 1e4, True),
-    ),
-    "nnftsmc": (
-        ("alpha", 1e-2, 1e3, True),
-        ("beta", 1e-2, 1e3, True),
-        ("psi", 1e-1, 1e3, True),
-        ("phi", 1e-2, 1e4, True),
-        ("network.gain", 1e-4, 1e1, True),
-    ),
-}
-
-
-@dataclass(frozen=True)
-class Gain:
-    """One searched gain: ``key`` of the table (dotted for a sub-table), axis or ``None``."""
-
-    key: str
-    axis: int | None
-    low: float
-    high: float
-
-    @property
-    def name(self) -> str:
-        return self.key if self.axis is None else f"{self.key}[{self.axis}]"
-
-    def read(self, table: Mapping[str, Any]) -> float | None:
-        """The value in ``table``, or ``None`` if the table does not give it."""
-        value: Any = table
-        for part in self.key.split("."):
-            if not isinstance(value, Mapping) or part not in value:
-                return None
-            value = value[part]
-        if self.axis is not None and isinstance(value, (list, tuple)):
-            value = value[self.axis]
-        return float(value) if isinstance(value, (int, float)) else None
-
-    def write(self, table: dict[str, Any], value: float) -> None:
-        """Sets the value in ``table`` (a scalar or an entry of a 3-list)."""
-        *parents, last = self.key.split(".")
-        target = table
-        for part in parents:
-            target = target.setdefault(part, {})
-        if self.axis is None:
-            target[last] = value
-            return
-        current = target.get(last)
-        axes = list(current) if isinstance(current, (list, tuple)) else [current] * 3
-        axes[self.axis] = value
-        target[last] = axes
-
-
-def gains_of(kind: str) -> list[Gain]:
-    """The searched gains of a controller kind, in search order."""
-    if kind not in SEARCH_SPACE:
-        raise ValueError(f"kind: must be one of {', '.join(SEARCH_SPACE)}")
-    out = []
-    for key, low, high, per_axis in SEARCH_SPACE[kind]:
-        for axis in range(3) if per_axis else [None]:
-            out.append(Gain(key, axis, low, high))
-    return out
-
-
-def _with_defaults(table: Mapping[str, Any], scenario: Scenario) -> dict[str, Any]:
-    """The table with every gain written out: a ``bandwidth`` expanded by its rule, missing keys
-    from the core's preset of the kind."""
-    kind = str(table["kind"])
-    resolved = baselines.resolve(table, scenario.plant, scenario.loop)
-    if kind == "pid" and "bandwidth" in resolved:
-        # PidParams::pole_placement on the axis inertias (see gimbalctl.baselines).
-        omega = float(resolved.pop("bandwidth"))
-        inertia = np.diag(_core.dynamics([0.0] * 3, [0.0] * 3)["G"])
-        preset = {
-            "kp": (inertia * (3.0 * omega * omega)).tolist(),
-            "ki": (inertia * (omega * omega * omega)).tolist(),
-            "kd": (inertia * (3.0 * omega)).tolist(),
-            "derivative_filter": 1.0 / (10.0 * omega),
-        }
-        resolved = {**preset, **resolved}
-    defaults: dict[str, Any] = copy.deepcopy(_core.defaults()["controllers"][kind])
-    for key, value in resolved.items():
-        if isinstance(value, Mapping) and isinstance(defaults.get(key), Mapping):
-            defaults[key] = {**defaults[key], **value}
-        else:
-            defaults[key] = copy.deepcopy(value)
-    return defaults
-
-
-@dataclass(frozen=True)
-class Variant:
-    """One scenario variant: a name and the plant and loop tables it runs."""
-
-    name: str
-    plant: dict[str, Any]
-    loop: dict[str, Any]
-
-    def table(self) -> dict[str, Any]:
-        """The variant as ``_core.batch_gains`` takes it."""
-        return {"plant": self.plant, "loop": self.loop}
-
-
-def scaled_inertia(plant: Mapping[str, Any], factor: float) -> dict[str, Any]:
-    """The plant table with every frame inertia times ``factor`` (the controllers' own model,
-    in their tables, stays as it is)."""
-    defaults = _core.defaults()["plant"]["platform"]
-    platform = dict(plant.get("platform", {}))
-    for key in ("roll_inertia", "pitch_inertia", "yaw_inertia"):
-        value = np.broadcast_to(np.asarray(platform.get(key, defaults[key]), dtype=float), (3,))
-        platform[key] = (value * factor).tolist()
-    return {**copy.deepcopy(dict(plant)), "platform": platform}
-
-
-def tuning_variants(
-    scenario: Scenario,
-    spread: float = INERTIA_SPREAD,
-    noise: Mapping[str, float] = SENSOR_NOISE,
-) -> list[Variant]:
-    """The default tuning set: nominal, plant inertia ×(1 ± ``spread``) with the controllers'
-    model unchanged, and sensor ``noise`` on the measured angles and rates."""
-    plant, loop = scenario.plant, scenario.loop
-    noisy = copy.deepcopy(loop)
-    noisy["noise"] = {**noisy.get("noise", {}), **noise}
-    return [
-        Variant("nominal", plant, loop),
-        Variant(f"inertia +{spread:.0%}", scaled_inertia(plant, 1 + spread), loop),
-        Variant(f"inertia -{spread:.0%}", scaled_inertia(plant, 1 - spread), loop),
-        Variant("sensor noise", plant, noisy),
-    ]
-
-
-def feedforward_torque(plant: Mapping[str, Any], loop: Mapping[str, Any]) -> Array:
-    """The torque that makes the plant follow the reference exactly, ``(3, n)``, N·m.
-
-    The plant is affine in the torque while it slides, so with ``a0`` its acceleration on the
-    reference state under zero motor torque (friction and disturbance included), the torque
-    is ``G(xd) (ẍd - a0)`` (eq. 10). ``ẍd`` is the central difference of the exact ``ẋd``.
-    Where static friction would hold an axis at zero torque, ``a0`` is zero there and the
-    holding torque is left out (a few samples around each reversal of the reference)."""
-    # Any controller yields the reference and disturbance signals; zero gains cost least.
-    raw = _core.simulate({"kind": "pid", "kp": 0.0, "ki": 0.0, "kd": 0.0}, loop, plant)
-    angles, rates, disturbance = raw["reference"], raw["reference_rate"], raw["disturbance"]
-    dt = float(raw["time"][1] - raw["time"][0]) if raw["time"].size > 1 else 1.0
-    accelerations = np.gradient(rates, dt, axis=1) if rates.shape[1] > 1 else np.zeros_like(rates)
-    platform = plant.get("platform")
-    torque = np.empty_like(angles)
-    for k in range(angles.shape[1]):
-        x, v = angles[:, k].tolist(), rates[:, k].tolist()
-        free = _core.derivative(x, v, [0.0] * 3, disturbance[:, k].tolist(), plant=dict(plant))
-        inertia = _core.dynamics(x, v, platform=platform)["G"]
-        torque[:, k] = inertia @ (accelerations[:, k] - free["rates"])
-    return np.asarray(torque)
-
-
-def variation_budget(variant: Variant, factor: float = VARIATION_FACTOR) -> Array:
-    """Allowed ``Σ|u_k - u_(k-1)|`` per axis on ``variant``: ``factor`` times that of its
-    feedforward torque (at least 1e-3 N·m, for a reference and disturbance that stand still)."""
-    torque = feedforward_torque(variant.plant, variant.loop)
-    variation = np.abs(np.diff(torque, axis=1)).sum(axis=1)
-    return np.asarray(np.maximum(factor * variation, 1e-3))
 
 
 def _evaluate_chunk(payload: dict[str, Any]) -> dict[str, Any]:
@@ -465,42 +313,6 @@ def search(
         )
         out.append(restart)
     return out
-
-
-def check_label(scenario: Scenario, label: str) -> dict[str, Any]:
-    """The table of controller ``label`` of ``scenario`` with every gain written out."""
-    if label not in scenario.controllers:
-        known = ", ".join(scenario.controllers) or "none"
-        raise ScenarioError(scenario.source, f"controllers.{label}: no such controller ({known})")
-    return _with_defaults(scenario.controllers[label], scenario)
-
-
-def held_out_variants(
-    scenario: Scenario, spread: float = INERTIA_SPREAD, locking: Scenario | None = None
-) -> list[Variant]:
-    """The default held-out set, none of it used in tuning: section 5.3's attitude locking
-    (``locking``, default the bundled scenario), the tuning scenario with the reference
-    ``0.5 sin(2πt)``, and attitude locking with every plant inertia ×(1 ± ``spread``), the
-    model unchanged."""
-    from .scenario import bundled_dir, load
-
-    locking = locking or load(bundled_dir() / "attitude_locking.toml")
-    faster = copy.deepcopy(scenario.loop)
-    faster["reference"] = {"terms": [[0.5, 1.0]]}
-    return [
-        Variant("attitude locking", locking.plant, locking.loop),
-        Variant("reference 0.5 sin(2πt)", scenario.plant, faster),
-        Variant(
-            f"attitude locking, inertia +{spread:.0%}",
-            scaled_inertia(locking.plant, 1 + spread),
-            locking.loop,
-        ),
-        Variant(
-            f"attitude locking, inertia -{spread:.0%}",
-            scaled_inertia(locking.plant, 1 - spread),
-            locking.loop,
-        ),
-    ]
 
 
 #: Per-axis metrics of the held-out table.

@@ -31,8 +31,8 @@ def controller_toml(result: TuneResult) -> str:
     header = (
         f"# {result.label}: tuned by `gimbalctl tune` on {Path(result.source).name}, seed "
         f"{result.seed}, {len(result.restarts)} restarts of {result.evaluations} gain sets; "
-        f"objective {result.aggregate} total {result.metric} = {low:.6g} (worst restart "
-        f"{high:.6g})\n"
+        f"objective {result.aggregate} total {result.metric} = {score_text(low)} (worst restart "
+        f"{score_text(high)})\n"
     )
     body = tomli_w.dumps({"controllers": {result.label: _without_none(result.table)}})
     return header + body
