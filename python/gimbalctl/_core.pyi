@@ -11,6 +11,7 @@ __all__ = [
     "Plant",
     "__version__",
     "batch",
+    "batch_gains",
     "defaults",
     "derivative",
     "differentiate",
