@@ -92,4 +92,14 @@ def figures(report: Report, out: Path) -> dict[str, str]:
         name = f"torque_{experiment}.png"
         _save(fig, fig_dir / name)
         made[f"torque {experiment}"] = f"figures/{name}"
+    # The second comparison: every controller tuned by the same procedure.
+    for experiment, runs in report.comparisons["all tuned"].items():
+        title = experiment.replace("_", " ")
+        for signal, what in (("error", "tracking error"), ("torque", "motor torque")):
+            fig, _ = plots.compare(
+                [r.result for r in runs.values()], signal, f"All tuned: {what} ({title})"
+            )
+            name = f"tuned_{experiment}_{signal}.png"
+            _save(fig, fig_dir / name)
+            made[f"all tuned: {what}, {title}"] = f"figures/{name}"
     return made
