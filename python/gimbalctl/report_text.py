@@ -216,15 +216,18 @@ def render(report: Report) -> str:
         "that of the ideal feedforward torque. Diverging or over-budget gain sets are "
         "infeasible. Attitude locking and the held-out runs below were not used in tuning.",
         "",
-        "| controller | best restart | worst restart | spread | feasible | gains on a bound |",
-        "|---|---:|---:|---:|---|---|",
+        "| controller | gain sets × restarts, seed | best restart | worst restart | spread | "
+        "feasible | gains on a bound |",
+        "|---|---|---:|---:|---:|---|---|",
     ]
     for label, record in report.tuned_record.items():
         spread = report.spreads["all tuned"].get(label, float("nan"))
         bound = ", ".join(record.get("on_bound", [])) or "-"
+        budget = f"{record.get('evaluations')} × {record.get('restarts')}, {record.get('seed')}"
         lines.append(
-            f"| {label} | {score_text(record.get('best'))} | {score_text(record.get('worst'))} | "
-            f"{100 * spread:.1f} % | {record.get('feasible')} | {bound} |"
+            f"| {label} | {budget} | {score_text(record.get('best'))} | "
+            f"{score_text(record.get('worst'))} | {100 * spread:.1f} % | {record.get('feasible')} "
+            f"| {bound} |"
         )
     lines += [
         "",
