@@ -29,7 +29,6 @@ fn simulate<T: Real>(integrator: Integrator, substeps: u32) -> PlantState<T> {
         friction: FrictionParams::frictionless(),
         integrator,
         substeps,
-        ..PlantParams::default()
     };
     let initial = PlantState {
         angles: Vector3::new(lit(0.2), lit(-0.3), lit(0.5)),
