@@ -1,0 +1,23 @@
+"""docs/readings.md, the project's account of the paper's readings, covers every reading the
+report states and every alternative it runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from gimbalctl.report_text import READINGS_CHOSEN
+from gimbalctl.reproduce import READINGS
+
+READINGS_DOC = Path(__file__).resolve().parents[1] / "docs" / "readings.md"
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def test_readings_doc_lists_every_reading_and_alternative() -> None:
+    text = READINGS_DOC.read_text(encoding="utf-8")
+    for what, chosen, _ in READINGS_CHOSEN:
+        assert f"| {_cell(what)} | {_cell(chosen)} |" in text, what
+    for name, _, _ in READINGS:
+        assert f"| {_cell(name)} |" in text, name
