@@ -9,7 +9,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
-PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1"
+PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1"
 
 .PHONY: all setup test test-rust test-python lint reproduce tune bench clean
 
@@ -23,9 +23,12 @@ $(STAMPS)/python-deps: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet $(PY_DEPENDENCIES)
 	@mkdir -p $(STAMPS) && touch $@
 
-# Editable install of the package with the extension built in release mode.
+# Editable install of the package with the extension built in release mode (PIP_QUIET: pip's
+# errors only, no chatter). A per-interpreter build left by an older checkout would shadow the
+# stable-ABI one, so it goes first.
 $(STAMPS)/extension: $(STAMPS)/python-deps $(RUST_SOURCES) pyproject.toml
-	VIRTUAL_ENV=$(abspath $(VENV)) $(BIN)/maturin develop --release --quiet
+	rm -f python/gimbalctl/_core.cpython-*.so
+	PIP_QUIET=1 VIRTUAL_ENV=$(abspath $(VENV)) $(BIN)/maturin develop --release --quiet
 	@touch $@
 
 setup: $(STAMPS)/extension

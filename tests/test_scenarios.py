@@ -11,7 +11,7 @@ import pytest
 
 import gimbalctl
 from gimbalctl import ScenarioError
-from gimbalctl.scenario import bundled_dir
+from gimbalctl.scenario import bundled, bundled_dir
 
 BUNDLED = sorted(bundled_dir().glob("*.toml"))
 
@@ -142,7 +142,7 @@ def test_cli_run_prints_metrics_and_writes_files(tmp_path: Path) -> None:
 
 
 def test_cli_help_for_every_verb() -> None:
-    for args in ([], ["run"], ["reproduce"]):
+    for args in ([], ["run"], ["reproduce"], ["scenarios"], ["montecarlo"], ["tune"]):
         proc = subprocess.run(
             [sys.executable, "-m", "gimbalctl.cli", *args, "--help"],
             capture_output=True,
@@ -158,3 +158,76 @@ def test_users_can_derive_a_scenario(tmp_path: Path) -> None:
     limited = base.with_changes(controllers={"NNFTSMC": {"torque_limit": 0.5}})
     result = gimbalctl.simulate(limited, "NNFTSMC", duration=0.5)
     assert np.max(np.abs(result.inputs)) <= 0.5 + 1e-12
+
+
+@pytest.mark.parametrize("name", ["sine_tracking", "sine_tracking.toml"])
+def test_load_takes_the_name_of_a_bundled_scenario(
+    name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    scenario = gimbalctl.load(name)
+    assert scenario.source == str(bundled_dir() / "sine_tracking.toml")
+    assert set(bundled()) == {p.stem for p in BUNDLED}
+
+
+def test_a_file_comes_before_the_bundled_scenario_of_that_name(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("sine_tracking.toml").write_text('name = "mine"\n' + MINIMAL, encoding="utf-8")
+    assert gimbalctl.load("sine_tracking.toml").name == "mine"
+    assert gimbalctl.load("sine_tracking").name == "sine_tracking"
+
+
+@pytest.mark.parametrize("name", ["sine_trakcing", "elsewhere/sine_tracking.toml"])
+def test_an_unknown_scenario_lists_the_bundled_ones(
+    name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ScenarioError) as info:
+        gimbalctl.load(name)
+    message = str(info.value)
+    assert message.startswith(f"{name}: cannot read file: no such file or bundled scenario")
+    for bundled_name in bundled():
+        assert bundled_name in message
+
+
+def test_cli_lists_and_runs_bundled_scenarios(tmp_path: Path) -> None:
+    listing = subprocess.run(
+        [sys.executable, "-m", "gimbalctl.cli", "scenarios"],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tmp_path,
+    ).stdout
+    for name, path in bundled().items():
+        assert f"{name} " in listing
+        assert str(path) in listing
+    assert "Section 5.3: attitude locking" in listing
+    for verb, extra in (("run", []), ("montecarlo", ["--runs", "1"]), ("tune", ["--budget", "1"])):
+        proc = subprocess.run(
+            [sys.executable, "-m", "gimbalctl.cli", verb, "attitude_lockin", *extra],
+            capture_output=True,
+            text=True,
+            check=False,
+            cwd=tmp_path,
+        )
+        assert proc.returncode == 2
+        assert "bundled: attitude_locking, differentiator" in proc.stderr, proc.stderr
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gimbalctl.cli",
+            "run",
+            "attitude_locking.toml",
+            "--controller",
+            "PID",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "scenario attitude_locking: Section 5.3" in proc.stdout

@@ -17,12 +17,19 @@ import numpy as np
 
 from . import __version__, metrics
 from .errors import ScenarioError
-from .scenario import load
+from .scenario import bundled, load
 from .simulate import AXES, simulate
 
 EXIT_OK = 0
 EXIT_RUN_FAILED = 1
 EXIT_USAGE = 2
+SCENARIO_HELP = "scenario TOML file, or the name of a bundled one (see gimbalctl scenarios)"
+#: How to get the dask extra, gimbalctl being on no package index.
+DASK_INSTALL = (
+    'pip install "dask[distributed]>=2024.1", or reinstall gimbalctl with the extra: '
+    'pip install "WHEEL[dask]" (WHEEL the gimbalctl .whl file) or, in the checkout, '
+    'pip install -e ".[dask]"'
+)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -67,7 +74,7 @@ def _parser() -> argparse.ArgumentParser:
         help="run one scenario file",
         description="Runs every controller of a scenario, prints metrics, writes plots and data.",
     )
-    run.add_argument("scenario", type=Path, help="scenario TOML file")
+    run.add_argument("scenario", type=Path, help=SCENARIO_HELP)
     run.add_argument("--out", type=Path, default=None, help="write plots, CSV and NPZ here")
     run.add_argument(
         "--controller",
@@ -81,6 +88,12 @@ def _parser() -> argparse.ArgumentParser:
         default=1.0,
         help="max |e| is taken after this time, s (default 1)",
     )
+    verbs.add_parser(
+        "scenarios",
+        help="list the bundled scenarios",
+        description="Lists the bundled scenarios: name, description and file. Every command "
+        "taking SCENARIO accepts these names (with or without .toml).",
+    )
     mc = verbs.add_parser(
         "montecarlo",
         help="many perturbed runs of one scenario",
@@ -92,7 +105,7 @@ def _parser() -> argparse.ArgumentParser:
             "reproducible bit for bit."
         ),
     )
-    mc.add_argument("scenario", type=Path, help="scenario TOML file")
+    mc.add_argument("scenario", type=Path, help=SCENARIO_HELP)
     mc.add_argument(
         "--runs", type=int, default=None, help="runs per controller (default: file, or 100)"
     )
@@ -138,7 +151,7 @@ def _tune_parser(verbs: Any) -> None:
             "LABEL.json and LABEL_convergence.png. Reproducible bit for bit for a seed."
         ),
     )
-    tn.add_argument("scenario", type=Path, help="scenario TOML file")
+    tn.add_argument("scenario", type=Path, help=SCENARIO_HELP)
     tn.add_argument(
         "--controller", action="append", default=None, help="only this label (repeatable)"
     )
@@ -267,9 +280,7 @@ def _executor(address: str | None) -> tuple[object, Callable[[], None]]:
     try:
         from distributed import Client, LocalCluster
     except ImportError:
-        raise ScenarioError(
-            "--dask", "needs the dask extra: pip install 'gimbalctl[dask]'"
-        ) from None
+        raise ScenarioError("--dask", f"needs the dask extra: {DASK_INSTALL}") from None
     # distributed ships without complete type information.
     if address == "local":
         cluster = LocalCluster(  # type: ignore[no-untyped-call]
@@ -383,6 +394,14 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_RUN_FAILED if failed else EXIT_OK
 
 
+def _scenarios() -> int:
+    for name, path in bundled().items():
+        scenario = load(path)
+        tuned = ", every controller tuned by gimbalctl tune" if scenario.tuning else ""
+        print(f"{name:<20} {scenario.description}{tuned}\n{'':<20} {path}")
+    return EXIT_OK
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import iter_claim_summary, reproduce
 
@@ -413,6 +432,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _montecarlo(args)
         if args.verb == "tune":
             return _tune(args)
+        if args.verb == "scenarios":
+            return _scenarios()
         return _reproduce(args)
     except ScenarioError as error:
         print(f"gimbalctl: error: {error}", file=sys.stderr)

@@ -26,12 +26,16 @@ what is allowed.
 from __future__ import annotations
 
 import copy
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import tomllib
+if sys.version_info >= (3, 11):
+    import tomllib
+else:
+    import tomli as tomllib
 
 from . import _core, baselines
 from .errors import ScenarioError
@@ -246,8 +250,12 @@ def validate(scenario: Scenario) -> None:
 
 
 def load(path: str | Path) -> Scenario:
-    """Loads and validates a scenario file."""
-    path = Path(path)
+    """Loads and validates a scenario file.
+
+    ``path`` is a TOML file or, when no such file exists, the name of a bundled scenario
+    (``sine_tracking`` or ``sine_tracking.toml``; :func:`bundled` lists them).
+    """
+    path = _resolve(path)
     source = str(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -258,6 +266,28 @@ def load(path: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(source, f"not valid TOML: {error}") from None
     return from_dict(data, source)
+
+
+def _resolve(path: str | Path) -> Path:
+    """``path`` if it exists, else the bundled scenario of that name (a bare name only)."""
+    path = Path(path)
+    if path.exists():
+        return path
+    if len(path.parts) == 1:
+        candidate = bundled_dir() / f"{path.name.removesuffix('.toml')}.toml"
+        if candidate.is_file():
+            return candidate
+    names = ", ".join(bundled())
+    raise ScenarioError(
+        str(path),
+        f"cannot read file: no such file or bundled scenario; bundled: {names} "
+        "(gimbalctl scenarios lists them)",
+    )
+
+
+def bundled() -> dict[str, Path]:
+    """The bundled scenarios (they reproduce section 5), name → file."""
+    return {path.stem: path for path in sorted(bundled_dir().glob("*.toml"))}
 
 
 def bundled_dir() -> Path:

@@ -8,7 +8,7 @@ signal-major, shape ``(3, n)`` for per-axis signals (rows roll, pitch, yaw), ``n
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -24,6 +24,8 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 Array = npt.NDArray[np.float64]
+#: A reference or disturbance signal: one table for all axes, or one per axis.
+Signal = Mapping[str, Any] | Sequence[Mapping[str, Any]]
 
 AXES = ("roll", "pitch", "yaw")
 
@@ -138,8 +140,8 @@ def simulate(
     controller: str | Mapping[str, Any] | None = None,
     *,
     plant: Mapping[str, Any] | None = None,
-    reference: Any = None,
-    disturbance: Any = None,
+    reference: Signal | None = None,
+    disturbance: Signal | None = None,
     noise: Mapping[str, Any] | None = None,
     sample_time: float | None = None,
     substeps: int | None = None,
@@ -147,11 +149,42 @@ def simulate(
 ) -> SimulationResult:
     """Runs one closed loop in Rust and returns every logged signal.
 
-    Either pass a :class:`Scenario` and the label of one of its controllers (or a controller
-    table), or build the run from its parts: ``controller`` a table such as
-    ``{"kind": "nnftsmc"}``, ``plant`` a plant table, ``reference`` and ``disturbance`` signal
-    tables, ``noise`` a noise table, ``sample_time`` (s), ``substeps`` and ``duration`` (s).
-    Keyword arguments override the scenario's values.
+    Either pass a :class:`Scenario` and the label of one of its controllers (``controller`` may
+    be left out if it has only one) or a controller table, or build the run from its parts.
+    Keyword arguments left at ``None`` keep the scenario's value (or the core's default); the
+    others replace it whole (``substeps`` only that key of the plant table).
+
+    controller
+        ``{"kind": "pid" | "smc" | "ftsmc" | "gftsmc" | "nnftsmc", ...}`` with its gains:
+        ``bandwidth`` (baselines), or ``kp``, ``ki``, ``kd`` (PID); ``alpha``, ``beta``, ``p``,
+        ``q``, ``psi``, ``phi``, ``m``, ``n``, ``switching``, ``boundary_layer``, ``network``,
+        ``differentiator``, ``nominal`` (sliding-mode laws); ``torque_limit`` (N·m). Missing
+        gains take the paper's values (``gimbalctl._core.defaults()["controllers"]``).
+    plant
+        ``integrator`` (``"rk4"``, ``"euler"``), ``substeps``, ``initial_angles``,
+        ``initial_rates``, ``platform`` (inertias, ``g32``, ``h11``, ``h33``,
+        ``disturbance_input``, ``gimbal_lock_margin``), ``friction`` (``max_static``,
+        ``coulomb``, ``viscous``, ``stick_band``, ``stribeck``, ``form``, ``model``,
+        ``smoothing``).
+    reference, disturbance
+        Signals, in rad and in N·m (rad/s² with ``disturbance_input = "acceleration"``):
+        ``{"offset": c, "terms": [[amplitude, frequency_hz, phase_rad], ...], "window":
+        {"start", "end", "offset", "terms"}}`` for all three axes, or a list of three such
+        tables. Zero when absent.
+    noise
+        ``{"angle_amplitude", "rate_amplitude", "kind": "uniform" | "gaussian", "seed"}``.
+    sample_time, substeps, duration
+        Control sample time (s), plant integration steps per sample, run length (s).
+
+    The :class:`SimulationResult` holds ``time`` ``(n,)`` and, in ``signals`` (also as
+    attributes), ``(3, n)`` arrays: ``reference``, ``reference_rate``, ``angles``, ``rates``,
+    ``measured_angles``, ``measured_rates``, ``error`` (angles - reference), ``torque``,
+    ``friction`` (true), ``disturbance``, ``surface`` (s), the control-law terms
+    ``equivalent``, ``reaching``, ``compensation`` (the network's friction estimate),
+    ``proportional``, ``integral``, ``derivative``, and the reference derivatives the controller
+    used, ``reference_rate_used`` and ``reference_acceleration_used`` (units in
+    :data:`SIGNALS`); ``saturated`` ``(3, n)``, and ``stopped``, ``None`` or why the run ended
+    early. Raises :class:`ScenarioError` naming the field of an invalid table.
     """
     base = scenario or Scenario(name="custom", plant={}, loop={}, controllers={})
     if controller is None:
