@@ -247,6 +247,43 @@ def test_cli_tune_rejects_an_unknown_controller(tmp_path: Path) -> None:
     assert "Traceback" not in done.stderr
 
 
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("--budget", "5"),
+        ("--restarts", "0"),
+        ("--seed", "-3"),
+        ("--threads", "-1"),
+        ("--torque-limit", "-1"),
+        ("--torque-limit", "nan"),
+        ("--variation-factor", "inf"),
+        ("--dask", "x"),
+    ],
+)
+def test_cli_tune_rejects_bad_options_on_one_line(option: str, value: str, tmp_path: Path) -> None:
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gimbalctl.cli",
+            "tune",
+            "sine_tracking",
+            "--controller",
+            "SMC",
+            option,
+            value,
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 2
+    assert done.stderr.startswith(f"gimbalctl: error: {option}: ")
+    assert done.stderr.count("\n") == 1
+
+
 def test_summary_names_every_part(short: gimbalctl.Scenario) -> None:
     result = tune.tune(short, "NNFTSMC", evaluations=20, restarts=1, held_out=[])
     text = tune_report.summary(result)

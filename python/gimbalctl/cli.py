@@ -6,6 +6,7 @@ Exit codes: 0 success, 1 a run failed (diverged or stopped), 2 a usage or scenar
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -170,7 +171,7 @@ def _tune_parser(verbs: Any) -> None:
         "--torque-limit",
         type=float,
         default=tune.TORQUE_LIMIT,
-        help=f"shared torque limit, N·m (default {tune.TORQUE_LIMIT:g})",
+        help=f"shared torque limit, N·m (default {tune.TORQUE_LIMIT:g}; 0: none)",
     )
     tn.add_argument(
         "--variation-factor",
@@ -273,6 +274,10 @@ def _montecarlo(args: argparse.Namespace) -> int:
     return EXIT_OK if all(r.bounded.all() for r in results.values()) else EXIT_RUN_FAILED
 
 
+#: Seconds to wait for a dask scheduler before giving up.
+DASK_TIMEOUT = 10
+
+
 def _executor(address: str | None) -> tuple[object, Callable[[], None]]:
     """A dask executor for ``address`` (or none), and how to close what was opened."""
     if address is None:
@@ -293,7 +298,10 @@ def _executor(address: str | None) -> tuple[object, Callable[[], None]]:
             cluster.close()
 
         return client, close
-    remote = Client(address)  # type: ignore[no-untyped-call]
+    try:
+        remote = Client(address, timeout=DASK_TIMEOUT)  # type: ignore[no-untyped-call]
+    except (OSError, ValueError) as error:
+        raise ScenarioError("--dask", f"cannot reach the scheduler at {address}: {error}") from None
     return remote, remote.close
 
 
@@ -301,6 +309,25 @@ def _tune(args: argparse.Namespace) -> int:
     from . import tune, tune_report
     from .progress import Progress
 
+    checks = (
+        ("--budget", args.budget >= tune.POPULATION, f"must be an integer >= {tune.POPULATION}"),
+        ("--restarts", args.restarts >= 1, "must be an integer >= 1"),
+        ("--seed", args.seed >= 0, "must be an integer >= 0"),
+        ("--threads", args.threads >= 0, "must be an integer >= 0 (0: all cores)"),
+        (
+            "--torque-limit",
+            math.isfinite(args.torque_limit) and args.torque_limit >= 0,
+            "must be a finite number >= 0 (0: none)",
+        ),
+        (
+            "--variation-factor",
+            math.isfinite(args.variation_factor) and args.variation_factor > 0,
+            "must be a finite number > 0",
+        ),
+    )
+    for option, valid, allowed in checks:
+        if not valid:
+            raise ScenarioError(option, allowed)
     scenario = load(args.scenario)
     source = str(args.scenario)
     labels = args.controller or list(scenario.controllers)
@@ -350,6 +377,10 @@ def _tune(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     scenario = load(args.scenario)
+    if not scenario.controllers:
+        raise ScenarioError(
+            str(args.scenario), "controllers: none to run (a [differentiator] table only)"
+        )
     labels = args.controller or list(scenario.controllers)
     for label in labels:
         if label not in scenario.controllers:
