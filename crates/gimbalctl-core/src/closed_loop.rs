@@ -2,7 +2,7 @@
 
 use crate::Error;
 use crate::controller::{ControlOutput, Controller, Measurement, Reference};
-use crate::math::{Real, Vector3, ensure_step, lit};
+use crate::math::{Real, Vector3, ensure_control_step, lit};
 use crate::plant::{Plant, PlantState};
 use crate::signal::{
     AxisSignal, NoiseParams, NoiseSource, PreparedSignal, Signal3, SineTerm, Waveform,
@@ -70,13 +70,14 @@ impl<T: Real> LoopParams<T> {
         }
     }
 
-    /// Validates the signals, the noise and the sample time.
+    /// Validates the signals, the noise and the sample time (in `(0, MAX_STEP]`, what the
+    /// controllers accept, [`crate::MAX_STEP`]).
     pub fn validate(&self) -> Result<(), Error> {
         self.reference.validate("reference")?;
         self.disturbance.validate("disturbance")?;
         self.noise.validate()?;
-        ensure_step(self.sample_time, "sample_time")
-            .map_err(|_| Error::invalid("sample_time", "finite and > 0"))
+        ensure_control_step(self.sample_time, "sample_time")
+            .map_err(|_| Error::invalid("sample_time", "finite, > 0 and <= MAX_STEP (1 s)"))
     }
 }
 
@@ -155,15 +156,20 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
     }
 
     /// One control sample: measure, control, advance the plant by `sample_time`.
-    /// On error (gimbal lock in the plant or the controller's model) the loop stays where it was.
+    /// On error (gimbal lock in the plant or the controller's model, an input or result the
+    /// controller or plant rejects) the loop stays exactly where it was: noise generator,
+    /// controller, plant and time are stepped as copies and committed only when all succeed.
     pub fn step(&mut self) -> Result<Sample<T>, Error> {
         let p = &self.params;
         let t = self.time();
         let dt = p.sample_time;
-        let state = *self.plant.state();
+        let mut noise = self.noise.clone();
+        let mut controller = self.controller.clone();
+        let mut plant = self.plant;
+        let state = *plant.state();
         let measurement = Measurement {
-            angles: state.angles + self.noise.sample3(p.noise.angle_amplitude),
-            rates: state.rates + self.noise.sample3(p.noise.rate_amplitude),
+            angles: state.angles + noise.sample3(p.noise.angle_amplitude),
+            rates: state.rates + noise.sample3(p.noise.rate_amplitude),
         };
         let reference_angles = self.reference.value(t);
         let reference_rate = self.reference.derivative(t, 1);
@@ -175,11 +181,12 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
                 self.reference.derivative(t, 2),
             ),
         };
-        let output = self.controller.update(&measurement, &reference, dt)?;
+        let output = controller.update(&measurement, &reference, dt)?;
         let disturbance = self.disturbance;
-        let friction = self
-            .plant
-            .step(&output.torque, t, dt, |time| disturbance.value(time))?;
+        let friction = plant.step(&output.torque, t, dt, |time| disturbance.value(time))?;
+        self.noise = noise;
+        self.controller = controller;
+        self.plant = plant;
         self.index += 1;
         Ok(Sample {
             time: t,

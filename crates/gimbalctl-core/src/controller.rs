@@ -2,10 +2,22 @@
 //! terms out.
 
 use crate::Error;
-use crate::math::{Real, Vector3, clamp_symmetric, ensure_finite, ensure_positive, ensure_step};
+use crate::math::{
+    Real, Vector3, all_finite, clamp_symmetric, ensure_bounded, ensure_control_step,
+    ensure_positive,
+};
 use crate::pid::Pid;
 use crate::plant::PlantState;
 use crate::sliding::SlidingMode;
+
+/// Longest sample step a controller (and its differentiator) accepts, s.
+///
+/// 1 s is 20 times the period of the PID's 20 rad/s design bandwidth and 1000 times the paper's
+/// 1 kHz sample: no sampled-data loop of this gimbal is slower, and beyond it the discrete laws
+/// (the derivative filter, the Euler-integrated integral and weights, the differentiator's
+/// time-optimal grid) approximate nothing. Bounding it also bounds what one update can add to
+/// the accumulated state (`dt` times a finite rate), so a step cannot overflow it.
+pub const MAX_STEP: f64 = 1.0;
 
 /// What the controller is told about the platform: measured angles (rad) and rates (rad/s).
 pub type Measurement<T> = PlantState<T>;
@@ -74,6 +86,28 @@ pub struct ControlOutput<T> {
 }
 
 impl<T: Real> ControlOutput<T> {
+    /// `Ok(self)` when every term is finite, otherwise [`Error::NonFinite`] naming the first
+    /// non-finite term (the torque last: a term overflows before the sum does).
+    pub(crate) fn check(self) -> Result<Self, Error> {
+        for (term, name) in [
+            (&self.surface, "surface"),
+            (&self.equivalent, "equivalent"),
+            (&self.reaching, "reaching"),
+            (&self.compensation, "compensation"),
+            (&self.proportional, "proportional"),
+            (&self.integral, "integral"),
+            (&self.derivative, "derivative"),
+            (&self.reference_rate, "reference_rate"),
+            (&self.reference_acceleration, "reference_acceleration"),
+            (&self.torque, "torque"),
+        ] {
+            if !all_finite(term) {
+                return Err(Error::NonFinite { name });
+            }
+        }
+        Ok(self)
+    }
+
     /// All terms zero.
     pub fn zero() -> Self {
         let z = Vector3::zeros();
@@ -131,10 +165,17 @@ impl<T: Real> TorqueLimit<T> {
 /// A discrete-time attitude controller.
 ///
 /// `update` is called once per sample with the measurement, the reference and the sample step.
-/// A non-finite measurement or reference, or `dt ≤ 0`, returns an error and leaves the
-/// controller's state unchanged (the caller decides what to apply: typically the last torque).
-/// The returned torque is always finite.
-pub trait Controller<T: Real> {
+/// It either returns an output whose every term is finite, or returns an error and leaves the
+/// controller's state exactly unchanged (the caller decides what to apply: typically the last
+/// torque). Errors: a non-finite measurement or reference ([`Error::NonFinite`]), one beyond
+/// [`crate::math::magnitude_limit`] ([`Error::OutOfRange`]), `dt` outside `(0, MAX_STEP]`
+/// ([`Error::InvalidStep`], [`MAX_STEP`]), or an update whose result would overflow
+/// ([`Error::NonFinite`] naming the term). A rejected update never leaves a state from which
+/// later valid samples fail.
+///
+/// Controllers are `Clone` (this crate's are small and `Copy`) so that a loop can step a copy
+/// and commit it only when the whole sample succeeds ([`crate::ClosedLoop::step`]).
+pub trait Controller<T: Real>: Clone {
     /// One sample.
     fn update(
         &mut self,
@@ -153,15 +194,15 @@ pub(crate) fn check_inputs<T: Real>(
     reference: &Reference<T>,
     dt: T,
 ) -> Result<(), Error> {
-    ensure_step(dt, "dt")?;
-    ensure_finite(measurement.angles, "measurement.angles")?;
-    ensure_finite(measurement.rates, "measurement.rates")?;
-    ensure_finite(reference.angles, "reference.angles")?;
-    if let Some(r) = reference.rates {
-        ensure_finite(r, "reference.rates")?;
+    ensure_control_step(dt, "dt")?;
+    ensure_bounded(&measurement.angles, "measurement.angles")?;
+    ensure_bounded(&measurement.rates, "measurement.rates")?;
+    ensure_bounded(&reference.angles, "reference.angles")?;
+    if let Some(r) = &reference.rates {
+        ensure_bounded(r, "reference.rates")?;
     }
-    if let Some(a) = reference.accelerations {
-        ensure_finite(a, "reference.accelerations")?;
+    if let Some(a) = &reference.accelerations {
+        ensure_bounded(a, "reference.accelerations")?;
     }
     Ok(())
 }

@@ -15,12 +15,20 @@ pub enum Error {
         /// Human-readable allowed range, e.g. `"> 0"`.
         allowed: &'static str,
     },
-    /// A measurement or input was NaN or infinite; `name` says which.
+    /// A measurement or input was NaN or infinite, or a result computed from it would be (the
+    /// update overflowed and was not committed); `name` says which.
     NonFinite {
+        /// Name of the offending input or result.
+        name: &'static str,
+    },
+    /// A finite input is larger in magnitude than [`crate::math::magnitude_limit`] (6.7e153 for
+    /// `f64`, 9.2e18 for `f32`), beyond which a controller's state could overflow later.
+    OutOfRange {
         /// Name of the offending input.
         name: &'static str,
     },
-    /// The sample step `dt` was not strictly positive and finite.
+    /// The sample step was not strictly positive and finite, or, for a controller or a
+    /// differentiator, longer than [`crate::controller::MAX_STEP`].
     InvalidStep {
         /// Name of the offending step.
         name: &'static str,
@@ -44,9 +52,16 @@ impl fmt::Display for Error {
                 write!(f, "invalid parameter `{name}`: must be {allowed}")
             }
             Self::NonFinite { name } => write!(f, "non-finite value in `{name}`"),
-            Self::InvalidStep { name } => {
-                write!(f, "invalid step `{name}`: must be finite and > 0")
-            }
+            Self::OutOfRange { name } => write!(
+                f,
+                "value in `{name}` exceeds the largest accepted magnitude (half the square root \
+                 of the largest finite float)"
+            ),
+            Self::InvalidStep { name } => write!(
+                f,
+                "invalid step `{name}`: must be finite and > 0 (and at most {} s for a controller)",
+                crate::controller::MAX_STEP
+            ),
             Self::GimbalLock => write!(
                 f,
                 "gimbal lock: |cos(roll)| is below `gimbal_lock_margin`, G(theta) is singular"

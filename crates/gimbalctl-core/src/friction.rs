@@ -6,7 +6,7 @@
 //! Here live the parameters, the slip law and the smooth law.
 
 use crate::Error;
-use crate::math::{Real, Vector3, ensure_non_negative, lit, sign};
+use crate::math::{Axis, Real, Vector3, ensure_non_negative, lit, sign};
 
 /// Form of the Stribeck exponent, an open reading of eq. (2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -112,23 +112,26 @@ impl<T: Real> FrictionParams<T> {
     }
 
     /// Friction beyond the viscous part at rate `rate`: `Fc + (Fm - Fc) e^(...)` of eq. (2).
-    fn stribeck_level(&self, axis: usize, rate: T) -> T {
+    fn stribeck_level(&self, axis: Axis, rate: T) -> T {
         let decay = match self.form {
             StribeckForm::Product => -self.stribeck * rate.abs(),
             StribeckForm::Quotient => -rate.abs() / self.stribeck,
         };
-        let (fm, fc) = (self.max_static[axis], self.coulomb[axis]);
+        let i = axis.index();
+        let (fm, fc) = (self.max_static[i], self.coulomb[i]);
         fc + (fm - fc) * decay.exp()
     }
 
-    /// Slip friction of eq. (2) on one axis, N·m, opposing `rate`.
-    pub fn slip(&self, axis: usize, rate: T) -> T {
-        self.viscous[axis] * rate + self.stribeck_level(axis, rate) * sign(rate)
+    /// Slip friction of eq. (2) on one axis, N·m, opposing `rate` (rad/s). The axis is an
+    /// [`Axis`], not an index, so it cannot be out of range.
+    pub fn slip(&self, axis: Axis, rate: T) -> T {
+        self.viscous[axis.index()] * rate + self.stribeck_level(axis, rate) * sign(rate)
     }
 
     /// The continuous variant: eq. (2) with `sgn` replaced by `tanh(rate / smoothing)`.
-    pub fn smooth(&self, axis: usize, rate: T) -> T {
-        self.viscous[axis] * rate + self.stribeck_level(axis, rate) * (rate / self.smoothing).tanh()
+    pub fn smooth(&self, axis: Axis, rate: T) -> T {
+        self.viscous[axis.index()] * rate
+            + self.stribeck_level(axis, rate) * (rate / self.smoothing).tanh()
     }
 
     /// True when `rate` is inside the stick band of eq. (1).
@@ -146,10 +149,10 @@ mod tests {
         let f = FrictionParams::<f64>::default();
         // At 1 rad/s: 0.5·1 + (0.045 + 0.015·e^-1) = 0.5 + 0.045 + 0.0055182 = 0.5505182
         let expected = 0.5 + 0.045 + 0.015 * (-1.0f64).exp();
-        assert!((f.slip(0, 1.0) - expected).abs() < 1e-15);
-        assert!((f.slip(1, -1.0) + expected).abs() < 1e-15);
+        assert!((f.slip(Axis::Roll, 1.0) - expected).abs() < 1e-15);
+        assert!((f.slip(Axis::Pitch, -1.0) + expected).abs() < 1e-15);
         // Just outside the band the slip law is close to Fm (continuity of eq. 1 and eq. 2).
-        assert!((f.slip(2, 0.01) - 0.06).abs() < 0.006);
+        assert!((f.slip(Axis::Yaw, 0.01) - 0.06).abs() < 0.006);
     }
 
     #[test]

@@ -20,11 +20,11 @@ pub mod td;
 
 pub use closed_loop::{ClosedLoop, LoopParams, ReferenceDerivatives, Sample};
 pub use controller::{
-    AnyController, ControlOutput, Controller, Measurement, Reference, TorqueLimit,
+    AnyController, ControlOutput, Controller, MAX_STEP, Measurement, Reference, TorqueLimit,
 };
 pub use error::Error;
 pub use friction::{FrictionModel, FrictionParams, StribeckForm};
-pub use math::{Matrix3, Real, Vector3};
+pub use math::{Axis, Matrix3, Real, Vector3};
 pub use metrics::{MetricsAccumulator, RunMetrics};
 pub use pid::{DerivativeOn, Pid, PidParams};
 pub use plant::{Derivative, Integrator, Plant, PlantParams, PlantState};

@@ -30,6 +30,27 @@ pub fn sign<T: Real>(x: T) -> T {
     }
 }
 
+/// One of the three axes, for per-axis laws that must not be called with an index past 2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Axis {
+    /// Roll, index 0.
+    Roll,
+    /// Pitch, index 1.
+    Pitch,
+    /// Yaw, index 2.
+    Yaw,
+}
+
+impl Axis {
+    /// The three axes in index order.
+    pub const ALL: [Self; 3] = [Self::Roll, Self::Pitch, Self::Yaw];
+
+    /// The index of the axis in a 3-vector (0 roll, 1 pitch, 2 yaw).
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+}
+
 /// Signed power `sig^a(x) = |x|^a · sign(x)`.
 ///
 /// This is what the paper's `x^(q/p)` with odd `p`, `q` means: it stays real for negative `x`,
@@ -84,6 +105,64 @@ pub fn ensure_step<T: Real>(dt: T, name: &'static str) -> Result<(), crate::Erro
     }
 }
 
+/// `Ok(())` when the step of a controller or differentiator is in `(0, MAX_STEP]`
+/// ([`crate::controller::MAX_STEP`]), otherwise [`crate::Error::InvalidStep`] naming `name`.
+#[inline]
+pub fn ensure_control_step<T: Real>(dt: T, name: &'static str) -> Result<(), crate::Error> {
+    if dt.is_finite() && dt > T::zero() && dt <= lit(crate::controller::MAX_STEP) {
+        Ok(())
+    } else {
+        Err(crate::Error::InvalidStep { name })
+    }
+}
+
+/// Largest magnitude a controller or differentiator accepts in an input, and at which it
+/// saturates its accumulated state (PID integral, network weights): half the square root of the
+/// largest finite value, 6.7e153 for `f64` and 9.2e18 for `f32`.
+///
+/// Far beyond any angle (rad), rate (rad/s), acceleration (rad/s²) or torque (N·m) of a gimbal,
+/// and chosen so that the product of two such numbers is at most a quarter of the largest float:
+/// a state within it cannot make a later normal update overflow (the PID divides its last input
+/// by the next step, the model term squares the rates, the leakage multiplies the weights).
+#[inline]
+pub fn magnitude_limit<T: Real>() -> T {
+    // `max_value` is `Some` for every float; the fallback is f32's value, the smaller one.
+    T::max_value().map_or_else(|| lit(9.223_372e18), |max| max.sqrt() / lit(2.0))
+}
+
+/// `Ok(())` when every entry is finite ([`crate::Error::NonFinite`] otherwise) and at most
+/// [`magnitude_limit`] in magnitude ([`crate::Error::OutOfRange`] otherwise), naming `name`.
+#[inline]
+pub fn ensure_bounded<T: Real, const R: usize, const C: usize>(
+    m: &SMatrix<T, R, C>,
+    name: &'static str,
+) -> Result<(), crate::Error> {
+    if !all_finite(m) {
+        return Err(crate::Error::NonFinite { name });
+    }
+    let limit = magnitude_limit::<T>();
+    if m.iter().all(|v| v.abs() <= limit) {
+        Ok(())
+    } else {
+        Err(crate::Error::OutOfRange { name })
+    }
+}
+
+/// Each entry clamped to `±`[`magnitude_limit`]: the saturation of accumulated state.
+#[inline]
+pub fn saturate<T: Real, const R: usize, const C: usize>(m: SMatrix<T, R, C>) -> SMatrix<T, R, C> {
+    let limit = magnitude_limit::<T>();
+    m.map(|v| v.clamp(-limit, limit))
+}
+
+/// True when `value` is finite and `> 0` and so is `1 / value`: validation of a parameter that is
+/// divided by (a width, a speed, a determinant bound), so that neither it nor its reciprocal
+/// overflows.
+#[inline]
+pub fn has_finite_reciprocal<T: Real>(value: T) -> bool {
+    value.is_finite() && value > T::zero() && (T::one() / value).is_finite()
+}
+
 /// Validation helper: every entry finite and strictly positive.
 pub fn ensure_positive<T: Real, const R: usize, const C: usize>(
     m: &SMatrix<T, R, C>,
@@ -120,5 +199,16 @@ mod tests {
         assert_eq!(sig(0.0f32, 0.5), 0.0);
         assert_eq!(sign(0.0f64), 0.0);
         assert_eq!(sign(-0.0f64), 0.0);
+    }
+
+    #[test]
+    fn magnitude_limit_squared_stays_finite() {
+        // 2^511 = 6.7e153 and 2^63 = 9.2e18 up to rounding: a square is a quarter of the largest
+        // float, so three of them still add up to a finite number.
+        let (l64, l32) = (magnitude_limit::<f64>(), magnitude_limit::<f32>());
+        assert!((l64 / 2f64.powi(511) - 1.0).abs() < 1e-15, "{l64:e}");
+        assert!((l32 / 2f32.powi(63) - 1.0).abs() < 1e-6, "{l32:e}");
+        assert!((3.0 * l64 * l64).is_finite() && (3.0 * l32 * l32).is_finite());
+        assert_eq!(Axis::ALL.map(Axis::index), [0, 1, 2]);
     }
 }

@@ -7,7 +7,7 @@ use crate::Error;
 use crate::controller::{
     ControlOutput, Controller, Measurement, Reference, TorqueLimit, check_inputs,
 };
-use crate::math::{Real, Vector3, ensure_non_negative, lit};
+use crate::math::{Real, Vector3, ensure_non_negative, lit, saturate};
 
 /// What the derivative term differentiates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -107,7 +107,9 @@ impl<T: Real> Pid<T> {
 impl<T: Real> Controller<T> for Pid<T> {
     /// One sample. Anti-windup by conditional integration: on a saturated axis the integral is not
     /// advanced when the error would push the torque further past the limit, and the integral
-    /// term itself is kept within the limit, so it never winds up.
+    /// term itself is kept within the limit, so it never winds up. Without a limit the integral
+    /// saturates at `±`[`crate::math::magnitude_limit`] (reached only after absurd inputs), so it
+    /// cannot overflow. The new state is committed only when every term is finite.
     fn update(
         &mut self,
         measurement: &Measurement<T>,
@@ -127,7 +129,7 @@ impl<T: Real> Controller<T> for Pid<T> {
         let tf = p.derivative_filter;
         let derivative = (self.derivative * tf + p.kd.component_mul(&raw_rate) * dt) / (tf + dt);
         let proportional = p.kp.component_mul(&error);
-        let candidate = self.integral + p.ki.component_mul(&error) * dt;
+        let candidate = saturate(self.integral + p.ki.component_mul(&error) * dt);
         let unlimited = proportional + candidate + derivative;
         let (limited, _) = p.torque_limit.apply(unlimited);
         let mut integral = candidate;
@@ -141,10 +143,7 @@ impl<T: Real> Controller<T> for Pid<T> {
             integral = crate::math::clamp_symmetric(integral, limit);
         }
         let (torque, saturated) = p.torque_limit.apply(proportional + integral + derivative);
-        self.integral = integral;
-        self.derivative = derivative;
-        self.previous = Some(signal);
-        Ok(ControlOutput {
+        let output = ControlOutput {
             torque,
             surface: error,
             proportional,
@@ -152,7 +151,13 @@ impl<T: Real> Controller<T> for Pid<T> {
             derivative,
             saturated,
             ..ControlOutput::zero()
-        })
+        }
+        .check()?;
+        // `signal` is an input or the difference of two, within twice the magnitude limit.
+        self.integral = integral;
+        self.derivative = derivative;
+        self.previous = Some(signal);
+        Ok(output)
     }
 
     fn reset(&mut self) {

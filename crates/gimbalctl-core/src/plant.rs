@@ -3,7 +3,7 @@
 
 use crate::Error;
 use crate::friction::{FrictionModel, FrictionParams};
-use crate::math::{Matrix3, Real, Vector3, all_finite, ensure_finite, ensure_step, sign};
+use crate::math::{Axis, Matrix3, Real, Vector3, all_finite, ensure_finite, ensure_step, sign};
 use crate::platform::{Frame, PlatformParams, Trig};
 
 /// Fixed-step integration method of the plant.
@@ -107,11 +107,14 @@ fn friction_torque<T: Real>(
     candidates: [bool; 3],
 ) -> (Vector3<T>, [bool; 3]) {
     // Candidate axes get their friction from the stick branch below; only the others slip.
-    let mut delta = Vector3::from_fn(|i, _| match friction.model {
-        FrictionModel::Smooth => friction.smooth(i, rates[i]),
-        _ if candidates[i] => T::zero(),
-        _ => friction.slip(i, rates[i]),
-    });
+    let mut delta = Vector3::from(Axis::ALL.map(|axis| {
+        let i = axis.index();
+        match friction.model {
+            FrictionModel::Smooth => friction.smooth(axis, rates[i]),
+            _ if candidates[i] => T::zero(),
+            _ => friction.slip(axis, rates[i]),
+        }
+    }));
     let mut held = candidates;
     if friction.model == FrictionModel::Smooth {
         return (delta, [false; 3]);
@@ -172,7 +175,9 @@ impl<T: Real> PlantParams<T> {
     /// State derivative of eq. (10) with the friction of eqs. (1)-(2).
     ///
     /// `torque` is the motor torque T_M (N·m), `disturbance` the external `d_t` (read as
-    /// [`crate::DisturbanceInput`] says). Errors for gimbal lock or non-finite inputs.
+    /// [`crate::DisturbanceInput`] says). Errors for gimbal lock or non-finite inputs, and
+    /// [`Error::NonFinite`] (`"acceleration"`, `"friction"`) when finite but huge inputs
+    /// overflow the result.
     pub fn derivative(
         &self,
         state: &PlantState<T>,
@@ -182,7 +187,11 @@ impl<T: Real> PlantParams<T> {
         ensure_finite(state.angles, "angles")?;
         ensure_finite(*torque, "torque")?;
         ensure_finite(*disturbance, "disturbance")?;
-        self.derivative_at(state, &Trig::new(&state.angles), torque, disturbance)
+        let derivative =
+            self.derivative_at(state, &Trig::new(&state.angles), torque, disturbance)?;
+        ensure_finite(derivative.friction, "friction")?;
+        ensure_finite(derivative.rates, "acceleration")?;
+        Ok(derivative)
     }
 
     /// [`PlantParams::derivative`] with the trig of the angles already known.
@@ -286,7 +295,8 @@ impl<T: Real> Plant<T> {
     /// every stage. Returns the friction at the start of the sample.
     ///
     /// On error (non-finite input, `dt ≤ 0`, gimbal lock: roll within `gimbal_lock_margin` of
-    /// ±90° at any stage, or stepping across it) the state is left unchanged.
+    /// ±90° at any stage, or stepping across it, a state or friction that overflows) the state is
+    /// left unchanged; on success the state and the friction are finite.
     pub fn step<F: Fn(T) -> Vector3<T>>(
         &mut self,
         torque: &Vector3<T>,
@@ -325,8 +335,9 @@ impl<T: Real> Plant<T> {
             first_friction.get_or_insert(friction);
             state = next;
         }
+        let friction = ensure_finite(first_friction.unwrap_or_else(Vector3::zeros), "friction")?;
         self.state = state;
-        Ok(first_friction.unwrap_or_else(Vector3::zeros))
+        Ok(friction)
     }
 
     /// Stick events of [`FrictionModel::StickSlip`]: an axis in the band, or whose rate changed

@@ -49,7 +49,9 @@
 //! signs. The list has that ratio, eq. (6) has `sin θP : cos θP`, which no single product gives.
 
 use crate::Error;
-use crate::math::{Matrix3, Real, Vector3, ensure_finite, ensure_positive, lit};
+use crate::math::{
+    Matrix3, Real, Vector3, ensure_finite, ensure_positive, has_finite_reciprocal, lit,
+};
 
 /// The open reading of `g32` (NOTES: printed `JYzz cos θR` in the list, `JYzz sin θR` in eq. 5).
 /// It does not enter det G.
@@ -164,7 +166,10 @@ pub struct Dynamics<T> {
 }
 
 impl<T: Real> PlatformParams<T> {
-    /// Checks that every inertia is finite and positive and the gimbal-lock margin is in (0, 1).
+    /// Checks that every inertia is finite and positive and the gimbal-lock margin is in (0, 1),
+    /// and that what [`Frame::solve`] divides by has a finite reciprocal: `JPyy`, and the
+    /// determinant `JRxx·JYzz·cos θR` of the roll-yaw block down to its smallest admitted value
+    /// `JRxx·JYzz·gimbal_lock_margin` (tiny `f32` inertias would make it 0, and G⁻¹·0 NaN).
     pub fn validate(&self) -> Result<(), Error> {
         ensure_positive(&self.roll_inertia, "roll_inertia")?;
         ensure_positive(&self.pitch_inertia, "pitch_inertia")?;
@@ -172,6 +177,19 @@ impl<T: Real> PlatformParams<T> {
         let m = self.gimbal_lock_margin;
         if !(m.is_finite() && m > T::zero() && m < T::one()) {
             return Err(Error::invalid("gimbal_lock_margin", "in (0, 1)"));
+        }
+        if !has_finite_reciprocal(self.pitch_inertia.y) {
+            return Err(Error::invalid(
+                "pitch_inertia",
+                "JPyy with a finite reciprocal",
+            ));
+        }
+        let det = self.roll_inertia.x * self.yaw_inertia.z;
+        if !(det.is_finite() && has_finite_reciprocal(det * m)) {
+            return Err(Error::invalid(
+                "roll_inertia, yaw_inertia",
+                "JRxx * JYzz finite and JRxx * JYzz * gimbal_lock_margin with a finite reciprocal",
+            ));
         }
         Ok(())
     }

@@ -9,7 +9,10 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::Error;
-use crate::math::{Real, Vector3, ensure_positive, lit};
+use crate::math::{
+    Real, Vector3, all_finite, ensure_positive, has_finite_reciprocal, lit, magnitude_limit,
+    saturate,
+};
 
 /// Parameters of the network and its adaptation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,7 +56,11 @@ impl<T: Real, const N: usize> Default for RbfParams<T, N> {
 }
 
 impl<T: Real, const N: usize> RbfParams<T, N> {
-    /// Checks finite centres, positive widths and gains, and non-negative leakage and bound.
+    /// Checks finite centres, positive widths and gains, and non-negative leakage and bound, and
+    /// that the constants derived from them are finite: `2 b_j²` and its reciprocal (the basis
+    /// divides by it; a tiny `f32` width would make it 0 and `h_j` NaN at `x = c_j`), initial
+    /// weights and leakage within [`magnitude_limit`] (the weights saturate there, and `σ Ŵ` of
+    /// saturated weights must stay finite).
     pub fn validate(&self) -> Result<(), Error> {
         if N == 0 {
             return Err(Error::invalid("neurons", ">= 1"));
@@ -61,10 +68,24 @@ impl<T: Real, const N: usize> RbfParams<T, N> {
         if !self.centres.iter().all(|c| c.is_finite()) {
             return Err(Error::invalid("centres", "finite"));
         }
-        if !self.initial_weights.iter().all(|w| w.is_finite()) {
-            return Err(Error::invalid("initial_weights", "finite"));
+        let limit = magnitude_limit::<T>();
+        if !self.initial_weights.iter().all(|w| w.abs() <= limit) {
+            return Err(Error::invalid(
+                "initial_weights",
+                "finite and within the magnitude limit",
+            ));
         }
         ensure_positive(&self.widths, "widths")?;
+        if !self
+            .widths
+            .iter()
+            .all(|b| has_finite_reciprocal(lit::<T>(2.0) * *b * *b))
+        {
+            return Err(Error::invalid(
+                "widths",
+                "> 0 with 2 widths² and its reciprocal finite",
+            ));
+        }
         ensure_positive(&self.gain, "gain")?;
         for (value, name) in [
             (self.leakage, "leakage"),
@@ -73,6 +94,9 @@ impl<T: Real, const N: usize> RbfParams<T, N> {
             if !(value.is_finite() && value >= T::zero()) {
                 return Err(Error::invalid(name, "finite and >= 0"));
             }
+        }
+        if self.leakage > limit {
+            return Err(Error::invalid("leakage", "within the magnitude limit"));
         }
         Ok(())
     }
@@ -128,28 +152,44 @@ impl<T: Real, const N: usize> RbfNetwork<T, N> {
     /// `Ŵ ← Ŵ + dt (-h sᵀ B Γ - σ Ŵ)`, then projection onto `‖Ŵ‖_F ≤ weight_bound` if set.
     /// `surface_b` is `Bᵀ s` (the transpose of the row `sᵀ B`). Columns of axes with `frozen[k]`
     /// (torque saturated) do not adapt, so they cannot wind up.
+    ///
+    /// Each weight saturates at `±`[`magnitude_limit`] (reached only after absurd inputs), so the
+    /// weights stay finite. A step or a result that is not finite returns
+    /// [`Error::NonFinite`] (`"weights"`) and leaves the weights unchanged.
     pub fn adapt(
         &mut self,
         basis: &SVector<T, N>,
         surface_b: &Vector3<T>,
         dt: T,
         frozen: [bool; 3],
-    ) {
+    ) -> Result<(), Error> {
         let row = surface_b.component_mul(&self.params.gain).transpose();
         let step = -(basis * row) - self.weights * self.params.leakage;
+        let mut weights = self.weights;
         for k in 0..3 {
             if !frozen[k] {
-                let updated = self.weights.column(k) + step.column(k) * dt;
-                self.weights.set_column(k, &updated);
+                let updated = weights.column(k) + step.column(k) * dt;
+                weights.set_column(k, &updated);
             }
         }
+        if !(all_finite(&step) && all_finite(&weights)) {
+            return Err(Error::NonFinite { name: "weights" });
+        }
+        let mut weights = saturate(weights);
         let bound = self.params.weight_bound;
         if bound > T::zero() {
-            let norm = self.weights.norm();
+            let mut norm = weights.norm();
+            if !norm.is_finite() {
+                // The squares overflowed (weights near the magnitude limit): the same norm scaled.
+                let scale = weights.amax();
+                norm = (weights / scale).norm() * scale;
+            }
             if norm > bound {
-                self.weights *= bound / norm;
+                weights *= bound / norm;
             }
         }
+        self.weights = weights;
+        Ok(())
     }
 }
 
@@ -170,7 +210,8 @@ mod tests {
         assert!((h[0] - (-60.75f64 / 32.0).exp()).abs() < 1e-15);
         let start = net.estimate(&h);
         assert!((start.x - 0.5 * h.sum()).abs() < 1e-12);
-        net.adapt(&h, &Vector3::new(1.0, 0.0, 0.0), 1e-3, [false; 3]);
+        net.adapt(&h, &Vector3::new(1.0, 0.0, 0.0), 1e-3, [false; 3])
+            .unwrap();
         assert!(
             net.estimate(&h).x < start.x,
             "s > 0 lowers the estimate (eq. 33)"

@@ -157,7 +157,8 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
 
     /// Checks the paper's constraints with errors that name the parameter: `p > q > 0` odd,
     /// `m > n > 0` odd with `m + n` even, non-negative gains with a stable surface
-    /// (`α_i + β_i > 0`) and a reaching law on every axis, `ε > 0`, `φ ≥ 0`, and the sub-parts.
+    /// (`α_i + β_i > 0`) and a reaching law on every axis, `ε > 0` with finite band constants
+    /// `l1`, `l2` (module docs; a tiny `f32` band overflows `l2`), `φ ≥ 0`, and the sub-parts.
     pub fn validate(&self) -> Result<(), Error> {
         let s = &self.surface;
         let r = &self.reaching;
@@ -165,7 +166,11 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
         if !(odd(s.q) && odd(s.p) && s.p > s.q) {
             return Err(Error::invalid("p, q", "odd with p > q > 0"));
         }
-        if !(odd(r.n) && odd(r.m) && r.m > r.n && (r.m + r.n) % 2 == 0) {
+        // m + n checked: u32::MAX + 1 would panic in a debug build and wrap in a release one.
+        let Some(sum) = r.m.checked_add(r.n) else {
+            return Err(Error::invalid("m, n", "m + n <= u32::MAX"));
+        };
+        if !(odd(r.n) && odd(r.m) && r.m > r.n && sum % 2 == 0) {
             return Err(Error::invalid("m, n", "odd with m > n > 0 and m + n even"));
         }
         ensure_non_negative(&s.linear, "alpha")?;
@@ -188,6 +193,7 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
         if !(s.singularity_band.is_finite() && s.singularity_band > T::zero()) {
             return Err(Error::invalid("singularity_band", "finite and > 0"));
         }
+        self.terminal_power()?;
         if !(r.boundary_layer.is_finite() && r.boundary_layer >= T::zero()) {
             return Err(Error::invalid("boundary_layer", "finite and >= 0"));
         }
@@ -197,6 +203,20 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
         self.nominal.validate()?;
         self.differentiator.validate()?;
         self.torque_limit.validate()
+    }
+
+    /// The regularised `sig^(q/p)` of the surface, with its band constants checked finite.
+    fn terminal_power(&self) -> Result<TerminalPower<T>, Error> {
+        let s = &self.surface;
+        let terminal = TerminalPower::new(lit(f64::from(s.q) / f64::from(s.p)), s.singularity_band);
+        if terminal.l1.is_finite() && terminal.l2.is_finite() {
+            Ok(terminal)
+        } else {
+            Err(Error::invalid(
+                "singularity_band",
+                "large enough that l1, l2 of the band are finite",
+            ))
+        }
     }
 }
 
@@ -261,12 +281,10 @@ impl<T: Real, const N: usize> SlidingMode<T, N> {
         params.validate()?;
         let network = params.network.map(RbfNetwork::new).transpose()?;
         let differentiator = TwoStageDifferentiator::new(params.differentiator)?;
-        let (sf, rl) = (&params.surface, &params.reaching);
-        let terminal =
-            TerminalPower::new(lit(f64::from(sf.q) / f64::from(sf.p)), sf.singularity_band);
+        let rl = &params.reaching;
         Ok(Self {
             params,
-            terminal,
+            terminal: params.terminal_power()?,
             reaching_exponent: lit(f64::from(rl.n) / f64::from(rl.m)),
             network,
             differentiator,
@@ -287,7 +305,8 @@ impl<T: Real, const N: usize> SlidingMode<T, N> {
 impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
     /// One sample. The network is evaluated with the current weights, then adapted by one
     /// forward-Euler step of eq. (33) (from `Ŵ(0)` = `initial_weights`); the columns of
-    /// saturated axes are frozen.
+    /// saturated axes are frozen. Differentiator and weights are stepped on copies and committed
+    /// only when every term and the new state are finite.
     fn update(
         &mut self,
         measurement: &Measurement<T>,
@@ -349,14 +368,7 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
             _ => Vector3::zeros(),
         };
         let (torque, saturated) = p.torque_limit.apply(equivalent + reaching + compensation);
-        if !crate::math::all_finite(&torque) {
-            return Err(Error::NonFinite { name: "torque" });
-        }
-        if let (Some(net), Some(h)) = (&mut self.network, &basis) {
-            net.adapt(h, &frame.solve_transposed(&surface), dt, saturated);
-        }
-        self.differentiator = differentiator;
-        Ok(ControlOutput {
+        let output = ControlOutput {
             torque,
             surface,
             equivalent,
@@ -366,7 +378,15 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
             reference_acceleration: accel_d,
             saturated,
             ..ControlOutput::zero()
-        })
+        }
+        .check()?;
+        let mut network = self.network;
+        if let (Some(net), Some(h)) = (&mut network, &basis) {
+            net.adapt(h, &frame.solve_transposed(&surface), dt, saturated)?;
+        }
+        self.network = network;
+        self.differentiator = differentiator;
+        Ok(output)
     }
 
     fn reset(&mut self) {

@@ -8,13 +8,20 @@
 //! `fhan` (the paper's `fst` uses the sample step for both: `h0 = h`).
 
 use crate::Error;
-use crate::math::{Real, Vector3, ensure_finite, ensure_step, lit, sign};
+use crate::controller::MAX_STEP;
+use crate::math::{
+    Real, Vector3, all_finite, ensure_bounded, ensure_control_step, has_finite_reciprocal, lit,
+    sign,
+};
 
 /// Han's time-optimal synthesis function `fhan(x1, x2, r, h0)` (eqs. 28-29 with the minus signs
 /// restored): the acceleration, bounded by `r` in magnitude, that brings the double integrator
 /// (`x1` error, `x2` rate) to rest at the origin in minimum time on the grid of step `h0`.
 ///
-/// `|fhan| ≤ r` for all arguments.
+/// `|fhan| ≤ r` (up to rounding) for all finite `x1`, `x2`, `r > 0` and `h0 ≥ 0` with `r·h0`
+/// finite, which [`TdParams::validate`] guarantees at the longest step. With `h0 = 0`, or `r·h0`
+/// below the smallest float, the linear zone `|a| ≤ r·h0` has no width and the law is the
+/// continuous-time bang-bang `-r·sign(a)`, 0 at `a = 0` (at rest at the origin).
 pub fn fhan<T: Real>(x1: T, x2: T, r: T, h0: T) -> T {
     let d = r * h0; // eq. (28): the threshold r·Δt on a
     let d0 = h0 * d; // eq. (29): the threshold r·Δt² on y
@@ -22,13 +29,21 @@ pub fn fhan<T: Real>(x1: T, x2: T, r: T, h0: T) -> T {
     let a = if y.abs() > d0 {
         let a0 = (d * d + lit::<T>(8.0) * r * y.abs()).sqrt();
         x2 + (a0 - d) / lit(2.0) * sign(y)
-    } else {
+    } else if h0 > T::zero() {
         x2 + y / h0
+    } else {
+        // h0 = 0, so y = x1 = 0 here: only the rate is left.
+        x2
     };
     if a.abs() > d {
         -r * sign(a)
+    } else if d > T::zero() {
+        let f = -r * a / d;
+        // `r·a` can overflow when r² h0 is huge although |a| ≤ d: the same ratio taken first.
+        if f.is_finite() { f } else { -r * (a / d) }
     } else {
-        -r * a / d
+        // d = 0, and so a = 0: at rest at the origin.
+        T::zero()
     }
 }
 
@@ -51,13 +66,24 @@ impl<T: Real> TdParams<T> {
         }
     }
 
-    /// Checks `speed > 0` and `filter_factor ≥ 1`.
+    /// Checks `speed > 0` with a finite reciprocal (the tracking time scale; a subnormal `f32`
+    /// speed has none), `filter_factor ≥ 1`, and `speed · filter_factor · MAX_STEP` finite (the
+    /// largest threshold `d = r·h0` of [`fhan`], which must not overflow).
     pub fn validate(&self) -> Result<(), Error> {
-        if !(self.speed.is_finite() && self.speed > T::zero()) {
-            return Err(Error::invalid("speed", "finite and > 0"));
+        if !has_finite_reciprocal(self.speed) {
+            return Err(Error::invalid(
+                "speed",
+                "finite and > 0 with a finite reciprocal",
+            ));
         }
         if !(self.filter_factor.is_finite() && self.filter_factor >= T::one()) {
             return Err(Error::invalid("filter_factor", "finite and >= 1 (h0 >= h)"));
+        }
+        if !(self.speed * self.filter_factor * lit(MAX_STEP)).is_finite() {
+            return Err(Error::invalid(
+                "speed, filter_factor",
+                "speed * filter_factor * MAX_STEP finite",
+            ));
         }
         Ok(())
     }
@@ -101,20 +127,30 @@ impl<T: Real> TrackingDifferentiator<T> {
     }
 
     /// One update with input `input` and sample step `h` (eq. 26); returns `(value, rate)` after it.
+    ///
+    /// Errors, with the stage unchanged: `h` outside `(0, MAX_STEP]`, an input that is not finite
+    /// or beyond [`crate::math::magnitude_limit`], or a result that overflows.
     pub fn update(&mut self, input: &Vector3<T>, h: T) -> Result<(Vector3<T>, Vector3<T>), Error> {
-        ensure_step(h, "h")?;
-        ensure_finite(*input, "input")?;
-        if !self.started {
-            self.start_at(*input, Vector3::zeros());
+        ensure_control_step(h, "h")?;
+        ensure_bounded(input, "input")?;
+        let mut stage = *self;
+        if !stage.started {
+            stage.start_at(*input, Vector3::zeros());
         }
-        let h0 = self.params.filter_factor * h;
-        let r = self.params.speed;
-        let value = self.value + self.rate * h;
+        let h0 = stage.params.filter_factor * h;
+        let r = stage.params.speed;
+        let value = stage.value + stage.rate * h;
         let rate = Vector3::from_fn(|i, _| {
-            self.rate[i] + h * fhan(self.value[i] - input[i], self.rate[i], r, h0)
+            stage.rate[i] + h * fhan(stage.value[i] - input[i], stage.rate[i], r, h0)
         });
+        if !(all_finite(&value) && all_finite(&rate)) {
+            return Err(Error::NonFinite {
+                name: "differentiator",
+            });
+        }
         self.value = value;
         self.rate = rate;
+        self.started = true;
         Ok((value, rate))
     }
 }
@@ -178,10 +214,13 @@ impl<T: Real> TwoStageDifferentiator<T> {
         self.second.reset();
     }
 
-    /// One update with input `input` and sample step `h`.
+    /// One update with input `input` and sample step `h`; on error (see
+    /// [`TrackingDifferentiator::update`]) both stages are unchanged.
     pub fn update(&mut self, input: &Vector3<T>, h: T) -> Result<Derivatives<T>, Error> {
-        let (value, rate) = self.first.update(input, h)?;
+        let mut first = self.first;
+        let (value, rate) = first.update(input, h)?;
         let (_, acceleration) = self.second.update(&rate, h)?;
+        self.first = first;
         Ok(Derivatives {
             value,
             rate,
