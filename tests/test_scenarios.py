@@ -204,7 +204,7 @@ def test_cli_lists_and_runs_bundled_scenarios(tmp_path: Path) -> None:
         assert f"{name} " in listing
         assert str(path) in listing
     assert "Section 5.3: attitude locking" in listing
-    for verb, extra in (("run", []), ("montecarlo", ["--runs", "1"]), ("tune", ["--budget", "1"])):
+    for verb, extra in (("run", []), ("montecarlo", ["--runs", "1"]), ("tune", ["--budget", "20"])):
         proc = subprocess.run(
             [sys.executable, "-m", "gimbalctl.cli", verb, "attitude_lockin", *extra],
             capture_output=True,
