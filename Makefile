@@ -42,8 +42,9 @@ lint: setup
 
 test-rust:
 	cargo test --workspace
-	@# The core builds as no_std, and without default features no dependency enables std.
-	cargo build -p gimbalctl-core --no-default-features
+	@# The core builds and passes its tests as no_std, and without default features no
+	@# dependency enables std.
+	cargo test -p gimbalctl-core --no-default-features
 	@if cargo tree -p gimbalctl-core --no-default-features -e normal,features --prefix none \
 	    | grep -F 'feature "std"'; then echo "a dependency of the core enables std" >&2; exit 1; fi
 

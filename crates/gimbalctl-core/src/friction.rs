@@ -43,13 +43,13 @@ pub struct FrictionParams<T> {
     /// Maximum static friction `Fm`, N·m (Table 1, item 10: 0.06).
     pub max_static: Vector3<T>,
     /// Coulomb friction `Fc`, N·m. Not in the paper; default `0.75 Fm = 0.045`, the ratio of the
-    /// servo examples the Stribeck model is taken from (NOTES). Must be in `[0, Fm]`.
+    /// servo examples the Stribeck model is taken from (docs/readings.md). Must be in `[0, Fm]`.
     pub coulomb: Vector3<T>,
     /// Viscous coefficient `kv`, N·m/(rad/s) (Table 1, item 11: 0.5).
     pub viscous: Vector3<T>,
-    /// Stick band `α`, rad/s: eq. (1) applies for `|θ̇| < α`. Default 0.01 (NOTES).
+    /// Stick band `α`, rad/s: eq. (1) applies for `|θ̇| < α`. Default 0.01 (docs/readings.md).
     pub stick_band: T,
-    /// Stribeck constant `α1` of eq. (2). Default 1 (NOTES); its unit follows `form`.
+    /// Stribeck constant `α1` of eq. (2). Default 1 (docs/readings.md); its unit follows `form`.
     pub stribeck: T,
     /// Form of the Stribeck exponent.
     pub form: StribeckForm,

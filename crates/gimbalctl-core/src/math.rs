@@ -54,7 +54,7 @@ impl Axis {
 /// Signed power `sig^a(x) = |x|^a · sign(x)`.
 ///
 /// This is what the paper's `x^(q/p)` with odd `p`, `q` means: it stays real for negative `x`,
-/// where `powf` of a negative base would return NaN (../NOTES on the extraction).
+/// where `powf` of a negative base would return NaN (docs/readings.md, notation restored).
 #[inline]
 pub fn sig<T: Real>(x: T, exponent: T) -> T {
     if x == T::zero() {

@@ -53,7 +53,7 @@ use crate::math::{
     Matrix3, Real, Vector3, ensure_finite, ensure_positive, has_finite_reciprocal, lit,
 };
 
-/// The open reading of `g32` (NOTES: printed `JYzz cos θR` in the list, `JYzz sin θR` in eq. 5).
+/// The open reading of `g32` (docs/readings.md: printed `JYzz cos θR` in the list, `JYzz sin θR` in eq. 5).
 /// It does not enter det G.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum G32Reading {
@@ -137,7 +137,7 @@ pub struct PlatformParams<T> {
 }
 
 impl<T: Real> Default for PlatformParams<T> {
-    /// Table 1 of the paper. The extracted `1.579 × 10 2` is `1.579e-2` kg·m² (NOTES).
+    /// Table 1 of the paper. The extracted `1.579 × 10 2` is `1.579e-2` kg·m² (docs/readings.md).
     fn default() -> Self {
         Self {
             roll_inertia: Vector3::new(lit(1.579e-2), lit(5.125e-2), lit(1.980e-2)),

@@ -4,7 +4,7 @@
 //! `δ̂ = Ŵᵀ h(x)` (eq. 32) with `Ŵ` of size `N × 3`. The adaptive law (eq. 33) is
 //! `Ŵ̇ = -h(x) sᵀ B Γ`: with `W̃ = Ŵ - W*` and `L = ½ sᵀs + ½ tr(W̃ Γ⁻¹ W̃ᵀ)` (eq. 35), the term
 //! `sᵀ B W̃ᵀ h = tr(h sᵀ B W̃ᵀ)` of L̇ (eq. 37) cancels only with this minus sign; the printed law
-//! (no sign, one was lost in extraction) makes the closed loop diverge (NOTES).
+//! (no sign, one was lost in extraction) makes the closed loop diverge (docs/readings.md).
 
 use nalgebra::{SMatrix, SVector};
 

@@ -2,7 +2,7 @@
 //!
 //! With `e = x1 - xd`, `ė = x2 - ẋd` (eq. 17), the surface is (eq. 18)
 //! `s = ė + α e + β sig^(q/p)(e)`; `β = 0` gives the linear SMC surface, `α = 0` the fast terminal
-//! surface of eq. (11). The torque (eq. 34, signs restored, NOTES) is
+//! surface of eq. (11). The torque (eq. 34, signs restored; docs/readings.md) is
 //! `T_M = B̂⁻¹ (ẍd - Â x2 - α ė - β d/dt sig^(q/p)(e) - Ψ s - Φ sig^(n/m)(s) - K sat(s/φ)) + Ŵᵀ h(x2)`
 //! on the controller's own nominal model (`Â`, `B̂`), so that on the exact model with exact friction
 //! compensation `ṡ = -Ψ s - Φ sig^(n/m)(s)` (eq. 21). The `K sat(s/φ)` switching term is the
@@ -58,7 +58,7 @@ pub struct ReachingParams<T> {
     pub boundary_layer: T,
 }
 
-/// Which desired angle the error `e` is formed with (an open reading, NOTES).
+/// Which desired angle the error `e` is formed with (an open reading, docs/readings.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ErrorReference {
     /// `e = x1 - xd`, the reference itself (eq. 17). Default.

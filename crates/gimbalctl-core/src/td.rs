@@ -4,7 +4,7 @@
 //! One stage tracks a sampled signal `v` with `x1` and returns its rate in `x2`:
 //! `x1 ← x1 + h·x2`, `x2 ← x2 + h·fhan(x1 - v, x2, r, h0)`. The first argument is state minus
 //! reference: the text prints reference minus state for stage I, which is positive feedback and
-//! diverges (NOTES). `h` is the sample step of the update, `h0 ≥ h` the filter factor inside
+//! diverges (docs/readings.md). `h` is the sample step of the update, `h0 ≥ h` the filter factor inside
 //! `fhan` (the paper's `fst` uses the sample step for both: `h0 = h`).
 
 use crate::Error;
