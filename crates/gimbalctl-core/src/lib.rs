@@ -39,3 +39,9 @@ pub use sliding::{ErrorReference, ReachingParams, SlidingMode, SlidingModeParams
 pub use td::{
     Derivatives, TdParams, TrackingDifferentiator, TwoStageDifferentiator, TwoStageParams, fhan,
 };
+
+/// The Rust examples of the repository's README, compiled and run as doctests so that they stay
+/// true as written (only under `cargo test`; the README is not part of the crate otherwise).
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct RepositoryReadme;
