@@ -7,6 +7,11 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "MAX_PLANT_STEPS",
+    "MAX_RECORDING_BYTES",
+    "MAX_RUNS",
+    "MAX_SAMPLES",
+    "MAX_SUBSTEPS",
     "Controller",
     "Plant",
     "__version__",
@@ -22,6 +27,11 @@ __all__ = [
 ]
 
 __version__: str
+MAX_SUBSTEPS: int
+MAX_SAMPLES: int
+MAX_PLANT_STEPS: int
+MAX_RECORDING_BYTES: int
+MAX_RUNS: int
 
 _Vec3 = Sequence[float]
 _Table = Mapping[str, Any]

@@ -20,6 +20,7 @@ for each family by the same search (see :mod:`gimbalctl.reproduce`).
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -50,7 +51,13 @@ def _signal_bound(signal: Any, order: int) -> float:
 
 
 def uncertainty_bound(plant: Mapping[str, Any], loop: Mapping[str, Any]) -> np.ndarray:
-    """``ρ_i`` (rad/s²): the bound of the acceleration the sliding-mode baselines do not model."""
+    """``ρ_i`` (rad/s²): the bound of the acceleration the sliding-mode baselines do not model.
+
+    Raises ``ValueError`` naming the field (as the core does) if ``plant`` or ``loop`` is
+    malformed: they are checked by the core before anything here reads them.
+    """
+    # Zero runs of a batch check every plant and loop field, so the reads below cannot fail.
+    _core.batch({"kind": "pid"}, loop, plant=plant, runs=0)
     defaults = _core.defaults()["plant"]
     friction = {**defaults["friction"], **plant.get("friction", {})}
     fm = _axis_values(friction["max_static"])
@@ -74,8 +81,9 @@ def resolve(
     if kind not in ("smc", "ftsmc") or "bandwidth" not in resolved:
         return resolved
     omega = resolved.pop("bandwidth")
-    if not isinstance(omega, (int, float)) or isinstance(omega, bool) or not omega > 0:
-        raise ValueError("controller.bandwidth: must be a number > 0")
+    valid = isinstance(omega, (int, float)) and not isinstance(omega, bool)
+    if not valid or not math.isfinite(omega) or not omega > 0:
+        raise ValueError("controller.bandwidth: must be a finite number > 0 (rad/s)")
     rho = uncertainty_bound(plant, loop)
     gains: dict[str, Any] = {
         "switching": rho.tolist(),

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__, metrics
+from . import __version__, _core, metrics
 from .errors import ScenarioError
 from .scenario import bundled, load
 from .simulate import AXES, simulate
@@ -223,8 +223,14 @@ def _montecarlo(args: argparse.Namespace) -> int:
     settings = scenario.montecarlo
     runs = args.runs if args.runs is not None else int(settings.get("runs", 100))
     seed = args.seed if args.seed is not None else int(settings.get("seed", 0))
-    if runs < 1:
-        raise ScenarioError(source, "--runs: must be >= 1")
+    if not 1 <= runs <= _core.MAX_RUNS:
+        raise ScenarioError(
+            source, f"--runs: must be an integer in [1, {_core.MAX_RUNS}] (MAX_RUNS)"
+        )
+    if args.threads < 0:
+        raise ScenarioError("--threads", "must be an integer >= 0 (0: all cores)")
+    if seed < 0:
+        raise ScenarioError("--seed", "must be an integer >= 0")
     perturbations = _perturbations(dict(settings.get("perturbations", {})), args.perturb, source)
     labels = args.controller or list(scenario.controllers)
     executor, closer = _executor(args.dask)
@@ -376,6 +382,8 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    if not (math.isfinite(args.settling_time) and args.settling_time >= 0):
+        raise ScenarioError("--settling-time", "must be a finite number >= 0 (s)")
     scenario = load(args.scenario)
     if not scenario.controllers:
         raise ScenarioError(
@@ -398,8 +406,11 @@ def _run(args: argparse.Namespace) -> int:
     for label in labels:
         result = simulate(scenario, label)
         if result.stopped is not None:
-            print(f"{label:<10} stopped at {result.stopped}")
+            samples = result.time.size
+            print(f"{label:<10} stopped at {result.stopped} (after {samples} samples)")
             failed = True
+            if samples == 0:
+                continue
         values = metrics.of_result(result, args.settling_time)
         for name in (
             "iae_sum",
@@ -471,6 +482,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except FileNotFoundError as error:
         print(f"gimbalctl: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except UnicodeDecodeError as error:
+        print(f"gimbalctl: error: not UTF-8 text: {error.reason}", file=sys.stderr)
+        return EXIT_USAGE
+    except (NotADirectoryError, FileExistsError, IsADirectoryError, PermissionError) as error:
+        # An output path that is a file, lies below one, or may not be written.
+        path = error.filename if error.filename is not None else "output"
+        print(f"gimbalctl: error: {path}: {error.strerror}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:
         # Whoever read the output went away (`gimbalctl ... | head`): stop quietly.

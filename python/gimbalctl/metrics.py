@@ -46,11 +46,14 @@ def compute(
     the axis; none clipped if not given). Returns metric name → array of 3 (roll, pitch, yaw).
 
     ``max_error_settled`` is taken over ``t ≥ settling_time`` (0 if no sample is that late, as
-    in the core's streaming metrics).
+    in the core's streaming metrics). A run without samples (it stopped at t = 0) has every
+    metric 0.
     """
     time = np.asarray(time, dtype=float)
     error = np.atleast_2d(np.asarray(error, dtype=float))
     torque = np.atleast_2d(np.asarray(torque, dtype=float))
+    if time.size == 0:
+        return {name: np.zeros(error.shape[0]) for name in DESCRIPTIONS}
     dt = float(time[1] - time[0]) if time.size > 1 else 0.0
     abs_error = np.abs(error)
     settled = time >= settling_time

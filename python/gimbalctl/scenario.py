@@ -20,12 +20,16 @@ A scenario has four tables, each passed to the Rust core as it is:
 A signal is ``{offset, terms = [[amplitude, frequency_hz(, phase_rad)], ...], window = {start,
 end, offset, terms}}`` for all three axes, or a list of three such tables. Every field is checked
 when the scenario is loaded; mistakes raise :class:`ScenarioError` naming the file, the field and
-what is allowed.
+what is allowed. Sizes are bounded before anything runs: ``_core.MAX_SUBSTEPS`` (1000) plant
+steps per sample, ``_core.MAX_SAMPLES`` (10⁷) samples and ``_core.MAX_PLANT_STEPS`` (10⁸) plant
+steps per run, ``_core.MAX_RECORDING_BYTES`` (2 GiB) for a recorded run, ``_core.MAX_RUNS``
+(10⁶) runs per batch call and per Monte Carlo controller.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -90,12 +94,22 @@ class Scenario:
     @property
     def sample_time(self) -> float:
         """Control sample time, s."""
-        return float(self.loop.get("sample_time", _core.defaults()["loop"]["sample_time"]))
+        return self._loop_number("sample_time")
 
     @property
     def duration(self) -> float:
         """Run length, s."""
-        return float(self.loop.get("duration", _core.defaults()["loop"]["duration"]))
+        return self._loop_number("duration")
+
+    def _loop_number(self, key: str) -> float:
+        """``loop.<key>`` or the core's default, as a float; :class:`ScenarioError` if the loop or
+        the value is of the wrong type (a scenario built by hand is not validated)."""
+        if not isinstance(self.loop, Mapping):
+            raise ScenarioError(self.source, "loop: must be a table")
+        value = self.loop.get(key, _core.defaults()["loop"][key])
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(self.source, f"loop.{key}: must be a number")
+        return float(value)
 
     def with_changes(
         self,
@@ -191,10 +205,15 @@ def _montecarlo(value: Any, source: str) -> dict[str, Any]:
         item = table.get(key, lower)
         if isinstance(item, bool) or not isinstance(item, int) or item < lower:
             raise ScenarioError(source, f"montecarlo.{key}: must be an integer >= {lower}")
+    if table.get("runs", 1) > _core.MAX_RUNS:
+        raise ScenarioError(
+            source, f"montecarlo.runs: at most {_core.MAX_RUNS} runs per controller (MAX_RUNS)"
+        )
     for key in ("settling_time", "error_bound"):
         item = table.get(key, 1.0)
-        if isinstance(item, bool) or not isinstance(item, (int, float)) or item <= 0:
-            raise ScenarioError(source, f"montecarlo.{key}: must be a number > 0")
+        valid = isinstance(item, (int, float)) and not isinstance(item, bool)
+        if not valid or not math.isfinite(item) or item <= 0:
+            raise ScenarioError(source, f"montecarlo.{key}: must be a finite number > 0")
     perturbations = _table(table.get("perturbations", {}), source, "montecarlo.perturbations")
     try:
         # The core reads (and checks) the perturbations; zero runs do nothing else.
@@ -228,9 +247,13 @@ def _differentiator(value: Any, source: str) -> dict[str, float]:
 
 
 def validate(scenario: Scenario) -> None:
-    """Checks every table against the core (types, ranges, unknown keys) without running it."""
+    """Checks every table against the core (types, ranges, unknown keys, size limits) without
+    running it: the plant, then the loop (the controllers' ``bandwidth`` rule reads it), then the
+    controllers."""
     try:
         _core.derivative([0.0] * 3, [0.0] * 3, [0.0] * 3, plant=scenario.plant)
+        # Zero runs of a batch read and check every plant and loop field (sizes included).
+        _core.batch({"kind": "pid"}, scenario.loop, plant=scenario.plant, runs=0)
     except ValueError as error:
         raise ScenarioError(scenario.source, str(error)) from None
     for label, table in scenario.controllers.items():
@@ -261,6 +284,10 @@ def load(path: str | Path) -> Scenario:
         text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise ScenarioError(source, f"cannot read file: {error.strerror}") from None
+    except UnicodeDecodeError as error:
+        raise ScenarioError(
+            source, f"not UTF-8 text (byte {error.start}): a scenario is a UTF-8 TOML file"
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:

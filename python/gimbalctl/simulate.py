@@ -184,23 +184,34 @@ def simulate(
     ``proportional``, ``integral``, ``derivative``, and the reference derivatives the controller
     used, ``reference_rate_used`` and ``reference_acceleration_used`` (units in
     :data:`SIGNALS`); ``saturated`` ``(3, n)``, and ``stopped``, ``None`` or why the run ended
-    early. Raises :class:`ScenarioError` naming the field of an invalid table.
+    early. Raises :class:`ScenarioError` naming the field of an invalid table, and as its source
+    the scenario's file, or ``arguments`` when the field came from the arguments here.
     """
     base = scenario or Scenario(name="custom", plant={}, loop={}, controllers={})
     if controller is None:
         if len(base.controllers) != 1:
             raise ValueError("controller: pass the label of one of the scenario's controllers")
         controller = next(iter(base.controllers))
+    # Where a field came from: the arguments here, or the scenario (its file).
+    given: list[str] = []
     if isinstance(controller, str):
         if controller not in base.controllers:
             known = ", ".join(base.controllers) or "none"
             raise ValueError(f"controller: unknown label {controller!r}; known: {known}")
         label, table = controller, base.controllers[controller]
     else:
+        if not isinstance(controller, Mapping):
+            raise ScenarioError("arguments", "controller: must be a label or a controller table")
         label, table = str(controller.get("kind", "controller")), dict(controller)
+        given.append("controller")
+    if plant is not None and not isinstance(plant, Mapping):
+        raise ScenarioError("arguments", "plant: must be a table")
     plant_table = dict(base.plant) if plant is None else dict(plant)
+    if plant is not None:
+        given.append("plant")
     if substeps is not None:
         plant_table["substeps"] = substeps
+        given.append("plant.substeps")
     loop = dict(base.loop)
     for key, value in (
         ("reference", reference),
@@ -211,11 +222,19 @@ def simulate(
     ):
         if value is not None:
             loop[key] = value
+            given.append(f"loop.{key}")
     try:
         table = baselines.resolve(table, plant_table, loop)
         raw = _core.simulate(table, loop, plant=plant_table)
     except ValueError as error:
-        raise ScenarioError(base.source, str(error)) from None
+        message = str(error)
+        if isinstance(controller, str) and message.startswith(("controller.", "controller:")):
+            message = f"controllers.{label}{message.removeprefix('controller')}"
+        field_path = message.split(":", 1)[0]
+        from_arguments = scenario is None or any(
+            field_path == g or field_path.startswith((f"{g}.", f"{g}[")) for g in given
+        )
+        raise ScenarioError("arguments" if from_arguments else base.source, message) from None
     result = _result(raw, label)
     result.meta.update(
         scenario=base.name,

@@ -5,7 +5,27 @@ use gc::{Vector3, Waveform};
 use gimbalctl_core as gc;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBool, PyDict, PyString};
+
+/// Most plant integration steps per control sample. The plant's fastest dynamics (friction
+/// sticking within `stick_band`, the 1 kHz control of section 5) are resolved with the default
+/// 10 steps per sample; 1000 are never needed, and more only make a run take ever longer.
+pub const MAX_SUBSTEPS: u64 = 1000;
+/// Most samples in one run: 10⁷, 2.8 hours at 1 kHz (the paper's runs have 5000). A
+/// metrics-only batch run keeps no samples; a recorded one is further bounded by
+/// [`MAX_RECORDING_BYTES`].
+pub const MAX_SAMPLES: u64 = 10_000_000;
+/// Most plant integration steps (samples × substeps) in one run: 10⁸, a minute or two on one
+/// core (the paper's runs take 5·10⁴; [`MAX_SAMPLES`] at the default 10 substeps is 10⁸).
+pub const MAX_PLANT_STEPS: u64 = 100_000_000;
+/// Most memory the logged signals of one call may take, bytes (2 GiB): `simulate`'s recording
+/// (see `record::BYTES_PER_SAMPLE`), `batch`'s trajectories. The numpy arrays handed to Python
+/// take about as much again.
+pub const MAX_RECORDING_BYTES: u64 = 2 << 30;
+/// Most runs in one `batch` call, and controllers × variants in one `batch_gains` call: 10⁶.
+/// Each run's outcome takes about 0.6 kB while the call lasts and as much again as numpy arrays,
+/// so 10⁶ runs stay near 1 GiB; a Monte Carlo sweep splits its runs into calls.
+pub const MAX_RUNS: u64 = 1_000_000;
 
 /// A dictionary being read, with the dotted path of where it sits in the configuration.
 pub struct Section<'py> {
@@ -21,11 +41,8 @@ pub fn field_error(path: &str, message: impl std::fmt::Display) -> PyErr {
 impl<'py> Section<'py> {
     /// Reads `object` as a dictionary at `path`, rejecting keys outside `allowed`.
     pub fn new(object: &Bound<'py, PyAny>, path: &str, allowed: &[&str]) -> PyResult<Self> {
-        let dict = object
-            .cast::<PyDict>()
-            .map_err(|_| field_error(path, "must be a table (dict)"))?
-            .clone();
-        for key in dict.keys() {
+        let section = Self::any_keys(object, path)?;
+        for key in section.dict.keys() {
             let key: String = key
                 .extract()
                 .map_err(|_| field_error(path, "keys must be strings"))?;
@@ -36,6 +53,16 @@ impl<'py> Section<'py> {
                 ));
             }
         }
+        Ok(section)
+    }
+
+    /// Reads `object` as a dictionary at `path` without checking its keys (a caller that picks
+    /// the allowed keys from one of them checks them with [`Section::new`] afterwards).
+    pub fn any_keys(object: &Bound<'py, PyAny>, path: &str) -> PyResult<Self> {
+        let dict = object
+            .cast::<PyDict>()
+            .map_err(|_| field_error(path, "must be a table (dict)"))?
+            .clone();
         Ok(Self {
             dict,
             path: path.to_owned(),
@@ -62,9 +89,7 @@ impl<'py> Section<'py> {
         match self.get(key)? {
             None => Ok(default),
             Some(v) => {
-                let x: f64 = v
-                    .extract()
-                    .map_err(|_| field_error(&self.path_of(key), "must be a number"))?;
+                let x = number(&v, &self.path_of(key))?;
                 if x.is_finite() {
                     Ok(x)
                 } else {
@@ -78,9 +103,7 @@ impl<'py> Section<'py> {
     pub fn uint(&self, key: &str, default: u64) -> PyResult<u64> {
         match self.get(key)? {
             None => Ok(default),
-            Some(v) => v
-                .extract()
-                .map_err(|_| field_error(&self.path_of(key), "must be a non-negative integer")),
+            Some(v) => count(&v, &self.path_of(key)),
         }
     }
 
@@ -130,13 +153,61 @@ pub fn join(path: &str, key: &str) -> String {
     }
 }
 
+/// `v` as a number: an int or a float, not a boolean (Python's `True` is an int) and not a
+/// string; `None` otherwise.
+pub fn as_number(v: &Bound<'_, PyAny>) -> Option<f64> {
+    if v.is_instance_of::<PyBool>() || v.is_instance_of::<PyString>() {
+        return None;
+    }
+    v.extract::<f64>().ok()
+}
+
+/// `v` as a list of numbers (see [`as_number`]); `None` if it is no sequence or an item is no
+/// number.
+pub fn as_numbers(v: &Bound<'_, PyAny>) -> Option<Vec<f64>> {
+    if v.is_instance_of::<PyString>() {
+        return None;
+    }
+    let items: Vec<Bound<'_, PyAny>> = v.extract().ok()?;
+    items.iter().map(as_number).collect()
+}
+
+/// `v` as rows of numbers (see [`as_numbers`]).
+fn as_rows(v: &Bound<'_, PyAny>) -> Option<Vec<Vec<f64>>> {
+    if v.is_instance_of::<PyString>() {
+        return None;
+    }
+    let items: Vec<Bound<'_, PyAny>> = v.extract().ok()?;
+    items.iter().map(as_numbers).collect()
+}
+
+/// `v` as a number ([`as_number`]), or `"<path>: must be a number"`.
+pub fn number(v: &Bound<'_, PyAny>, path: &str) -> PyResult<f64> {
+    as_number(v).ok_or_else(|| field_error(path, "must be a number"))
+}
+
+/// `v` as a non-negative integer (not a boolean), or `"<path>: must be a non-negative integer"`.
+pub fn count(v: &Bound<'_, PyAny>, path: &str) -> PyResult<u64> {
+    if v.is_instance_of::<PyBool>() {
+        return Err(field_error(path, "must be a non-negative integer"));
+    }
+    v.extract()
+        .map_err(|_| field_error(path, "must be a non-negative integer"))
+}
+
+/// `v` as exactly three numbers ([`as_number`]), or `"<path>: must be a list of 3 numbers"`.
+pub fn triple(v: &Bound<'_, PyAny>, path: &str) -> PyResult<[f64; 3]> {
+    as_numbers(v)
+        .and_then(|x| <[f64; 3]>::try_from(x).ok())
+        .ok_or_else(|| field_error(path, "must be a list of 3 numbers"))
+}
+
 /// A 3-vector from a number (repeated) or a sequence of three numbers.
 pub fn vector_from(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Vector3<f64>> {
-    let values: Vec<f64> = if let Ok(x) = v.extract::<f64>() {
+    let values: Vec<f64> = if let Some(x) = as_number(v) {
         vec![x; 3]
     } else {
-        v.extract()
-            .map_err(|_| field_error(path, "must be a number or a list of 3 numbers"))?
+        as_numbers(v).ok_or_else(|| field_error(path, "must be a number or a list of 3 numbers"))?
     };
     if values.len() != 3 {
         return Err(field_error(path, "must be a number or a list of 3 numbers"));
@@ -155,10 +226,18 @@ pub fn name_of<T: PartialEq + Copy>(choices: &[(&'static str, T)], value: T) -> 
         .map_or("?", |(name, _)| name)
 }
 
-/// Maps a core validation error onto the configuration path it came from.
+/// Maps a core validation error onto the configuration path it came from. A core name that
+/// starts with the table's own name (`noise.angle_amplitude` from the noise table at
+/// `loop.noise`) is not repeated.
 pub fn core_error(path: &str, error: gc::Error) -> PyErr {
     match error {
         gc::Error::InvalidParameter { name, allowed } => {
+            let last = path.rsplit('.').next().unwrap_or("");
+            let name = name
+                .strip_prefix(last)
+                .and_then(|rest| rest.strip_prefix('.'))
+                .filter(|_| !last.is_empty())
+                .unwrap_or(name);
             field_error(&join(path, name), format!("must be {allowed}"))
         }
         other => field_error(path, other),
@@ -309,6 +388,15 @@ pub fn plant(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<PlantCon
     };
     let s = Section::new(object, path, PLANT_KEYS)?;
     let substeps = s.uint("substeps", u64::from(d.substeps))?;
+    if substeps > MAX_SUBSTEPS {
+        return Err(field_error(
+            &join(path, "substeps"),
+            format!(
+                "must be at most {MAX_SUBSTEPS} (MAX_SUBSTEPS: more plant steps per control \
+                 sample are never needed), got {substeps}"
+            ),
+        ));
+    }
     let params = gc::PlantParams {
         platform: platform(s.section("platform", PLATFORM_KEYS)?)?,
         friction: friction(s.section("friction", FRICTION_KEYS)?)?,
@@ -321,6 +409,22 @@ pub fn plant(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<PlantCon
         angles: s.vector("initial_angles", Vector3::zeros())?,
         rates: s.vector("initial_rates", Vector3::zeros())?,
     };
+    // The plant checks the initial state too (G(θ) must be invertible there).
+    gc::Plant::new(params, initial).map_err(|e| match e {
+        gc::Error::GimbalLock => field_error(
+            &join(path, "initial_angles"),
+            "the roll angle is at gimbal lock (|cos roll| below \
+             platform.gimbal_lock_margin): G(θ) is singular",
+        ),
+        other => field_error(
+            &format!(
+                "{}, {}",
+                join(path, "initial_angles"),
+                join(path, "initial_rates")
+            ),
+            other,
+        ),
+    })?;
     Ok(PlantConfig { params, initial })
 }
 
@@ -412,7 +516,7 @@ pub fn controller(
     object: &Bound<'_, PyAny>,
     path: &str,
 ) -> PyResult<gc::AnyController<f64, NEURONS>> {
-    let kind_of = Section::new(object, path, &[PID_KEYS, SLIDING_KEYS].concat())?;
+    let kind_of = Section::any_keys(object, path)?;
     let kind: &str = kind_of.choice(
         "kind",
         &[
@@ -428,10 +532,26 @@ pub fn controller(
         "pid" => {
             let s = Section::new(object, path, PID_KEYS)?;
             let inertia = gc::PlatformParams::<f64>::default().axis_inertia();
-            let base = gc::PidParams::pole_placement(
-                inertia,
-                s.float("bandwidth", gc::PidParams::<f64>::DEFAULT_BANDWIDTH)?,
-            );
+            let bandwidth = s.float("bandwidth", gc::PidParams::<f64>::DEFAULT_BANDWIDTH)?;
+            if bandwidth <= 0.0 {
+                return Err(field_error(&join(path, "bandwidth"), "must be > 0 (rad/s)"));
+            }
+            let base = gc::PidParams::pole_placement(inertia, bandwidth);
+            let finite = base
+                .kp
+                .iter()
+                .chain(&base.ki)
+                .chain(&base.kd)
+                .all(|g| g.is_finite())
+                && base.derivative_filter.is_finite()
+                && base.derivative_filter > 0.0;
+            if !finite {
+                return Err(field_error(
+                    &join(path, "bandwidth"),
+                    "must be > 0 with finite pole-placement gains 3Jω², Jω³, 3Jω and filter \
+                     1/(10ω) (rad/s)",
+                ));
+            }
             let p = gc::PidParams {
                 kp: s.vector("kp", base.kp)?,
                 ki: s.vector("ki", base.ki)?,
@@ -473,25 +593,36 @@ fn sliding_mode(
     let (sf, rl) = (base.surface, base.reaching);
     let network = match (s.raw("network")?, base.network) {
         (Some(v), _) if v.is_none() => None,
-        (Some(v), defaults) => Some(network(
-            &Section::new(&v, &join(s.path(), "network"), NETWORK_KEYS)?,
-            defaults.unwrap_or_default(),
-        )?),
+        (Some(v), defaults) => {
+            let path = join(s.path(), "network");
+            let params = network(
+                &Section::new(&v, &path, NETWORK_KEYS)?,
+                defaults.unwrap_or_default(),
+            )?;
+            params.validate().map_err(|e| core_error(&path, e))?;
+            Some(params)
+        }
         (None, defaults) => defaults,
     };
     let td = base.differentiator;
     let differentiator = match s.section("differentiator", TD_KEYS)? {
         None => td,
-        Some(t) => gc::TwoStageParams {
-            first: gc::TdParams {
-                speed: t.float("speed_first", td.first.speed)?,
-                filter_factor: t.float("filter_factor_first", td.first.filter_factor)?,
-            },
-            second: gc::TdParams {
-                speed: t.float("speed_second", td.second.speed)?,
-                filter_factor: t.float("filter_factor_second", td.second.filter_factor)?,
-            },
-        },
+        Some(t) => {
+            let stage = |suffix: &str, d: gc::TdParams<f64>| -> PyResult<gc::TdParams<f64>> {
+                let params = gc::TdParams {
+                    speed: t.float(&format!("speed_{suffix}"), d.speed)?,
+                    filter_factor: t.float(&format!("filter_factor_{suffix}"), d.filter_factor)?,
+                };
+                params
+                    .validate()
+                    .map_err(|e| stage_error(t.path(), suffix, e))?;
+                Ok(params)
+            };
+            gc::TwoStageParams {
+                first: stage("first", td.first)?,
+                second: stage("second", td.second)?,
+            }
+        }
     };
     Ok(gc::SlidingModeParams {
         surface: gc::SurfaceParams {
@@ -517,6 +648,21 @@ fn sliding_mode(
     })
 }
 
+/// A core error of one differentiator stage, named by the table's keys (`speed` of the first
+/// stage is `speed_first`).
+fn stage_error(path: &str, suffix: &str, error: gc::Error) -> PyErr {
+    match error {
+        gc::Error::InvalidParameter { name, allowed } => {
+            let names: Vec<String> = name
+                .split(", ")
+                .map(|n| join(path, &format!("{n}_{suffix}")))
+                .collect();
+            PyValueError::new_err(format!("{}: must be {allowed}", names.join(", ")))
+        }
+        other => field_error(path, other),
+    }
+}
+
 fn network(
     s: &Section<'_>,
     d: gc::RbfParams<f64, NEURONS>,
@@ -524,7 +670,7 @@ fn network(
     let centres = match s.raw("centres")? {
         None => d.centres,
         Some(v) => {
-            let row = v.extract::<Vec<f64>>().ok();
+            let row = as_numbers(&v);
             let shorthand = row.map(|r| vec![r; 3]);
             let message = "must be 7 numbers or 3 rows of 7";
             matrix_from(&v, &join(s.path(), "centres"), message, shorthand)?
@@ -534,11 +680,10 @@ fn network(
         None => d.widths,
         Some(v) => {
             let path = join(s.path(), "widths");
-            let values: Vec<f64> = if let Ok(x) = v.extract::<f64>() {
+            let values: Vec<f64> = if let Some(x) = as_number(&v) {
                 vec![x; NEURONS]
             } else {
-                v.extract()
-                    .map_err(|_| field_error(&path, "must be a number or 7 numbers"))?
+                as_numbers(&v).ok_or_else(|| field_error(&path, "must be a number or 7 numbers"))?
             };
             if values.len() != NEURONS {
                 return Err(field_error(&path, "must be a number or 7 numbers"));
@@ -549,7 +694,7 @@ fn network(
     let initial_weights = match s.raw("initial_weights")? {
         None => d.initial_weights,
         Some(v) => {
-            let shorthand = v.extract::<f64>().ok().map(|x| vec![vec![x; 3]; NEURONS]);
+            let shorthand = as_number(&v).map(|x| vec![vec![x; 3]; NEURONS]);
             let message = "must be a number (every weight) or 7 rows of 3 numbers";
             matrix_from(&v, &join(s.path(), "initial_weights"), message, shorthand)?
         }
@@ -574,7 +719,7 @@ fn matrix_from<const R: usize, const C: usize>(
 ) -> PyResult<gc::nalgebra::SMatrix<f64, R, C>> {
     let rows: Vec<Vec<f64>> = match shorthand {
         Some(rows) => rows,
-        None => value.extract().map_err(|_| field_error(path, message))?,
+        None => as_rows(value).ok_or_else(|| field_error(path, message))?,
     };
     if rows.len() != R || rows.iter().any(|r| r.len() != C) {
         return Err(field_error(path, message));
@@ -591,7 +736,7 @@ fn waveform(s: &Section<'_>) -> PyResult<Waveform<f64>> {
         let path = join(s.path(), "terms");
         let message =
             "must be a list of [amplitude, frequency_hz] or [amplitude, frequency_hz, phase_rad]";
-        let rows: Vec<Vec<f64>> = terms.extract().map_err(|_| field_error(&path, message))?;
+        let rows: Vec<Vec<f64>> = as_rows(&terms).ok_or_else(|| field_error(&path, message))?;
         if rows.len() > gc::signal::MAX_TERMS {
             return Err(field_error(
                 &path,
@@ -703,9 +848,54 @@ pub fn loop_params(
         )?,
     };
     params.validate().map_err(|e| core_error(path, e))?;
-    // Samples t_k = k·dt for t_k < duration (5 s at 1 kHz: the paper's 5000 samples).
-    let samples = (duration / sample_time - 1e-9).ceil() as usize;
-    Ok((params, samples))
+    // Samples t_k = k·dt for t_k < duration (5 s at 1 kHz: the paper's 5000 samples), counted
+    // in floating point and checked before anything is sized by them.
+    let samples = (duration / sample_time - 1e-9).ceil();
+    if samples > MAX_SAMPLES as f64 {
+        return Err(field_error(
+            &join(path, "duration"),
+            format!(
+                "{} s at {} = {} s is {samples:.3e} samples; at most \
+                 {MAX_SAMPLES} per run (MAX_SAMPLES): shorten the duration or raise the sample time",
+                short(duration),
+                join(path, "sample_time"),
+                short(sample_time)
+            ),
+        ));
+    }
+    Ok((params, samples as usize))
+}
+
+/// `x` for a message: plain for moderate magnitudes, in exponent form otherwise.
+fn short(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e7).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// Checks that a run of `samples` samples of `substeps` plant steps each stays within
+/// [`MAX_PLANT_STEPS`] (`loop_path`, `plant_path`: where the two came from).
+pub fn check_plant_steps(
+    samples: usize,
+    substeps: u32,
+    loop_path: &str,
+    plant_path: &str,
+) -> PyResult<()> {
+    let steps = samples as u64 * u64::from(substeps);
+    if steps > MAX_PLANT_STEPS {
+        return Err(field_error(
+            &join(loop_path, "duration"),
+            format!(
+                "{samples} samples × {} = {substeps} is {steps} plant steps; at most \
+                 {MAX_PLANT_STEPS} per run (MAX_PLANT_STEPS): shorten the duration, raise the \
+                 sample time or lower the substeps",
+                join(plant_path, "substeps")
+            ),
+        ));
+    }
+    Ok(())
 }
 
 const PERTURBATION_KEYS: &[&str] = &[

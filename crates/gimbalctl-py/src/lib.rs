@@ -25,6 +25,70 @@ mod _core {
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        m.add("MAX_SUBSTEPS", config::MAX_SUBSTEPS)?;
+        m.add("MAX_SAMPLES", config::MAX_SAMPLES)?;
+        m.add("MAX_PLANT_STEPS", config::MAX_PLANT_STEPS)?;
+        m.add("MAX_RECORDING_BYTES", config::MAX_RECORDING_BYTES)?;
+        m.add("MAX_RUNS", config::MAX_RUNS)?;
+        Ok(())
+    }
+
+    /// Readers of arguments that name the argument in their errors and refuse booleans (PyO3
+    /// alone takes `True` for 1 wherever a number or a count is expected).
+    macro_rules! readers {
+        ($($name:ident: $t:ty = $read:path, $label:literal;)*) => {
+            $(fn $name(v: &Bound<'_, PyAny>) -> PyResult<$t> {
+                $read(v, $label)
+            })*
+        };
+    }
+
+    fn optional_triple(v: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<[f64; 3]>> {
+        if v.is_none() {
+            Ok(None)
+        } else {
+            config::triple(v, name).map(Some)
+        }
+    }
+
+    readers! {
+        arg_angles: [f64; 3] = config::triple, "angles";
+        arg_rates: [f64; 3] = config::triple, "rates";
+        arg_torque: [f64; 3] = config::triple, "torque";
+        arg_disturbance: [f64; 3] = config::triple, "disturbance";
+        arg_reference: [f64; 3] = config::triple, "reference";
+        arg_reference_rate: Option<[f64; 3]> = optional_triple, "reference_rate";
+        arg_reference_acceleration: Option<[f64; 3]> = optional_triple, "reference_acceleration";
+        arg_dt: f64 = config::number, "dt";
+        arg_t: f64 = config::number, "t";
+        arg_sample_time: f64 = config::number, "sample_time";
+        arg_settling_time: f64 = config::number, "settling_time";
+        arg_error_bound: f64 = config::number, "error_bound";
+        arg_speed_first: f64 = config::number, "speed_first";
+        arg_speed_second: f64 = config::number, "speed_second";
+        arg_filter_factor_first: f64 = config::number, "filter_factor_first";
+        arg_filter_factor_second: f64 = config::number, "filter_factor_second";
+        arg_x1: f64 = config::number, "x1";
+        arg_x2: f64 = config::number, "x2";
+        arg_r: f64 = config::number, "r";
+        arg_h0: f64 = config::number, "h0";
+        arg_runs: u64 = config::count, "runs";
+        arg_first_run: u64 = config::count, "first_run";
+        arg_seed: u64 = config::count, "seed";
+        arg_threads: u64 = config::count, "threads";
+    }
+
+    /// Checks the metric settings of `batch` and `batch_gains`.
+    fn check_metric_settings(settling_time: f64, error_bound: f64) -> PyResult<()> {
+        if !(settling_time.is_finite() && settling_time >= 0.0) {
+            return Err(field_error(
+                "settling_time",
+                "must be a finite number >= 0 (s)",
+            ));
+        }
+        if error_bound.is_nan() || error_bound <= 0.0 {
+            return Err(field_error("error_bound", "must be a number > 0 (rad)"));
+        }
         Ok(())
     }
 
@@ -41,8 +105,8 @@ mod _core {
     #[pyo3(signature = (angles, rates, platform=None))]
     fn dynamics<'py>(
         py: Python<'py>,
-        angles: [f64; 3],
-        rates: [f64; 3],
+        #[pyo3(from_py_with = arg_angles)] angles: [f64; 3],
+        #[pyo3(from_py_with = arg_rates)] rates: [f64; 3],
         platform: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let section = platform
@@ -66,10 +130,10 @@ mod _core {
     #[pyo3(signature = (angles, rates, torque, disturbance=[0.0; 3], plant=None))]
     fn derivative<'py>(
         py: Python<'py>,
-        angles: [f64; 3],
-        rates: [f64; 3],
-        torque: [f64; 3],
-        disturbance: [f64; 3],
+        #[pyo3(from_py_with = arg_angles)] angles: [f64; 3],
+        #[pyo3(from_py_with = arg_rates)] rates: [f64; 3],
+        #[pyo3(from_py_with = arg_torque)] torque: [f64; 3],
+        #[pyo3(from_py_with = arg_disturbance)] disturbance: [f64; 3],
         plant: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let plant = config::plant(plant, "plant")?;
@@ -97,7 +161,7 @@ mod _core {
     fn simulate_open_loop<'py>(
         py: Python<'py>,
         torques: PyReadonlyArray2<'py, f64>,
-        sample_time: f64,
+        #[pyo3(from_py_with = arg_sample_time)] sample_time: f64,
         plant: Option<&Bound<'py, PyAny>>,
         disturbance: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
@@ -152,6 +216,8 @@ mod _core {
         let plant_config = config::plant(plant, "plant")?;
         let controller = config::controller(controller, "controller")?;
         let (loop_params, samples) = config::loop_params(r#loop, "loop")?;
+        config::check_plant_steps(samples, plant_config.params.substeps, "loop", "plant")?;
+        super::record::check_recording(samples, "loop")?;
         let model = gc::Plant::new(plant_config.params, plant_config.initial).map_err(to_py_err)?;
         let mut closed = gc::ClosedLoop::new(model, controller, loop_params).map_err(to_py_err)?;
         let recording = py.detach(move || Recording::run(&mut closed, samples));
@@ -177,20 +243,49 @@ mod _core {
         controller: &Bound<'py, PyAny>,
         r#loop: &Bound<'py, PyAny>,
         plant: Option<&Bound<'py, PyAny>>,
-        runs: u64,
-        first_run: u64,
-        seed: u64,
+        #[pyo3(from_py_with = arg_runs)] runs: u64,
+        #[pyo3(from_py_with = arg_first_run)] first_run: u64,
+        #[pyo3(from_py_with = arg_seed)] seed: u64,
         perturbations: Option<&Bound<'py, PyAny>>,
-        threads: usize,
+        #[pyo3(from_py_with = arg_threads)] threads: u64,
         trajectories: bool,
-        settling_time: f64,
-        error_bound: f64,
+        #[pyo3(from_py_with = arg_settling_time)] settling_time: f64,
+        #[pyo3(from_py_with = arg_error_bound)] error_bound: f64,
         stop_when_unbounded: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
+        if runs > config::MAX_RUNS {
+            return Err(field_error(
+                "runs",
+                format!(
+                    "at most {} per call (MAX_RUNS), got {runs}: split the runs over calls with \
+                     first_run",
+                    config::MAX_RUNS
+                ),
+            ));
+        }
+        if first_run.checked_add(runs).is_none() {
+            return Err(field_error("first_run", "first_run + runs must be < 2**64"));
+        }
+        check_metric_settings(settling_time, error_bound)?;
         let plant_config = config::plant(plant, "plant")?;
         let controller = config::controller(controller, "controller")?;
         let (loop_params, samples) = config::loop_params(r#loop, "loop")?;
+        config::check_plant_steps(samples, plant_config.params.substeps, "loop", "plant")?;
         let perturbations = config::perturbations(perturbations)?;
+        // Angles and torques: two 3-vectors per sample and run.
+        let trajectory_bytes = runs * samples as u64 * 2 * size_of::<Vector3<f64>>() as u64;
+        if trajectories && trajectory_bytes > config::MAX_RECORDING_BYTES {
+            return Err(field_error(
+                "runs",
+                format!(
+                    "trajectories of {runs} runs of {samples} samples need {:.1} GiB; at most \
+                     {} GiB (MAX_RECORDING_BYTES): fewer runs per call, a shorter loop.duration \
+                     or trajectories=False",
+                    trajectory_bytes as f64 / f64::from(1u32 << 30),
+                    config::MAX_RECORDING_BYTES >> 30
+                ),
+            ));
+        }
         let job = super::batch::Batch {
             plant: plant_config.params,
             initial: plant_config.initial,
@@ -212,11 +307,11 @@ mod _core {
     }
 
     /// `threads`, or every core for 0.
-    fn thread_count(threads: usize) -> usize {
+    fn thread_count(threads: u64) -> usize {
         if threads == 0 {
             std::thread::available_parallelism().map_or(1, usize::from)
         } else {
-            threads
+            usize::try_from(threads).unwrap_or(usize::MAX)
         }
     }
 
@@ -242,12 +337,13 @@ mod _core {
         r#loop: &Bound<'py, PyAny>,
         plant: Option<&Bound<'py, PyAny>>,
         variants: Option<&Bound<'py, PyAny>>,
-        threads: usize,
-        settling_time: f64,
-        error_bound: f64,
+        #[pyo3(from_py_with = arg_threads)] threads: u64,
+        #[pyo3(from_py_with = arg_settling_time)] settling_time: f64,
+        #[pyo3(from_py_with = arg_error_bound)] error_bound: f64,
         stop_when_unbounded: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         use super::batch::{GainSets, Variant};
+        check_metric_settings(settling_time, error_bound)?;
         let tables: Vec<Bound<'py, PyAny>> = controllers
             .extract()
             .map_err(|_| field_error("controllers", "must be a list of controller tables"))?;
@@ -264,8 +360,10 @@ mod _core {
                        path: &str|
          -> PyResult<Variant> {
             let plant = config::plant(plant_table, &config::join(path, "plant"))?;
-            let (loop_params, samples) =
-                config::loop_params(loop_table, &config::join(path, "loop"))?;
+            let loop_path = config::join(path, "loop");
+            let (loop_params, samples) = config::loop_params(loop_table, &loop_path)?;
+            let plant_path = config::join(path, "plant");
+            config::check_plant_steps(samples, plant.params.substeps, &loop_path, &plant_path)?;
             Ok(Variant {
                 plant: plant.params,
                 initial: plant.initial,
@@ -313,6 +411,16 @@ mod _core {
             }
         };
         let (rows, columns) = (controllers.len(), variants.len());
+        if (rows as u64).saturating_mul(columns as u64) > config::MAX_RUNS {
+            return Err(field_error(
+                "controllers",
+                format!(
+                    "{rows} controllers × {columns} variants is more than {} runs per call \
+                     (MAX_RUNS): split the controllers over calls",
+                    config::MAX_RUNS
+                ),
+            ));
+        }
         let job = GainSets {
             controllers,
             variants,
@@ -343,11 +451,11 @@ mod _core {
     fn differentiate<'py>(
         py: Python<'py>,
         samples: PyReadonlyArray1<'py, f64>,
-        sample_time: f64,
-        speed_first: f64,
-        speed_second: f64,
-        filter_factor_first: f64,
-        filter_factor_second: f64,
+        #[pyo3(from_py_with = arg_sample_time)] sample_time: f64,
+        #[pyo3(from_py_with = arg_speed_first)] speed_first: f64,
+        #[pyo3(from_py_with = arg_speed_second)] speed_second: f64,
+        #[pyo3(from_py_with = arg_filter_factor_first)] filter_factor_first: f64,
+        #[pyo3(from_py_with = arg_filter_factor_second)] filter_factor_second: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let params = gc::TwoStageParams {
             first: gc::TdParams {
@@ -386,10 +494,28 @@ mod _core {
         super::export::defaults(py)
     }
 
-    /// Han's `fhan(x1, x2, r, h0)` (eqs. 28-29).
+    /// Han's `fhan(x1, x2, r, h0)` (eqs. 28-29); every argument finite, and the result.
     #[pyfunction]
-    fn fhan(x1: f64, x2: f64, r: f64, h0: f64) -> f64 {
-        gc::fhan(x1, x2, r, h0)
+    fn fhan(
+        #[pyo3(from_py_with = arg_x1)] x1: f64,
+        #[pyo3(from_py_with = arg_x2)] x2: f64,
+        #[pyo3(from_py_with = arg_r)] r: f64,
+        #[pyo3(from_py_with = arg_h0)] h0: f64,
+    ) -> PyResult<f64> {
+        for (name, value) in [("x1", x1), ("x2", x2), ("r", r), ("h0", h0)] {
+            if !value.is_finite() {
+                return Err(field_error(name, "must be finite"));
+            }
+        }
+        let value = gc::fhan(x1, x2, r, h0);
+        if value.is_finite() {
+            Ok(value)
+        } else {
+            Err(field_error(
+                "fhan",
+                "these arguments give no finite result (r > 0 and h0 > 0 of moderate size do)",
+            ))
+        }
     }
 
     /// One controller for step-by-step use (hardware in the loop): built from a controller table.
@@ -413,12 +539,14 @@ mod _core {
         fn update<'py>(
             &mut self,
             py: Python<'py>,
-            angles: [f64; 3],
-            rates: [f64; 3],
-            reference: [f64; 3],
-            dt: f64,
-            reference_rate: Option<[f64; 3]>,
-            reference_acceleration: Option<[f64; 3]>,
+            #[pyo3(from_py_with = arg_angles)] angles: [f64; 3],
+            #[pyo3(from_py_with = arg_rates)] rates: [f64; 3],
+            #[pyo3(from_py_with = arg_reference)] reference: [f64; 3],
+            #[pyo3(from_py_with = arg_dt)] dt: f64,
+            #[pyo3(from_py_with = arg_reference_rate)] reference_rate: Option<[f64; 3]>,
+            #[pyo3(from_py_with = arg_reference_acceleration)] reference_acceleration: Option<
+                [f64; 3],
+            >,
         ) -> PyResult<Bound<'py, PyDict>> {
             let measurement = gc::Measurement {
                 angles: vector3(angles),
@@ -470,10 +598,10 @@ mod _core {
         fn step<'py>(
             &mut self,
             py: Python<'py>,
-            torque: [f64; 3],
-            dt: f64,
-            t: f64,
-            disturbance: [f64; 3],
+            #[pyo3(from_py_with = arg_torque)] torque: [f64; 3],
+            #[pyo3(from_py_with = arg_dt)] dt: f64,
+            #[pyo3(from_py_with = arg_t)] t: f64,
+            #[pyo3(from_py_with = arg_disturbance)] disturbance: [f64; 3],
         ) -> PyResult<Bound<'py, PyArray1<f64>>> {
             let d = vector3(disturbance);
             let friction = self

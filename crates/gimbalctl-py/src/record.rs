@@ -16,8 +16,11 @@ pub fn columns<'py>(py: Python<'py>, values: &[Vector3<f64>]) -> Bound<'py, PyAr
     numpy::ndarray::Array2::from_shape_fn((3, values.len()), |(i, k)| values[k][i]).into_pyarray(py)
 }
 
+/// Number of named per-axis terms of a controller output ([`output_terms`]).
+pub const OUTPUT_TERMS: usize = 10;
+
 /// The named per-axis terms of a controller output, in a fixed order.
-pub fn output_terms(out: &ControlOutput<f64>) -> [(&'static str, Vector3<f64>); 10] {
+pub fn output_terms(out: &ControlOutput<f64>) -> [(&'static str, Vector3<f64>); OUTPUT_TERMS] {
     [
         ("torque", out.torque),
         ("surface", out.surface),
@@ -32,6 +35,44 @@ pub fn output_terms(out: &ControlOutput<f64>) -> [(&'static str, Vector3<f64>); 
     ]
 }
 
+/// The per-axis signals a [`Recording`] logs besides the controller's [`output_terms`].
+const STATE_SIGNALS: [&str; 8] = [
+    "reference",
+    "reference_rate",
+    "angles",
+    "rates",
+    "measured_angles",
+    "measured_rates",
+    "friction",
+    "disturbance",
+];
+
+/// Bytes a [`Recording`] takes per sample: the time, three axes of every signal and the three
+/// saturation flags (443 bytes; the numpy arrays of [`into_dict`] take as much again).
+pub const BYTES_PER_SAMPLE: usize =
+    size_of::<f64>() * (1 + 3 * (STATE_SIGNALS.len() + OUTPUT_TERMS)) + size_of::<[bool; 3]>();
+
+/// Checks that recording `samples` samples stays within [`crate::config::MAX_RECORDING_BYTES`]
+/// (`loop_path`: the loop table the count came from), before anything is allocated.
+pub fn check_recording(samples: usize, loop_path: &str) -> PyResult<()> {
+    use crate::config::{MAX_RECORDING_BYTES, field_error, join};
+    let bytes = samples as u64 * BYTES_PER_SAMPLE as u64;
+    if bytes > MAX_RECORDING_BYTES {
+        let gib = |b: u64| b as f64 / f64::from(1u32 << 30);
+        return Err(field_error(
+            &join(loop_path, "duration"),
+            format!(
+                "recording {samples} samples needs {:.1} GiB ({BYTES_PER_SAMPLE} bytes per \
+                 sample); at most {:.0} GiB per recorded run (MAX_RECORDING_BYTES): shorten the \
+                 duration or raise the sample time",
+                gib(bytes),
+                gib(MAX_RECORDING_BYTES)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Every signal of a run, sample by sample.
 pub struct Recording {
     time: Vec<f64>,
@@ -44,17 +85,7 @@ pub struct Recording {
 impl Recording {
     /// Steps `closed` for `samples` samples (or until it fails) and records everything.
     pub fn run<C: Controller<f64>>(closed: &mut ClosedLoop<f64, C>, samples: usize) -> Self {
-        let names = [
-            "reference",
-            "reference_rate",
-            "angles",
-            "rates",
-            "measured_angles",
-            "measured_rates",
-            "friction",
-            "disturbance",
-        ];
-        let mut signals: Vec<(&'static str, [Vec<f64>; 3])> = names
+        let mut signals: Vec<(&'static str, [Vec<f64>; 3])> = STATE_SIGNALS
             .iter()
             .chain(output_terms(&ControlOutput::zero()).iter().map(|(n, _)| n))
             .map(|n| (*n, std::array::from_fn(|_| Vec::with_capacity(samples))))
