@@ -3,13 +3,14 @@ shipped tuned scenario (consistent with its own record, and re-tuned determinist
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 import gimbalctl
-from gimbalctl import comparison, metrics, paper, tune
+from gimbalctl import comparison, metrics, tune
 from gimbalctl.scenario import bundled_dir
 
 SCENARIOS = bundled_dir()
@@ -64,15 +65,25 @@ def test_claims_hold_tie_or_fail_cell_by_cell() -> None:
 
 def test_spreads_come_from_the_tuning_record() -> None:
     tuned = gimbalctl.load(SCENARIOS / comparison.TUNED_FILE)
-    labels = dict.fromkeys((*paper.CONTROLLERS, "GFTSMC"))
+    record = {
+        "SMC": {"best": 200.0, "worst": 300.0},  # (300 - 200) / 200 = 0.5
+        "NNFTSMC": {"best": 40.0, "worst": 50.0},  # 0.25
+        "PID": {"best": 100.0, "worst": 2e6},  # a restart found nothing feasible
+    }
+    tuned = dataclasses.replace(tuned, tuning=record)
+    labels = dict.fromkeys(("SMC", "NNFTSMC", "PID"))
     every = comparison.spreads(tuned, labels, "all tuned")
+    assert every == {"SMC": 0.5, "NNFTSMC": 0.25, "PID": float("inf")}
     first = comparison.spreads(tuned, labels, "paper gains")
-    for label in labels:
-        record = tuned.tuning[label]
-        expected = (record["worst"] - record["best"]) / record["best"]
-        assert every[label] == pytest.approx(expected, rel=1e-12)
-    assert first["NNFTSMC"] == 0.0 and first["GFTSMC"] == 0.0
-    assert first["SMC"] == every["SMC"]
+    assert first == {"SMC": 0.5, "NNFTSMC": 0.0, "PID": float("inf")}
+
+
+def test_a_tuned_scenario_without_records_is_refused() -> None:
+    original = gimbalctl.load(SCENARIOS / "sine_tracking.toml")
+    tuned = gimbalctl.load(SCENARIOS / comparison.TUNED_FILE)
+    partial = dataclasses.replace(tuned, tuning={"FTSMC": tuned.tuning["FTSMC"]})
+    with pytest.raises(gimbalctl.ScenarioError, match="no record for PID, SMC, GFTSMC, NNFTSMC"):
+        comparison.controller_sets(original, partial)
 
 
 def test_controller_sets_share_the_tuned_baselines_and_the_torque_limit() -> None:
@@ -112,9 +123,11 @@ def test_retuning_the_shipped_file_with_its_seed_is_deterministic() -> None:
     tuned = gimbalctl.load(SCENARIOS / comparison.TUNED_FILE)
     short = tuned.with_changes(loop={"duration": 0.3}, plant={"substeps": 2})
     seed = int(tuned.tuning["FTSMC"]["seed"])
+    # 60 gain sets: the initial population and two generations of evolution per restart.
     runs = [
-        tune.tune(short, "FTSMC", evaluations=20, restarts=2, seed=seed, held_out=[])
+        tune.tune(short, "FTSMC", evaluations=60, restarts=2, seed=seed, held_out=[])
         for _ in range(2)
     ]
+    assert [n for n, _ in runs[0].restarts[0].history] == [20, 40, 60]
     assert runs[0].table == runs[1].table
     assert [r.history for r in runs[0].restarts] == [r.history for r in runs[1].restarts]

@@ -138,7 +138,8 @@ def test_infeasible_gain_sets_never_win(short: gimbalctl.Scenario) -> None:
     assert scores[0] == pytest.approx(3e3)
     assert scores[2] == pytest.approx(tune.PENALTY * 1.05)
     assert scores[1] > scores[2] > scores[0]
-    # A real diverging gain set: a switching gain far beyond what 1 kHz sampling sustains.
+    # Every gain at its upper bound: under the 3 N·m limit the run stays bounded but its torque
+    # chatters past the variation budget within the first 0.05 s.
     wild = problem.table_at(problem.upper.copy())
     real_scores, real_feasible, _ = problem.score_tables([wild])
     assert not real_feasible[0] and real_scores[0] >= tune.PENALTY
@@ -197,7 +198,7 @@ def test_cli_tune_writes_a_drop_in_table(tmp_path: Path, short: gimbalctl.Scenar
             "--controller",
             "FTSMC",
             "--budget",
-            "20",
+            "40",
             "--restarts",
             "2",
             "--out",

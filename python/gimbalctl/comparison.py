@@ -21,6 +21,7 @@ from itertools import pairwise
 from typing import Any, Protocol
 
 from . import _core, baselines, paper
+from .errors import ScenarioError
 from .scenario import Scenario
 from .simulate import AXES
 from .tune import ERROR_BOUND, PENALTY, TORQUE_LIMIT, Variant
@@ -44,14 +45,22 @@ class Valued(Protocol):
 def controller_sets(
     paper_scenario: Scenario, tuned: Scenario, torque_limit: float = TORQUE_LIMIT
 ) -> dict[str, dict[str, dict[str, Any]]]:
-    """Controller tables of each comparison, by label."""
-    shared = {}
-    for label in PAPER_GAINS:
-        shared[label] = {**copy.deepcopy(paper_scenario.controllers[label])}
-        shared[label]["torque_limit"] = torque_limit
+    """Controller tables of each comparison, by label, every one under ``torque_limit``. Every
+    tuned table must have its ``[tuning]`` record: a controller that was not tuned cannot stand
+    in a comparison of tuned controllers."""
+    missing = [label for label in tuned.controllers if label not in tuned.tuning]
+    if missing:
+        raise ScenarioError(
+            tuned.source, f"tuning: no record for {', '.join(missing)} (tune every controller)"
+        )
+    shared = {label: copy.deepcopy(paper_scenario.controllers[label]) for label in PAPER_GAINS}
     tuned_tables = {label: copy.deepcopy(t) for label, t in tuned.controllers.items()}
     first = {label: tuned_tables[label] for label in ("PID", "SMC", "FTSMC")} | shared
-    return {"paper gains": first, "all tuned": tuned_tables}
+    sets = {"paper gains": first, "all tuned": tuned_tables}
+    for tables in sets.values():
+        for table in tables.values():
+            table["torque_limit"] = torque_limit
+    return sets
 
 
 def with_controllers(scenario: Scenario, controllers: Mapping[str, Any]) -> Scenario:

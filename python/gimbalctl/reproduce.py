@@ -436,7 +436,8 @@ def reproduce(
     labels = len(CONTROLLERS) + len(PAPER_GAINS)
     total = (
         len(BASELINES) * len(BANDWIDTH_GRID)
-        + len(CONTROLLERS) * 2 * (2 + 2 * len(READINGS))
+        + 2 * 2 * len(CONTROLLERS)
+        + 2 * len(READINGS) * len(CONTROLLERS)
         + 2 * 3 * labels
     )
     progress = Progress(total, show_progress)

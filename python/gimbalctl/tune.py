@@ -84,9 +84,9 @@ __all__ = [
 
 Array = npt.NDArray[np.float64]
 
-#: Torque limit shared by every tuned controller, N·m. The paper states none; 3 N·m is just above
-#: the largest torque of the paper's NNFTSMC on sine tracking (2.9 N·m, yaw), so the limit does
-#: not touch the paper's controller.
+#: Torque limit shared by every tuned controller, N·m. The paper states none; 3 N·m is about the
+#: largest torque of the paper's NNFTSMC on sine tracking (3.05 N·m nominal, yaw), so the limit
+#: clips the paper's controller on at most 0.04 % of the samples (Σ|e| changes by ≤ 0.05).
 TORQUE_LIMIT = 3.0
 #: Gain sets evaluated per restart (default): the population times the generations plus one.
 EVALUATIONS = 400
@@ -472,7 +472,7 @@ def tune(
         source=scenario.source,
         metric=metric,
         aggregate=aggregate,
-        evaluations=evaluations,
+        evaluations=(evaluations // POPULATION) * POPULATION,
         seed=seed,
         torque_limit=torque_limit,
         variation_factor=variation_factor,

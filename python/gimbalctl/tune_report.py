@@ -73,10 +73,14 @@ def summary(result: TuneResult) -> str:
         f"Score of the table's own gains: {score_text(result.start_score)}. "
         f"Best restart: {score_text(low)}; worst restart: {score_text(high)}.",
         "",
-        "| restart | score | feasible |",
-        "|---:|---:|---|",
+        "| restart | gain sets evaluated | score | feasible |",
+        "|---:|---:|---:|---|",
     ]
-    lines += [f"| {r.seed} | {score_text(r.score)} | {r.feasible} |" for r in result.restarts]
+    lines += [
+        f"| {r.seed} | {r.history[-1][0] if r.history else 0} | {score_text(r.score)} | "
+        f"{r.feasible} |"
+        for r in result.restarts
+    ]
     lines += ["", "| gain | tuned | search bounds | on a bound |", "|---|---:|---|---|"]
     best = result.best.best
     for gain, x in zip(result.gains, best, strict=True):
@@ -195,7 +199,7 @@ def scenario_toml(scenario: Scenario, results: Sequence[TuneResult]) -> str:
     import tomli_w
 
     controllers = dict(scenario.controllers)
-    tuning: dict[str, Any] = {}
+    tuning: dict[str, Any] = dict(scenario.tuning)  # earlier records of controllers not re-tuned
     for result in results:
         controllers[result.label] = _without_none(result.table)
         best, worst = result.spread
@@ -206,6 +210,7 @@ def scenario_toml(scenario: Scenario, results: Sequence[TuneResult]) -> str:
             "metric": result.metric,
             "aggregate": result.aggregate,
             "variation_factor": result.variation_factor,
+            "torque_limit": result.torque_limit if result.torque_limit is not None else 0.0,
             "variants": result.variants,
             "best": best,
             "worst": worst,

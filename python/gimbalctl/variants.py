@@ -77,8 +77,12 @@ def feedforward_torque(plant: Mapping[str, Any], loop: Mapping[str, Any]) -> Arr
     is ``G(xd) (ẍd - a0)`` (eq. 10). ``ẍd`` is the central difference of the exact ``ẋd``.
     Where static friction would hold an axis at zero torque, ``a0`` is zero there and the
     holding torque is left out (a few samples around each reversal of the reference)."""
-    # Any controller yields the reference and disturbance signals; zero gains cost least.
-    raw = _core.simulate({"kind": "pid", "kp": 0.0, "ki": 0.0, "kd": 0.0}, loop, plant)
+    # Any run yields the reference and disturbance signals; a zero-gain controller on a plant a
+    # million times heavier barely moves, so it never stops at gimbal lock before the end.
+    heavy = scaled_inertia(plant, 1e6)
+    raw = _core.simulate({"kind": "pid", "kp": 0.0, "ki": 0.0, "kd": 0.0}, loop, heavy)
+    if raw["stopped"] is not None:
+        raise ValueError(f"feedforward torque: the signal run stopped at {raw['stopped']}")
     angles, rates, disturbance = raw["reference"], raw["reference_rate"], raw["disturbance"]
     dt = float(raw["time"][1] - raw["time"][0]) if raw["time"].size > 1 else 1.0
     accelerations = np.gradient(rates, dt, axis=1) if rates.shape[1] > 1 else np.zeros_like(rates)

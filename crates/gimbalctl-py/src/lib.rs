@@ -324,8 +324,9 @@ mod _core {
     /// three): the run ends at the first sample where the torque's total variation on an axis
     /// exceeds it. Without `variants` the one variant is (`loop`, `plant`).
     /// Run (c, v) equals `batch(controllers[c], loop_v, plant_v, runs=1,
-    /// perturbations={"noise_seed": False})` bit for bit. Returns every metric of `batch` with
-    /// shape `(controllers, variants, 3)`, `bounded` and `samples` `(controllers, variants)` and
+    /// perturbations={"noise_seed": False})` bit for bit when both get the same
+    /// `stop_when_unbounded` (the default here is true, there false). Returns every metric of
+    /// `batch` with shape `(controllers, variants, 3)`, `bounded` and `samples` `(controllers, variants)` and
     /// `stopped` as a list of lists. With `stop_when_unbounded=True` (the default here) a run
     /// ends at the first sample whose `|e|` exceeds `error_bound`.
     #[pyfunction]
