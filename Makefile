@@ -11,7 +11,7 @@ STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
 PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1"
 
-.PHONY: all setup test test-rust test-python lint reproduce tune bench clean
+.PHONY: all setup test test-rust test-python test-wheel lint reproduce tune bench clean
 
 all: test
 
@@ -45,6 +45,8 @@ test-rust:
 	@# The core builds and passes its tests as no_std, and without default features no
 	@# dependency enables std.
 	cargo test -p gimbalctl-core --no-default-features
+	@# The core packages as a crate (publishing is one command away).
+	cargo package -p gimbalctl-core --allow-dirty --quiet
 	@if cargo tree -p gimbalctl-core --no-default-features -e normal,features --prefix none \
 	    | grep -F 'feature "std"'; then echo "a dependency of the core enables std" >&2; exit 1; fi
 
@@ -52,7 +54,14 @@ test-python: setup
 	$(BIN)/python -m mypy.stubtest gimbalctl._core
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q
 
-test: lint test-rust test-python
+# The wheel users get: built, installed into fresh venvs of the oldest and newest CPython that
+# pyenv has, and run from outside the checkout (.ci/test-wheel).
+test-wheel: setup
+	rm -rf target/wheel-test
+	$(BIN)/maturin build --release --quiet --out target/wheel-test/dist
+	bash .ci/test-wheel target/wheel-test
+
+test: lint test-rust test-python test-wheel
 
 reproduce: setup
 	MPLBACKEND=Agg $(BIN)/gimbalctl reproduce --out report

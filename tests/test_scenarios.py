@@ -231,3 +231,21 @@ def test_cli_lists_and_runs_bundled_scenarios(tmp_path: Path) -> None:
     )
     assert proc.returncode == 0, proc.stderr
     assert "scenario attitude_locking: Section 5.3" in proc.stdout
+
+
+def test_cli_copies_the_bundled_scenarios_and_keeps_existing_files(tmp_path: Path) -> None:
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "sine_tracking.toml").write_text("# my own\n", encoding="utf-8")
+    proc = subprocess.run(
+        [sys.executable, "-m", "gimbalctl.cli", "scenarios", "--copy", str(out)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "kept" in proc.stdout
+    assert (out / "sine_tracking.toml").read_text(encoding="utf-8") == "# my own\n"
+    for name, path in bundled().items():
+        if name != "sine_tracking":
+            assert (out / path.name).read_bytes() == path.read_bytes()
+            assert gimbalctl.load(out / path.name).name

@@ -89,11 +89,15 @@ def _parser() -> argparse.ArgumentParser:
         default=1.0,
         help="max |e| is taken after this time, s (default 1)",
     )
-    verbs.add_parser(
+    listing = verbs.add_parser(
         "scenarios",
-        help="list the bundled scenarios",
+        help="list the bundled scenarios (or copy them out)",
         description="Lists the bundled scenarios: name, description and file. Every command "
-        "taking SCENARIO accepts these names (with or without .toml).",
+        "taking SCENARIO accepts these names (with or without .toml). With --copy DIR, writes "
+        "them into DIR as a starting point (an existing file there is left as it is).",
+    )
+    listing.add_argument(
+        "--copy", type=Path, default=None, metavar="DIR", help="write the scenario files here"
     )
     mc = verbs.add_parser(
         "montecarlo",
@@ -436,7 +440,17 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_RUN_FAILED if failed else EXIT_OK
 
 
-def _scenarios() -> int:
+def _scenarios(args: argparse.Namespace) -> int:
+    if args.copy is not None:
+        args.copy.mkdir(parents=True, exist_ok=True)
+        for path in bundled().values():
+            target = args.copy / path.name
+            if target.exists():
+                print(f"kept {target} (exists)")
+                continue
+            target.write_bytes(path.read_bytes())
+            print(f"wrote {target}")
+        return EXIT_OK
     for name, path in bundled().items():
         scenario = load(path)
         tuned = ", every controller tuned by gimbalctl tune" if scenario.tuning else ""
@@ -475,7 +489,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.verb == "tune":
             return _tune(args)
         if args.verb == "scenarios":
-            return _scenarios()
+            return _scenarios(args)
         return _reproduce(args)
     except ScenarioError as error:
         print(f"gimbalctl: error: {error}", file=sys.stderr)
