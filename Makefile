@@ -61,7 +61,7 @@ test-wheel: setup
 	$(BIN)/maturin build --release --quiet --out target/wheel-test/dist
 	bash .ci/test-wheel target/wheel-test
 
-test: lint test-rust test-python test-wheel
+test: lint test-rust test-wheel test-python
 
 reproduce: setup
 	MPLBACKEND=Agg $(BIN)/gimbalctl reproduce --out report
