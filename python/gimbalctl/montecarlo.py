@@ -18,27 +18,16 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from . import _core, baselines
+from . import _core, baselines, metrics
 from .errors import ScenarioError
 from .scenario import Scenario
 from .simulate import AXES
 
 Array = npt.NDArray[np.float64]
 
-#: Metrics returned per run and axis.
-METRICS = (
-    "iae_sum",
-    "ise_sum",
-    "iae",
-    "ise",
-    "itae",
-    "rms",
-    "max_error_settled",
-    "effort",
-    "peak_torque",
-    "chattering",
-    "saturated_share",
-)
+#: Metrics returned per run and axis: those of :mod:`gimbalctl.metrics`, which the core's
+#: streaming accumulator computes under the same names.
+METRICS = tuple(metrics.DESCRIPTIONS)
 
 
 @dataclass
