@@ -15,7 +15,7 @@ mod common;
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use common::{eps, f64_of, ftsmc_params, smc_params};
+use common::{eps, every_term_finite, f64_of, ftsmc_params, output_terms, smc_params};
 use gimbalctl_core::math::{lit, magnitude_limit};
 use gimbalctl_core::{
     AnyController, ControlOutput, Controller, DerivativeOn, DisturbanceInput, ErrorReference,
@@ -193,30 +193,9 @@ fn controller<T: Real>(kind: usize) -> AnyController<T> {
 }
 const CONTROLLER_KINDS: usize = 8;
 
-/// Every term of an output.
-fn terms<T: Real>(o: &ControlOutput<T>) -> [Vector3<T>; 10] {
-    [
-        o.torque,
-        o.surface,
-        o.equivalent,
-        o.reaching,
-        o.compensation,
-        o.proportional,
-        o.integral,
-        o.derivative,
-        o.reference_rate,
-        o.reference_acceleration,
-    ]
-}
-
-/// Every term of the output finite.
-fn finite_output<T: Real>(o: &ControlOutput<T>) -> bool {
-    terms(o).iter().all(|v| v.iter().all(|x| x.is_finite()))
-}
-
 /// Two outputs equal bit for bit (`-0.0` differs from `0.0`).
 fn same_bits<T: Real>(a: &ControlOutput<T>, b: &ControlOutput<T>) -> bool {
-    let bits = |o| terms(o).map(|v| v.map(|x| f64_of(x).to_bits()));
+    let bits = |o| output_terms(o).map(|v| v.map(|x| f64_of(x).to_bits()));
     a.saturated == b.saturated && bits(a) == bits(b)
 }
 
@@ -276,7 +255,7 @@ fn drive<T: Real>(mut controller: AnyController<T>, ops: &[Op]) -> Result<u64, T
                     let (m, r) = valid::<T>(k);
                     let out = controller.update(&m, &r, dt);
                     prop_assert!(
-                        matches!(&out, Ok(o) if finite_output(o)),
+                        matches!(&out, Ok(o) if every_term_finite(o)),
                         "valid sample {k} gave {out:?}"
                     );
                     k += 1;
@@ -289,7 +268,7 @@ fn drive<T: Real>(mut controller: AnyController<T>, ops: &[Op]) -> Result<u64, T
                 let out = controller.update(&m, &r, step);
                 updates += 1;
                 match out {
-                    Ok(o) => prop_assert!(finite_output(&o), "accepted {wild_op:?}: {o:?}"),
+                    Ok(o) => prop_assert!(every_term_finite(&o), "accepted {wild_op:?}: {o:?}"),
                     Err(e) => {
                         prop_assert!(controller == before, "{e:?} changed the state");
                         // The next valid sample is the one an untouched copy gives, bit for bit.

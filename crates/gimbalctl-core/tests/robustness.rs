@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{assert_bitwise_eq, f64_of};
+use common::{assert_bitwise_eq, every_term_finite, f64_of};
 use gimbalctl_core::math::{lit, magnitude_limit};
 use gimbalctl_core::{
     AnyController, Axis, ClosedLoop, ControlOutput, Controller, Error, FrictionParams, LoopParams,
@@ -24,23 +24,6 @@ fn normal<T: Real>(k: u32) -> (Measurement<T>, Reference<T>) {
     };
     let reference = Reference::angles(Vector3::repeat(lit((core::f64::consts::PI * t).sin())));
     (measurement, reference)
-}
-
-fn every_term_finite<T: Real>(o: &ControlOutput<T>) -> bool {
-    [
-        o.torque,
-        o.surface,
-        o.equivalent,
-        o.reaching,
-        o.compensation,
-        o.proportional,
-        o.integral,
-        o.derivative,
-        o.reference_rate,
-        o.reference_acceleration,
-    ]
-    .iter()
-    .all(|v| v.iter().all(|x| x.is_finite()))
 }
 
 /// One update under the contract: `Ok` has every term finite; `Err` leaves the controller

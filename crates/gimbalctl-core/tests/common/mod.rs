@@ -6,8 +6,8 @@
 
 use gimbalctl_core::math::lit;
 use gimbalctl_core::{
-    AnyController, ClosedLoop, Controller, LoopParams, NoiseParams, Pid, PidParams, Plant,
-    PlantParams, PlantState, Real, ReferenceDerivatives, Sample, Signal3, SlidingMode,
+    AnyController, ClosedLoop, ControlOutput, Controller, LoopParams, NoiseParams, Pid, PidParams,
+    Plant, PlantParams, PlantState, Real, ReferenceDerivatives, Sample, Signal3, SlidingMode,
     SlidingModeParams, Vector3, Waveform,
 };
 
@@ -182,4 +182,27 @@ pub fn assert_within(actual: f64, expected: f64, tolerance: f64, what: &str) {
 pub fn assert_bitwise_eq<D: core::fmt::Debug>(a: &D, b: &D, what: &str) {
     let (a, b) = (format!("{a:?}"), format!("{b:?}"));
     assert_eq!(a, b, "{what}: not bitwise equal");
+}
+
+/// Every per-axis term of a controller output, torque first.
+pub fn output_terms<T: Real>(o: &ControlOutput<T>) -> [Vector3<T>; 10] {
+    [
+        o.torque,
+        o.surface,
+        o.equivalent,
+        o.reaching,
+        o.compensation,
+        o.proportional,
+        o.integral,
+        o.derivative,
+        o.reference_rate,
+        o.reference_acceleration,
+    ]
+}
+
+/// Every term of the output finite.
+pub fn every_term_finite<T: Real>(o: &ControlOutput<T>) -> bool {
+    output_terms(o)
+        .iter()
+        .all(|v| v.iter().all(|x| x.is_finite()))
 }
