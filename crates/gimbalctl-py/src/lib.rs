@@ -4,21 +4,23 @@
 //! [`config`], which names the field of every error. Whole runs execute in Rust with the GIL
 //! released and return numpy arrays, signal-major: shape `(3, n)` for per-axis signals.
 
+mod args;
 mod batch;
 mod config;
 mod export;
 mod record;
+mod stepwise;
 
 use pyo3::prelude::*;
 
 #[pymodule]
 mod _core {
+    use super::args::*;
     use super::config::{self, Section, field_error};
     use super::record::{Recording, columns, into_dict, vector3};
-    use gc::{Controller as _, Vector3};
+    use gc::Vector3;
     use gimbalctl_core as gc;
-    use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
-    use pyo3::exceptions::PyValueError;
+    use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
     use pyo3::prelude::*;
     use pyo3::types::PyDict;
 
@@ -31,69 +33,6 @@ mod _core {
         m.add("MAX_RECORDING_BYTES", config::MAX_RECORDING_BYTES)?;
         m.add("MAX_RUNS", config::MAX_RUNS)?;
         Ok(())
-    }
-
-    /// Readers of arguments that name the argument in their errors and refuse booleans (PyO3
-    /// alone takes `True` for 1 wherever a number or a count is expected).
-    macro_rules! readers {
-        ($($name:ident: $t:ty = $read:path, $label:literal;)*) => {
-            $(fn $name(v: &Bound<'_, PyAny>) -> PyResult<$t> {
-                $read(v, $label)
-            })*
-        };
-    }
-
-    fn optional_triple(v: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<[f64; 3]>> {
-        if v.is_none() {
-            Ok(None)
-        } else {
-            config::triple(v, name).map(Some)
-        }
-    }
-
-    readers! {
-        arg_angles: [f64; 3] = config::triple, "angles";
-        arg_rates: [f64; 3] = config::triple, "rates";
-        arg_torque: [f64; 3] = config::triple, "torque";
-        arg_disturbance: [f64; 3] = config::triple, "disturbance";
-        arg_reference: [f64; 3] = config::triple, "reference";
-        arg_reference_rate: Option<[f64; 3]> = optional_triple, "reference_rate";
-        arg_reference_acceleration: Option<[f64; 3]> = optional_triple, "reference_acceleration";
-        arg_dt: f64 = config::number, "dt";
-        arg_t: f64 = config::number, "t";
-        arg_sample_time: f64 = config::number, "sample_time";
-        arg_settling_time: f64 = config::number, "settling_time";
-        arg_error_bound: f64 = config::number, "error_bound";
-        arg_speed_first: f64 = config::number, "speed_first";
-        arg_speed_second: f64 = config::number, "speed_second";
-        arg_filter_factor_first: f64 = config::number, "filter_factor_first";
-        arg_filter_factor_second: f64 = config::number, "filter_factor_second";
-        arg_x1: f64 = config::number, "x1";
-        arg_x2: f64 = config::number, "x2";
-        arg_r: f64 = config::number, "r";
-        arg_h0: f64 = config::number, "h0";
-        arg_runs: u64 = config::count, "runs";
-        arg_first_run: u64 = config::count, "first_run";
-        arg_seed: u64 = config::count, "seed";
-        arg_threads: u64 = config::count, "threads";
-    }
-
-    /// Checks the metric settings of `batch` and `batch_gains`.
-    fn check_metric_settings(settling_time: f64, error_bound: f64) -> PyResult<()> {
-        if !(settling_time.is_finite() && settling_time >= 0.0) {
-            return Err(field_error(
-                "settling_time",
-                "must be a finite number >= 0 (s)",
-            ));
-        }
-        if error_bound.is_nan() || error_bound <= 0.0 {
-            return Err(field_error("error_bound", "must be a number > 0 (rad)"));
-        }
-        Ok(())
-    }
-
-    fn to_py_err(error: gc::Error) -> PyErr {
-        PyValueError::new_err(error.to_string())
     }
 
     fn matrix<'py>(py: Python<'py>, m: &gc::Matrix3<f64>) -> Bound<'py, PyArray2<f64>> {
@@ -519,124 +458,6 @@ mod _core {
         }
     }
 
-    /// One controller for step-by-step use (hardware in the loop): built from a controller table.
-    #[pyclass(name = "Controller")]
-    struct PyController {
-        inner: gc::AnyController<f64, { config::NEURONS }>,
-    }
-
-    #[pymethods]
-    impl PyController {
-        #[new]
-        fn new(config: &Bound<'_, PyAny>) -> PyResult<Self> {
-            Ok(Self {
-                inner: config::controller(config, "controller")?,
-            })
-        }
-
-        /// One sample: returns the torque and its named terms as arrays of 3.
-        #[allow(clippy::too_many_arguments)] // the Python signature: positional plus keyword-only
-        #[pyo3(signature = (angles, rates, reference, dt, *, reference_rate=None, reference_acceleration=None))]
-        fn update<'py>(
-            &mut self,
-            py: Python<'py>,
-            #[pyo3(from_py_with = arg_angles)] angles: [f64; 3],
-            #[pyo3(from_py_with = arg_rates)] rates: [f64; 3],
-            #[pyo3(from_py_with = arg_reference)] reference: [f64; 3],
-            #[pyo3(from_py_with = arg_dt)] dt: f64,
-            #[pyo3(from_py_with = arg_reference_rate)] reference_rate: Option<[f64; 3]>,
-            #[pyo3(from_py_with = arg_reference_acceleration)] reference_acceleration: Option<
-                [f64; 3],
-            >,
-        ) -> PyResult<Bound<'py, PyDict>> {
-            let measurement = gc::Measurement {
-                angles: vector3(angles),
-                rates: vector3(rates),
-            };
-            let reference = gc::Reference {
-                angles: vector3(reference),
-                rates: reference_rate.map(vector3),
-                accelerations: reference_acceleration.map(vector3),
-            };
-            let out = self
-                .inner
-                .update(&measurement, &reference, dt)
-                .map_err(to_py_err)?;
-            let dict = PyDict::new(py);
-            for (name, value) in super::record::output_terms(&out) {
-                dict.set_item(name, value.as_slice().to_vec().into_pyarray(py))?;
-            }
-            dict.set_item("saturated", out.saturated.to_vec())?;
-            Ok(dict)
-        }
-
-        /// Back to the state right after construction.
-        fn reset(&mut self) {
-            self.inner.reset();
-        }
-    }
-
-    /// One plant for step-by-step use: built from a plant table.
-    #[pyclass(name = "Plant")]
-    struct PyPlant {
-        inner: gc::Plant<f64>,
-    }
-
-    #[pymethods]
-    impl PyPlant {
-        #[new]
-        #[pyo3(signature = (config=None))]
-        fn new(config: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
-            let c = config::plant(config, "plant")?;
-            Ok(Self {
-                inner: gc::Plant::new(c.params, c.initial).map_err(to_py_err)?,
-            })
-        }
-
-        /// Advances one sample of `dt` s from time `t` with `torque` held and a constant
-        /// `disturbance`; returns the friction at the start of the sample.
-        #[pyo3(signature = (torque, dt, *, t=0.0, disturbance=[0.0; 3]))]
-        fn step<'py>(
-            &mut self,
-            py: Python<'py>,
-            #[pyo3(from_py_with = arg_torque)] torque: [f64; 3],
-            #[pyo3(from_py_with = arg_dt)] dt: f64,
-            #[pyo3(from_py_with = arg_t)] t: f64,
-            #[pyo3(from_py_with = arg_disturbance)] disturbance: [f64; 3],
-        ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-            let d = vector3(disturbance);
-            let friction = self
-                .inner
-                .step(&vector3(torque), t, dt, |_| d)
-                .map_err(to_py_err)?;
-            Ok(friction.as_slice().to_vec().into_pyarray(py))
-        }
-
-        /// Current angles, rad.
-        #[getter]
-        fn angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            self.inner
-                .state()
-                .angles
-                .as_slice()
-                .to_vec()
-                .into_pyarray(py)
-        }
-
-        /// Current rates, rad/s.
-        #[getter]
-        fn rates<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            self.inner
-                .state()
-                .rates
-                .as_slice()
-                .to_vec()
-                .into_pyarray(py)
-        }
-
-        /// Back to the initial state.
-        fn reset(&mut self) {
-            self.inner.reset();
-        }
-    }
+    #[pymodule_export]
+    use super::stepwise::{PyController, PyPlant};
 }

@@ -1,0 +1,130 @@
+//! The step-by-step classes: one controller or one plant driven sample by sample from Python
+//! (hardware in the loop).
+
+use crate::args::*;
+use crate::config;
+use crate::record::vector3;
+use gc::Controller as _;
+use gimbalctl_core as gc;
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// One controller for step-by-step use (hardware in the loop): built from a controller table.
+#[pyclass(name = "Controller")]
+pub(crate) struct PyController {
+    inner: gc::AnyController<f64, { config::NEURONS }>,
+}
+
+#[pymethods]
+impl PyController {
+    #[new]
+    fn new(config: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self {
+            inner: config::controller(config, "controller")?,
+        })
+    }
+
+    /// One sample: returns the torque and its named terms as arrays of 3.
+    #[allow(clippy::too_many_arguments)] // the Python signature: positional plus keyword-only
+    #[pyo3(signature = (angles, rates, reference, dt, *, reference_rate=None, reference_acceleration=None))]
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = arg_angles)] angles: [f64; 3],
+        #[pyo3(from_py_with = arg_rates)] rates: [f64; 3],
+        #[pyo3(from_py_with = arg_reference)] reference: [f64; 3],
+        #[pyo3(from_py_with = arg_dt)] dt: f64,
+        #[pyo3(from_py_with = arg_reference_rate)] reference_rate: Option<[f64; 3]>,
+        #[pyo3(from_py_with = arg_reference_acceleration)] reference_acceleration: Option<[f64; 3]>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let measurement = gc::Measurement {
+            angles: vector3(angles),
+            rates: vector3(rates),
+        };
+        let reference = gc::Reference {
+            angles: vector3(reference),
+            rates: reference_rate.map(vector3),
+            accelerations: reference_acceleration.map(vector3),
+        };
+        let out = self
+            .inner
+            .update(&measurement, &reference, dt)
+            .map_err(to_py_err)?;
+        let dict = PyDict::new(py);
+        for (name, value) in super::record::output_terms(&out) {
+            dict.set_item(name, value.as_slice().to_vec().into_pyarray(py))?;
+        }
+        dict.set_item("saturated", out.saturated.to_vec())?;
+        Ok(dict)
+    }
+
+    /// Back to the state right after construction.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+}
+
+/// One plant for step-by-step use: built from a plant table.
+#[pyclass(name = "Plant")]
+pub(crate) struct PyPlant {
+    inner: gc::Plant<f64>,
+}
+
+#[pymethods]
+impl PyPlant {
+    #[new]
+    #[pyo3(signature = (config=None))]
+    fn new(config: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let c = config::plant(config, "plant")?;
+        Ok(Self {
+            inner: gc::Plant::new(c.params, c.initial).map_err(to_py_err)?,
+        })
+    }
+
+    /// Advances one sample of `dt` s from time `t` with `torque` held and a constant
+    /// `disturbance`; returns the friction at the start of the sample.
+    #[pyo3(signature = (torque, dt, *, t=0.0, disturbance=[0.0; 3]))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = arg_torque)] torque: [f64; 3],
+        #[pyo3(from_py_with = arg_dt)] dt: f64,
+        #[pyo3(from_py_with = arg_t)] t: f64,
+        #[pyo3(from_py_with = arg_disturbance)] disturbance: [f64; 3],
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let d = vector3(disturbance);
+        let friction = self
+            .inner
+            .step(&vector3(torque), t, dt, |_| d)
+            .map_err(to_py_err)?;
+        Ok(friction.as_slice().to_vec().into_pyarray(py))
+    }
+
+    /// Current angles, rad.
+    #[getter]
+    fn angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner
+            .state()
+            .angles
+            .as_slice()
+            .to_vec()
+            .into_pyarray(py)
+    }
+
+    /// Current rates, rad/s.
+    #[getter]
+    fn rates<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner
+            .state()
+            .rates
+            .as_slice()
+            .to_vec()
+            .into_pyarray(py)
+    }
+
+    /// Back to the initial state.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+}
