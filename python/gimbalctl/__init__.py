@@ -13,9 +13,11 @@ from . import metrics, montecarlo, tune
 from ._core import __version__
 from .errors import ScenarioError
 from .scenario import Scenario, from_dict, load
-from .simulate import SimulationResult, simulate
+from .simulate import DEFAULT_RECORD, SIGNALS, SimulationResult, simulate
 
 __all__ = [
+    "DEFAULT_RECORD",
+    "SIGNALS",
     "Scenario",
     "ScenarioError",
     "SimulationResult",

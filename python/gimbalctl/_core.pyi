@@ -53,7 +53,15 @@ def simulate_open_loop(
     plant: _Table | None = None,
     disturbance: _Signal | None = None,
 ) -> dict[str, _F64]: ...
-def simulate(controller: _Table, loop: _Table, plant: _Table | None = None) -> dict[str, Any]: ...
+def simulate(
+    controller: _Table,
+    loop: _Table,
+    plant: _Table | None = None,
+    *,
+    record: Sequence[str] | None = None,
+    record_every: int = 1,
+    settling_time: float = 1.0,
+) -> dict[str, Any]: ...
 def batch(
     controller: _Table,
     loop: _Table,
@@ -106,6 +114,8 @@ class Controller:
         reference_acceleration: _Vec3 | None = None,
     ) -> dict[str, Any]: ...
     def reset(self) -> None: ...
+    @property
+    def weights(self) -> npt.NDArray[np.float64] | None: ...
 
 @final
 class Plant:

@@ -75,7 +75,18 @@ def compute(
 
 
 def of_result(result: SimulationResult, settling_time: float = 1.0) -> dict[str, Array]:
-    """:func:`compute` on a simulation result."""
+    """:func:`compute` on a simulation result recorded whole (every sample, with ``error`` and
+    ``torque``); otherwise the result's own ``metrics``, streamed over every sample in the run,
+    when they were taken with this ``settling_time``.
+    """
+    whole = result.record_every == 1 and {"error", "torque"} <= result.signals.keys()
+    if not whole:
+        if settling_time != result.settling_time:
+            raise ValueError(
+                f"settling_time: this run's metrics were taken with {result.settling_time} s and "
+                "it was not recorded whole; pass settling_time to simulate instead"
+            )
+        return dict(result.metrics)
     return compute(
         result.time,
         result.signals["error"],

@@ -50,16 +50,23 @@ SIGNALS: dict[str, str] = {
     "derivative": "N·m",
     "reference_rate_used": "rad/s",
     "reference_acceleration_used": "rad/s²",
+    "weight_norm": "N·m",
 }
+
+#: Signals recorded unless ``record`` says otherwise: all but ``weight_norm`` (‖Ŵᵢ‖, the norm of
+#: each axis's network weights, eq. 34), which a long run asks for to watch the weights drift.
+DEFAULT_RECORD: tuple[str, ...] = tuple(name for name in SIGNALS if name != "weight_norm")
 
 
 @dataclass
 class SimulationResult:
-    """Every logged signal of one closed-loop run.
+    """The recorded signals and the metrics of one closed-loop run.
 
     ``time`` has shape ``(n,)``; every per-axis signal ``(3, n)``. ``error = angles - reference``
     (the paper's e of eq. 17). ``estimated_friction`` is the network's compensation
     ``Ŵᵀh`` (zero without a network). Unpacks as ``t, y = result`` with ``y = angles``.
+    ``metrics`` (name → array of 3, :mod:`gimbalctl.metrics`) cover every sample run, ``samples``
+    of them, whatever was recorded; ``record_every`` is the recording's decimation.
     """
 
     time: Array
@@ -68,6 +75,10 @@ class SimulationResult:
     label: str = ""
     stopped: str | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+    metrics: dict[str, Array] = field(default_factory=dict)
+    samples: int = 0
+    record_every: int = 1
+    settling_time: float = 1.0
 
     def __getattr__(self, name: str) -> Array:
         signals = self.__dict__.get("signals", {})
@@ -121,17 +132,22 @@ class SimulationResult:
             writer.writerows(stacked.T.tolist())
 
 
-def _result(raw: Mapping[str, Any], label: str) -> SimulationResult:
-    signals = {
-        k: np.asarray(v) for k, v in raw.items() if k not in ("time", "saturated", "stopped")
-    }
-    signals["error"] = signals["angles"] - signals["reference"]
+_NOT_SIGNALS = ("time", "saturated", "stopped", "metrics", "samples")
+
+
+def _result(
+    raw: Mapping[str, Any], label: str, record_every: int, settling_time: float
+) -> SimulationResult:
     return SimulationResult(
         time=np.asarray(raw["time"]),
-        signals=signals,
+        signals={k: np.asarray(v) for k, v in raw.items() if k not in _NOT_SIGNALS},
         saturated=np.asarray(raw["saturated"]),
         label=label,
         stopped=raw["stopped"],
+        metrics={k: np.asarray(v) for k, v in raw["metrics"].items()},
+        samples=int(raw["samples"]),
+        record_every=record_every,
+        settling_time=settling_time,
     )
 
 
@@ -146,8 +162,11 @@ def simulate(
     sample_time: float | None = None,
     substeps: int | None = None,
     duration: float | None = None,
+    record: Sequence[str] | None = None,
+    record_every: int = 1,
+    settling_time: float = 1.0,
 ) -> SimulationResult:
-    """Runs one closed loop in Rust and returns every logged signal.
+    """Runs one closed loop in Rust and returns its recorded signals and metrics.
 
     Either pass a :class:`Scenario` and the label of one of its controllers (``controller`` may
     be left out if it has only one) or a controller table, or build the run from its parts.
@@ -175,6 +194,14 @@ def simulate(
         ``{"angle_amplitude", "rate_amplitude", "kind": "uniform" | "gaussian", "seed"}``.
     sample_time, substeps, duration
         Control sample time (s), plant integration steps per sample, run length (s).
+    record, record_every
+        The signals to record (names of :data:`SIGNALS`; default :data:`DEFAULT_RECORD`; ``()``
+        for metrics only) and every how many samples (1: all). A recorded sample costs 8 bytes
+        for the time, 24 per signal and 3 for the saturation flags: 467 bytes with the default
+        signals, so an hour at 1 kHz takes 1.7 GB, 42 MB with ``record_every=40`` and 212 MB with
+        ``record=("angles", "torque")``.
+    settling_time
+        ``max_error_settled`` of ``metrics`` is taken over ``t ≥ settling_time`` (s).
 
     The :class:`SimulationResult` holds ``time`` ``(n,)`` and, in ``signals`` (also as
     attributes), ``(3, n)`` arrays: ``reference``, ``reference_rate``, ``angles``, ``rates``,
@@ -183,9 +210,10 @@ def simulate(
     ``equivalent``, ``reaching``, ``compensation`` (the network's friction estimate),
     ``proportional``, ``integral``, ``derivative``, and the reference derivatives the controller
     used, ``reference_rate_used`` and ``reference_acceleration_used`` (units in
-    :data:`SIGNALS`); ``saturated`` ``(3, n)``, and ``stopped``, ``None`` or why the run ended
-    early. Raises :class:`ScenarioError` naming the field of an invalid table, and as its source
-    the scenario's file, or ``arguments`` when the field came from the arguments here.
+    :data:`SIGNALS`), and ``weight_norm`` when asked for; ``saturated`` ``(3, n)``;
+    ``stopped``, ``None`` or why the run ended early; and ``metrics`` over every sample run
+    (``samples``). Raises :class:`ScenarioError` naming the field of an invalid table, and as
+    its source the scenario's file, or ``arguments`` when the field came from the arguments here.
     """
     base = scenario or Scenario(name="custom", plant={}, loop={}, controllers={})
     if controller is None:
@@ -223,9 +251,17 @@ def simulate(
         if value is not None:
             loop[key] = value
             given.append(f"loop.{key}")
+    given += ["record", "record_every", "settling_time"]
     try:
         table = baselines.resolve(table, plant_table, loop)
-        raw = _core.simulate(table, loop, plant=plant_table)
+        raw = _core.simulate(
+            table,
+            loop,
+            plant=plant_table,
+            record=record,
+            record_every=record_every,
+            settling_time=settling_time,
+        )
     except ValueError as error:
         message = str(error)
         if isinstance(controller, str) and message.startswith(("controller.", "controller:")):
@@ -235,7 +271,7 @@ def simulate(
             field_path == g or field_path.startswith((f"{g}.", f"{g}[")) for g in given
         )
         raise ScenarioError("arguments" if from_arguments else base.source, message) from None
-    result = _result(raw, label)
+    result = _result(raw, label, record_every, settling_time)
     result.meta.update(
         scenario=base.name,
         controller=table,

@@ -147,6 +147,11 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         &self.controller
     }
 
+    /// The experiment's parameters.
+    pub fn params(&self) -> &LoopParams<T> {
+        &self.params
+    }
+
     /// Back to `t = 0`: plant, controller and noise generator restart.
     pub fn reset(&mut self) {
         self.plant.reset();

@@ -8,6 +8,7 @@ use crate::math::{
 };
 use crate::pid::Pid;
 use crate::plant::PlantState;
+use crate::rbf::RbfNetwork;
 use crate::sliding::SlidingMode;
 
 /// Longest sample step a controller (and its differentiator) accepts, s.
@@ -214,6 +215,17 @@ pub enum AnyController<T: Real, const N: usize = 7> {
     Pid(Pid<T>),
     /// SMC, FTSMC, GFTSMC or NNFTSMC.
     SlidingMode(SlidingMode<T, N>),
+}
+
+impl<T: Real, const N: usize> AnyController<T, N> {
+    /// The RBF network of an NNFTSMC law (eqs. 30-34), if this controller has one: its weights
+    /// Ŵ are the state a long run should watch for drift.
+    pub fn network(&self) -> Option<&RbfNetwork<T, N>> {
+        match self {
+            Self::Pid(_) => None,
+            Self::SlidingMode(c) => c.network(),
+        }
+    }
 }
 
 impl<T: Real, const N: usize> Controller<T> for AnyController<T, N> {

@@ -48,6 +48,7 @@ readers! {
     arg_first_run: u64 = config::count, "first_run";
     arg_seed: u64 = config::count, "seed";
     arg_threads: u64 = config::count, "threads";
+    arg_record_every: u64 = config::count, "record_every";
 }
 
 /// Checks the metric settings of `batch` and `batch_gains`.

@@ -141,26 +141,33 @@ mod _core {
     /// Closed-loop run of one plant, one controller and one experiment (the tables of a scenario:
     /// `plant`, `controller`, `loop`), entirely in Rust with the GIL released.
     ///
-    /// Returns a dict of numpy arrays, signal-major (`(3, n)` per-axis signals, `time` of length n)
-    /// and `stopped`: `None`, or the error message if the run ended early (the arrays then hold
-    /// the samples before it).
+    /// Returns a dict of numpy arrays, signal-major (`(3, n)` per-axis signals, `time` of length
+    /// n), `saturated` `(3, n)`, `stopped` (`None`, or the error message if the run ended early:
+    /// the arrays then hold the samples before it), `samples` (the samples run) and `metrics`
+    /// (name → array of 3, over every sample run, `max_error_settled` after `settling_time`).
+    /// `record` lists the signals to keep (default: all but `weight_norm`; empty: metrics
+    /// only) and `record_every` keeps samples `0, k, 2k, …`.
     #[pyfunction]
-    #[pyo3(signature = (controller, r#loop, plant=None))]
+    #[pyo3(signature = (controller, r#loop, plant=None, *, record=None, record_every=1, settling_time=1.0))]
     fn simulate<'py>(
         py: Python<'py>,
         controller: &Bound<'py, PyAny>,
         r#loop: &Bound<'py, PyAny>,
         plant: Option<&Bound<'py, PyAny>>,
+        record: Option<&Bound<'py, PyAny>>,
+        #[pyo3(from_py_with = arg_record_every)] record_every: u64,
+        #[pyo3(from_py_with = arg_settling_time)] settling_time: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let options = super::record::record_options(record, record_every, settling_time)?;
         let plant_config = config::plant(plant, "plant")?;
         let controller = config::controller(controller, "controller")?;
         let (loop_params, samples) = config::loop_params(r#loop, "loop")?;
         config::check_plant_steps(samples, plant_config.params.substeps, "loop", "plant")?;
-        super::record::check_recording(samples, "loop")?;
+        super::record::check_recording(samples, &options, "loop")?;
         let model = gc::Plant::new(plant_config.params, plant_config.initial).map_err(to_py_err)?;
         let mut closed = gc::ClosedLoop::new(model, controller, loop_params).map_err(to_py_err)?;
-        let recording = py.detach(move || Recording::run(&mut closed, samples));
-        into_dict(py, &recording)
+        let recording = py.detach(move || Recording::run(&mut closed, samples, &options));
+        into_dict(py, recording)
     }
 
     /// Batch of `runs` perturbed runs of one scenario (runs `first_run .. first_run + runs`),

@@ -35,36 +35,158 @@ pub fn output_terms(out: &ControlOutput<f64>) -> [(&'static str, Vector3<f64>); 
     ]
 }
 
-/// The per-axis signals a [`Recording`] logs besides the controller's [`output_terms`].
-const STATE_SIGNALS: [&str; 8] = [
+/// The per-axis signals a [`Recording`] can log besides the controller's [`output_terms`]
+/// (`error` is `angles - reference`, the paper's e of eq. 17).
+const STATE_SIGNALS: [&str; 9] = [
     "reference",
     "reference_rate",
     "angles",
     "rates",
     "measured_angles",
     "measured_rates",
+    "error",
     "friction",
     "disturbance",
 ];
 
-/// Bytes a [`Recording`] takes per sample: the time, three axes of every signal and the three
-/// saturation flags (443 bytes; the numpy arrays of [`into_dict`] take as much again).
-pub const BYTES_PER_SAMPLE: usize =
-    size_of::<f64>() * (1 + 3 * (STATE_SIGNALS.len() + OUTPUT_TERMS)) + size_of::<[bool; 3]>();
+/// Logged only when asked for: `‖Ŵᵢ‖`, the norm of each axis's network weights (eq. 34), zero
+/// without a network.
+const WEIGHT_NORM: &str = "weight_norm";
 
-/// Checks that recording `samples` samples stays within [`crate::config::MAX_RECORDING_BYTES`]
-/// (`loop_path`: the loop table the count came from), before anything is allocated.
-pub fn check_recording(samples: usize, loop_path: &str) -> PyResult<()> {
+/// Number of signals a run can record.
+pub const SIGNAL_COUNT: usize = STATE_SIGNALS.len() + OUTPUT_TERMS + 1;
+
+/// Every signal a run can record, in the order of the returned dict.
+pub fn signal_names() -> [&'static str; SIGNAL_COUNT] {
+    let terms = output_terms(&ControlOutput::zero());
+    std::array::from_fn(|j| match j {
+        j if j < STATE_SIGNALS.len() => STATE_SIGNALS[j],
+        j if j < STATE_SIGNALS.len() + OUTPUT_TERMS => terms[j - STATE_SIGNALS.len()].0,
+        _ => WEIGHT_NORM,
+    })
+}
+
+/// Controllers whose network weights a recording can log.
+pub trait WeightNorms {
+    /// `‖Ŵᵢ‖` per axis (zero without a network).
+    fn weight_norms(&self) -> Vector3<f64>;
+}
+
+impl<const N: usize> WeightNorms for gc::AnyController<f64, N> {
+    fn weight_norms(&self) -> Vector3<f64> {
+        self.network().map_or_else(Vector3::zeros, |network| {
+            Vector3::from_fn(|i, _| network.weights().column(i).norm())
+        })
+    }
+}
+
+/// What a run records: which signals, and every how many samples (the metrics always cover
+/// every sample).
+#[derive(Debug, Clone, Copy)]
+pub struct RecordOptions {
+    /// Per entry of [`signal_names`], whether it is recorded.
+    pub signals: [bool; SIGNAL_COUNT],
+    /// Record samples `0, every, 2·every, …`.
+    pub every: usize,
+    /// `max |e|` of the metrics is taken after this time, s.
+    pub settling_time: f64,
+}
+
+impl RecordOptions {
+    /// Bytes per recorded sample: the time, three axes of every recorded signal and the three
+    /// saturation flags.
+    pub fn bytes_per_sample(&self) -> usize {
+        let recorded = self.signals.iter().filter(|&&on| on).count();
+        size_of::<f64>() * (1 + 3 * recorded) + size_of::<[bool; 3]>()
+    }
+
+    /// Samples kept of a run of `samples`: none when no signal is recorded (metrics only).
+    pub fn kept(&self, samples: usize) -> usize {
+        if self.signals.contains(&true) {
+            samples.div_ceil(self.every)
+        } else {
+            0
+        }
+    }
+}
+
+/// Reads `simulate`'s recording arguments: `record`, a list of names of [`signal_names`]
+/// (`None`: every signal but `weight_norm`; empty: metrics only), `record_every` ≥ 1 and the
+/// metrics' `settling_time`.
+pub fn record_options(
+    record: Option<&Bound<'_, PyAny>>,
+    every: u64,
+    settling_time: f64,
+) -> PyResult<RecordOptions> {
+    use crate::config::field_error;
+    let names = signal_names();
+    let mut signals = names.map(|n| n != WEIGHT_NORM);
+    if let Some(list) = record.filter(|r| !r.is_none()) {
+        let known = || names.join(", ");
+        if list.is_instance_of::<pyo3::types::PyString>() {
+            return Err(field_error(
+                "record",
+                format!(
+                    "must be a list of signal names, not one string; known: {}",
+                    known()
+                ),
+            ));
+        }
+        let items = list.try_iter().map_err(|_| {
+            field_error(
+                "record",
+                format!("must be a list of signal names; known: {}", known()),
+            )
+        })?;
+        signals = [false; SIGNAL_COUNT];
+        for (k, item) in items.enumerate() {
+            let path = format!("record[{k}]");
+            let name: String = item?.extract().map_err(|_| {
+                field_error(&path, format!("must be a signal name; known: {}", known()))
+            })?;
+            let j = names.iter().position(|n| *n == name).ok_or_else(|| {
+                field_error(
+                    &path,
+                    format!("unknown signal {name:?}; known: {}", known()),
+                )
+            })?;
+            signals[j] = true;
+        }
+    }
+    let every = usize::try_from(every)
+        .ok()
+        .filter(|&e| e >= 1)
+        .ok_or_else(|| field_error("record_every", "must be an integer >= 1 (samples)"))?;
+    if !(settling_time.is_finite() && settling_time >= 0.0) {
+        return Err(field_error(
+            "settling_time",
+            "must be a finite number >= 0 (s)",
+        ));
+    }
+    Ok(RecordOptions {
+        signals,
+        every,
+        settling_time,
+    })
+}
+
+/// Checks that recording a run of `samples` samples as `options` say stays within
+/// [`crate::config::MAX_RECORDING_BYTES`] (`loop_path`: the loop table the count came from),
+/// before anything is allocated.
+pub fn check_recording(samples: usize, options: &RecordOptions, loop_path: &str) -> PyResult<()> {
     use crate::config::{MAX_RECORDING_BYTES, field_error, join};
-    let bytes = samples as u64 * BYTES_PER_SAMPLE as u64;
+    let per_sample = options.bytes_per_sample();
+    let kept = options.kept(samples);
+    let bytes = kept as u64 * per_sample as u64;
     if bytes > MAX_RECORDING_BYTES {
         let gib = |b: u64| b as f64 / f64::from(1u32 << 30);
         return Err(field_error(
             &join(loop_path, "duration"),
             format!(
-                "recording {samples} samples needs {:.1} GiB ({BYTES_PER_SAMPLE} bytes per \
-                 sample); at most {:.0} GiB per recorded run (MAX_RECORDING_BYTES): shorten the \
-                 duration or raise the sample time",
+                "recording {kept} samples needs {:.1} GiB ({per_sample} bytes per sample); at \
+                 most {:.0} GiB per recorded run (MAX_RECORDING_BYTES): record fewer signals or \
+                 every n-th sample (record, record_every), shorten the duration or raise the \
+                 sample time",
                 gib(bytes),
                 gib(MAX_RECORDING_BYTES)
             ),
@@ -73,78 +195,122 @@ pub fn check_recording(samples: usize, loop_path: &str) -> PyResult<()> {
     Ok(())
 }
 
-/// Every signal of a run, sample by sample.
+/// The recorded signals of a run, axis-major per signal (row `i` of a signal is
+/// `values[i·kept ..][..kept]`), and the metrics over every sample.
 pub struct Recording {
     time: Vec<f64>,
-    /// Per signal, one row per axis, filled as the run goes (no transposition afterwards).
-    signals: Vec<(&'static str, [Vec<f64>; 3])>,
-    saturated: Vec<[bool; 3]>,
+    signals: Vec<(&'static str, Vec<f64>)>,
+    saturated: Vec<bool>,
     stopped: Option<String>,
+    metrics: gc::RunMetrics<f64>,
+}
+
+/// Moves rows `1..3` of an axis-major buffer sized for `capacity` samples next to row 0 when
+/// only `used` were filled, so the buffer becomes a dense `(3, used)` array without a copy.
+fn compact<V: Copy>(values: &mut Vec<V>, capacity: usize, used: usize) {
+    if used < capacity {
+        for axis in 1..3 {
+            values.copy_within(axis * capacity..axis * capacity + used, axis * used);
+        }
+        values.truncate(3 * used);
+    }
 }
 
 impl Recording {
-    /// Steps `closed` for `samples` samples (or until it fails) and records everything.
-    pub fn run<C: Controller<f64>>(closed: &mut ClosedLoop<f64, C>, samples: usize) -> Self {
-        let mut signals: Vec<(&'static str, [Vec<f64>; 3])> = STATE_SIGNALS
+    /// Steps `closed` for `samples` samples (or until it fails), recording as `options` say.
+    pub fn run<C: Controller<f64> + WeightNorms>(
+        closed: &mut ClosedLoop<f64, C>,
+        samples: usize,
+        options: &RecordOptions,
+    ) -> Self {
+        let capacity = options.kept(samples);
+        let selected: Vec<usize> = (0..SIGNAL_COUNT).filter(|&j| options.signals[j]).collect();
+        let names = signal_names();
+        // Zeroed allocations are mapped lazily: a run that stops early touches only its pages.
+        let mut signals: Vec<(&'static str, Vec<f64>)> = selected
             .iter()
-            .chain(output_terms(&ControlOutput::zero()).iter().map(|(n, _)| n))
-            .map(|n| (*n, std::array::from_fn(|_| Vec::with_capacity(samples))))
+            .map(|&j| (names[j], vec![0.0; 3 * capacity]))
             .collect();
-        let mut time = Vec::with_capacity(samples);
-        let mut saturated = Vec::with_capacity(samples);
+        let mut time = Vec::with_capacity(capacity);
+        let mut saturated = vec![false; 3 * capacity];
+        let mut metrics = gc::MetricsAccumulator::new(options.settling_time);
         let mut stopped = None;
-        for _ in 0..samples {
-            match closed.step() {
-                Ok(s) => {
-                    time.push(s.time);
-                    let fixed = [
-                        s.reference,
-                        s.reference_rate,
-                        s.state.angles,
-                        s.state.rates,
-                        s.measurement.angles,
-                        s.measurement.rates,
-                        s.friction,
-                        s.disturbance,
-                    ];
-                    let terms = output_terms(&s.output);
-                    let values = fixed.iter().copied().chain(terms.iter().map(|(_, v)| *v));
-                    for ((_, rows), value) in signals.iter_mut().zip(values) {
-                        for (row, v) in rows.iter_mut().zip(value.iter()) {
-                            row.push(*v);
-                        }
-                    }
-                    saturated.push(s.output.saturated);
-                }
+        for k in 0..samples {
+            let s = match closed.step() {
+                Ok(s) => s,
                 Err(e) => {
                     stopped = Some(format!("t = {:.6} s: {e}", closed.time()));
                     break;
                 }
+            };
+            let error = s.state.angles - s.reference;
+            metrics.add(s.time, &error, &s.output.torque, &s.output.saturated);
+            if capacity == 0 || k % options.every != 0 {
+                continue;
+            }
+            let slot = time.len();
+            time.push(s.time);
+            let terms = output_terms(&s.output);
+            let value = |j: usize| match j {
+                0 => s.reference,
+                1 => s.reference_rate,
+                2 => s.state.angles,
+                3 => s.state.rates,
+                4 => s.measurement.angles,
+                5 => s.measurement.rates,
+                6 => error,
+                7 => s.friction,
+                8 => s.disturbance,
+                j if j < STATE_SIGNALS.len() + OUTPUT_TERMS => terms[j - STATE_SIGNALS.len()].1,
+                _ => closed.controller().weight_norms(),
+            };
+            for ((_, values), &j) in signals.iter_mut().zip(&selected) {
+                let v = value(j);
+                for axis in 0..3 {
+                    values[axis * capacity + slot] = v[axis];
+                }
+            }
+            for axis in 0..3 {
+                saturated[axis * capacity + slot] = s.output.saturated[axis];
             }
         }
+        let used = time.len();
+        for (_, values) in &mut signals {
+            compact(values, capacity, used);
+        }
+        compact(&mut saturated, capacity, used);
         Self {
             time,
             signals,
             saturated,
             stopped,
+            metrics: metrics.finish(closed.params().sample_time),
         }
     }
 }
 
-/// The recording as a dict of numpy arrays (see `simulate`).
-pub fn into_dict<'py>(py: Python<'py>, r: &Recording) -> PyResult<Bound<'py, PyDict>> {
+/// The recording as a dict of numpy arrays (see `simulate`); the buffers move into numpy
+/// without a copy.
+pub fn into_dict(py: Python<'_>, r: Recording) -> PyResult<Bound<'_, PyDict>> {
+    use numpy::ndarray::Array2;
+    let shape_error =
+        |e: numpy::ndarray::ShapeError| pyo3::exceptions::PyRuntimeError::new_err(e.to_string());
     let out = PyDict::new(py);
-    out.set_item("time", r.time.clone().into_pyarray(py))?;
-    for (name, rows) in &r.signals {
-        let flat: Vec<f64> = rows.concat();
-        let array = numpy::ndarray::Array2::from_shape_vec((3, r.time.len()), flat)
-            .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
-        out.set_item(*name, array.into_pyarray(py))?;
+    let n = r.time.len();
+    out.set_item("time", r.time.into_pyarray(py))?;
+    for (name, values) in r.signals {
+        let array = Array2::from_shape_vec((3, n), values).map_err(shape_error)?;
+        out.set_item(name, array.into_pyarray(py))?;
     }
-    let saturated =
-        numpy::ndarray::Array2::from_shape_fn((3, r.saturated.len()), |(i, k)| r.saturated[k][i]);
+    let saturated = Array2::from_shape_vec((3, n), r.saturated).map_err(shape_error)?;
     out.set_item("saturated", saturated.into_pyarray(py))?;
-    out.set_item("stopped", r.stopped.clone())?;
+    out.set_item("stopped", r.stopped)?;
+    let metrics = PyDict::new(py);
+    for (name, value) in r.metrics.named() {
+        metrics.set_item(name, value.as_slice().to_vec().into_pyarray(py))?;
+    }
+    out.set_item("metrics", metrics)?;
+    out.set_item("samples", r.metrics.samples)?;
     Ok(out)
 }
 

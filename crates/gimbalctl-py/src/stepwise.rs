@@ -6,7 +6,7 @@ use crate::config;
 use crate::record::vector3;
 use gc::Controller as _;
 use gimbalctl_core as gc;
-use numpy::{IntoPyArray, PyArray1};
+use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -62,6 +62,17 @@ impl PyController {
     /// Back to the state right after construction.
     fn reset(&mut self) {
         self.inner.reset();
+    }
+
+    /// The network weights Ŵ (eq. 34) now, shape `(3, neurons)`: row `i` holds axis `i`'s
+    /// weights; `None` for a controller without a network.
+    #[getter]
+    fn weights<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        self.inner.network().map(|network| {
+            let w = network.weights();
+            numpy::ndarray::Array2::from_shape_fn((3, w.nrows()), |(i, j)| w[(j, i)])
+                .into_pyarray(py)
+        })
     }
 }
 
