@@ -11,7 +11,7 @@ STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
 PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1"
 
-.PHONY: all setup test test-rust test-python test-wheel lint reproduce tune bench clean
+.PHONY: all setup test test-rust test-python test-wheel lint reproduce tune bench soak clean
 
 all: test
 
@@ -72,6 +72,11 @@ TUNE_OPTIONS := --budget 2000 --restarts 3 --seed 1
 tune: setup
 	MPLBACKEND=Agg $(BIN)/gimbalctl tune scenarios/sine_tracking.toml $(TUNE_OPTIONS) --out tune \
 	    --scenario-out python/gimbalctl/scenarios/sine_tracking_tuned.toml
+
+# One simulated hour of NNFTSMC under three adaptive laws: peak memory against a one-minute run,
+# and the drift of the network weights (tests/soak.py).
+soak: setup
+	$(BIN)/python tests/soak.py --duration 3600 --json target/soak.json
 
 bench: setup
 	cargo bench -p gimbalctl-benches

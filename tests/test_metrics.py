@@ -37,6 +37,7 @@ def test_paper_convention_is_a_sum() -> None:
     assert np.allclose(m["iae_sum"], m["iae"] / 1e-3)
 
 
-def test_settling_after_the_end_gives_zero() -> None:
+def test_settling_after_the_end_is_undefined_not_zero() -> None:
     m = metrics.compute(np.array([0.0, 1.0]), np.ones((3, 2)), np.ones((3, 2)), settling_time=5.0)
-    assert np.all(m["max_error_settled"] == 0.0)
+    assert np.all(np.isnan(m["max_error_settled"]))
+    assert np.all(m["iae_sum"] == 2.0)

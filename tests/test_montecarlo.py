@@ -142,3 +142,81 @@ def test_montecarlo_command_writes_results(tmp_path: Path) -> None:
         check=False,
     )
     assert bad.returncode == 2 and "expected KEY=WIDTH" in bad.stderr
+
+
+#: A constant roll disturbance of 3.5 N·m against a torque limit of 3 N·m, scaled per run by a
+#: factor in [0.5, 1.5]: runs whose disturbance stays below the limit hold, the others are pushed
+#: into gimbal lock (|cos(roll)| below the margin) and stop early.
+STOPPING = {
+    "name": "stopping",
+    "loop": {"duration": 2.0, "disturbance": [{"offset": 3.5}, {}, {}]},
+    "controllers": {
+        "PID": {
+            "kind": "pid",
+            "kp": [50.0] * 3,
+            "ki": [0.0] * 3,
+            "kd": [5.0] * 3,
+            "torque_limit": 3.0,
+        }
+    },
+    "montecarlo": {"perturbations": {"disturbance": 0.5}},
+}
+
+
+def test_runs_that_stop_early_are_visible_and_not_flattering(tmp_path: Path) -> None:
+    scenario = gimbalctl.from_dict(STOPPING)
+    with pytest.warns(RuntimeWarning, match=r"PID: \d+ of 20 runs stopped early \(first: after "):
+        result = sweep(scenario, "PID", 20, seed=1, perturbations={"disturbance": 0.5})
+    early = np.array([s is not None for s in result.stopped])
+    assert 0 < early.sum() < 20 and result.stopped_runs == early.sum()
+    # Runs whose roll disturbance exceeds the 3 N·m limit by more than the friction and the 2 s
+    # allow stop; runs below the limit hold.
+    roll = 3.5 * result.factors[:, result.factor_names.index("disturbance")]
+    assert early[roll > 3.3].all() and not early[roll < 3.0].any()
+    for name in METRICS:
+        assert np.isnan(result.metrics[name][early]).all(), name
+        assert np.isfinite(result.metrics[name][~early]).all(), name
+    assert not result.bounded[early].any() and result.bounded[~early].all()
+    assert result.summary()["stopped_runs"] == early.sum()
+    gimbalctl.montecarlo.write({"PID": result}, tmp_path)
+    rows = (tmp_path / "montecarlo_runs.csv").read_text(encoding="utf-8").splitlines()
+    assert rows[0].split(",")[:4] == ["controller", "run", "bounded", "stopped"]
+    reasons = [row.split(",")[3] for row in rows[1:]]
+    assert [bool(r) for r in reasons] == early.tolist()
+
+
+def test_montecarlo_command_says_why_it_failed_and_when_runs_are_identical(tmp_path: Path) -> None:
+    import tomli_w
+
+    path = tmp_path / "stopping.toml"
+    path.write_bytes(tomli_w.dumps(STOPPING).encode())
+    command = [sys.executable, "-m", "gimbalctl.cli", "montecarlo", str(path), "--quiet"]
+    failed = subprocess.run(
+        [*command, "--runs", "20", "--seed", "1", "--out", str(tmp_path / "a")],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert failed.returncode == 1
+    lines = failed.stderr.splitlines()
+    assert len(lines) == 1 and "Traceback" not in failed.stderr, failed.stderr
+    assert lines[0].startswith("PID: ") and "of 20 runs bounded; " in lines[0]
+    assert "stopped early (first: after " in lines[0] and "samples: gimbal lock" in lines[0]
+    holding = tmp_path / "holding.toml"
+    holding.write_bytes(
+        tomli_w.dumps(STOPPING | {"loop": {"duration": 0.2}, "montecarlo": {}}).encode()
+    )
+    same = subprocess.run(
+        [*command[:-2], str(holding), "--quiet", "--runs", "3", "--out", str(tmp_path / "b")],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert same.returncode == 0, same.stderr
+    assert "note: nothing is perturbed, so the runs differ in nothing: they are identical" in (
+        same.stdout
+    )
+    helptext = subprocess.run(
+        [*command[:-2], "montecarlo", "--help"], capture_output=True, text=True, check=True
+    ).stdout
+    assert "replaces that key of the file's" in " ".join(helptext.split())

@@ -331,13 +331,14 @@ def test_hand_built_scenario_sample_time() -> None:
     assert Scenario("x", {}, {}, {}).duration == 5.0
 
 
-def test_metrics_of_an_empty_run_are_zero() -> None:
+def test_metrics_of_an_empty_run_are_zero_and_the_settled_error_undefined() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         values = metrics.compute(np.zeros(0), np.zeros((3, 0)), np.zeros((3, 0)))
     assert set(values) == set(metrics.DESCRIPTIONS)
-    for value in values.values():
-        assert value.shape == (3,) and np.all(value == 0.0)
+    for name, value in values.items():
+        expected = np.nan if name == "max_error_settled" else 0.0
+        np.testing.assert_array_equal(value, np.full(3, expected), err_msg=name)
 
 
 def test_valid_limits_still_run() -> None:

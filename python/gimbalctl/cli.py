@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__, _core, metrics
+from . import __version__, metrics
 from .errors import ScenarioError
 from .scenario import bundled, load
 from .simulate import AXES, simulate
@@ -121,7 +121,9 @@ def _parser() -> argparse.ArgumentParser:
         default=[],
         metavar="KEY=WIDTH",
         help="relative half-width, e.g. inertia=0.2 or max_static=0.5 (repeatable); "
-        "keys: inertia, max_static, coulomb, viscous, disturbance, nominal_inertia",
+        "keys: inertia, max_static, coulomb, viscous, disturbance, nominal_inertia. Each "
+        "replaces that key of the file's [montecarlo.perturbations]; the file's other keys stay "
+        "(pass KEY=0 to turn one off)",
     )
     mc.add_argument(
         "--controller", action="append", default=None, help="only this label (repeatable)"
@@ -199,89 +201,6 @@ def _tune_parser(verbs: Any) -> None:
         help="evaluate on a dask scheduler (see montecarlo)",
     )
     tn.add_argument("--quiet", action="store_true", help="no progress bar")
-
-
-def _perturbations(
-    scenario_table: dict[str, object], options: list[str], source: str
-) -> dict[str, object]:
-    table = dict(scenario_table)
-    for option in options:
-        key, sep, value = option.partition("=")
-        try:
-            if not sep:
-                raise ValueError
-            table[key.strip()] = float(value)
-        except ValueError:
-            raise ScenarioError(
-                source, f"--perturb {option}: expected KEY=WIDTH, e.g. inertia=0.2"
-            ) from None
-    return table
-
-
-def _montecarlo(args: argparse.Namespace) -> int:
-    from .montecarlo import sweep, write
-    from .progress import Progress
-
-    scenario = load(args.scenario)
-    source = str(args.scenario)
-    settings = scenario.montecarlo
-    runs = args.runs if args.runs is not None else int(settings.get("runs", 100))
-    seed = args.seed if args.seed is not None else int(settings.get("seed", 0))
-    if not 1 <= runs <= _core.MAX_RUNS:
-        raise ScenarioError(
-            source, f"--runs: must be an integer in [1, {_core.MAX_RUNS}] (MAX_RUNS)"
-        )
-    if args.threads < 0:
-        raise ScenarioError("--threads", "must be an integer >= 0 (0: all cores)")
-    if seed < 0:
-        raise ScenarioError("--seed", "must be an integer >= 0")
-    perturbations = _perturbations(dict(settings.get("perturbations", {})), args.perturb, source)
-    labels = args.controller or list(scenario.controllers)
-    executor, closer = _executor(args.dask)
-    progress = Progress(runs * len(labels), enabled=not args.quiet)
-    results = {}
-    try:
-        for label in labels:
-            before = progress.done
-
-            def report(done: int, _total: int, before: int = before, label: str = label) -> None:
-                while progress.done < before + done:
-                    progress.advance(f"{label}")
-
-            try:
-                results[label] = sweep(
-                    scenario,
-                    label,
-                    runs,
-                    seed,
-                    perturbations,
-                    executor=executor,
-                    threads=args.threads,
-                    progress=report,
-                    settling_time=float(settings.get("settling_time", 1.0)),
-                    error_bound=float(settings.get("error_bound", 10.0)),
-                )
-            except ValueError as error:
-                raise ScenarioError(source, str(error)) from None
-    finally:
-        closer()
-    print(f"scenario {scenario.name}: {runs} runs per controller, seed {seed}")
-    print(f"perturbations (relative half-widths): {perturbations}")
-    columns = ("total iae_sum median [p5, p95]", "total ise_sum median")
-    print(f"{'controller':<10} {'bounded':>8} {columns[0]:>34} {columns[1]:>22}")
-    for label, result in results.items():
-        keep = result.bounded
-        iae = result.metrics["iae_sum"][keep].sum(axis=1)
-        ise = result.metrics["ise_sum"][keep].sum(axis=1)
-        if iae.size:
-            low, high = np.percentile(iae, [5, 95])
-            spread = f"{np.median(iae):10.4g} [{low:.4g}, {high:.4g}]"
-            print(f"{label:<10} {result.bounded_share:8.1%} {spread:>34} {np.median(ise):22.4g}")
-        else:
-            print(f"{label:<10} {result.bounded_share:8.1%} {'no bounded run':>34}")
-    for path in write(results, args.out):
-        print(f"wrote {path}")
-    return EXIT_OK if all(r.bounded.all() for r in results.values()) else EXIT_RUN_FAILED
 
 
 #: Seconds to wait for a dask scheduler before giving up.
@@ -485,7 +404,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.verb == "run":
             return _run(args)
         if args.verb == "montecarlo":
-            return _montecarlo(args)
+            from .cli_montecarlo import montecarlo
+
+            return montecarlo(args)
         if args.verb == "tune":
             return _tune(args)
         if args.verb == "scenarios":

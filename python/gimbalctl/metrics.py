@@ -26,7 +26,7 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "ise": ("∫e²dt (rectangle rule)", "rad²·s"),
     "itae": ("∫t|e|dt (rectangle rule)", "rad·s²"),
     "rms": ("root mean square of e", "rad"),
-    "max_error_settled": ("max |e| after the settling time", "rad"),
+    "max_error_settled": ("max |e| after the settling time (NaN if the run ended before)", "rad"),
     "effort": ("∫|u|dt", "N·m·s"),
     "peak_torque": ("max |u|", "N·m"),
     "chattering": ("Σ|u_k - u_(k-1)|, the torque's total variation", "N·m"),
@@ -45,19 +45,22 @@ def compute(
     ``time`` (uniform step), and ``saturated`` (the same shape, bool: the torque limit clipped
     the axis; none clipped if not given). Returns metric name → array of 3 (roll, pitch, yaw).
 
-    ``max_error_settled`` is taken over ``t ≥ settling_time`` (0 if no sample is that late, as
-    in the core's streaming metrics). A run without samples (it stopped at t = 0) has every
-    metric 0.
+    ``max_error_settled`` is taken over ``t ≥ settling_time``; it is NaN if no sample is that
+    late (undefined rather than a flattering 0, as in the core's streaming metrics). A run without
+    samples (it stopped at t = 0) has every metric 0 but that one.
     """
     time = np.asarray(time, dtype=float)
     error = np.atleast_2d(np.asarray(error, dtype=float))
     torque = np.atleast_2d(np.asarray(torque, dtype=float))
     if time.size == 0:
-        return {name: np.zeros(error.shape[0]) for name in DESCRIPTIONS}
+        empty = {name: np.zeros(error.shape[0]) for name in DESCRIPTIONS}
+        return empty | {"max_error_settled": np.full(error.shape[0], np.nan)}
     dt = float(time[1] - time[0]) if time.size > 1 else 0.0
     abs_error = np.abs(error)
     settled = time >= settling_time
-    max_settled = abs_error[:, settled].max(axis=1) if settled.any() else np.zeros(error.shape[0])
+    max_settled = (
+        abs_error[:, settled].max(axis=1) if settled.any() else np.full(error.shape[0], np.nan)
+    )
     clipped = np.zeros(error.shape, dtype=bool) if saturated is None else np.asarray(saturated)
     return {
         "iae_sum": abs_error.sum(axis=1),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import warnings
 from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
@@ -32,7 +33,12 @@ METRICS = tuple(metrics.DESCRIPTIONS)
 
 @dataclass
 class MonteCarloResult:
-    """Per-run metrics of one controller: ``metrics[name]`` has shape ``(runs, 3)``."""
+    """Per-run metrics of one controller: ``metrics[name]`` has shape ``(runs, 3)``.
+
+    A run that stopped early (``stopped[i]`` says why) has NaN metrics: what it covered is not
+    comparable with a whole run. ``bounded`` is true for runs that completed with every |e|
+    within the error bound.
+    """
 
     label: str
     metrics: dict[str, Array]
@@ -48,6 +54,11 @@ class MonteCarloResult:
         return int(self.bounded.size)
 
     @property
+    def stopped_runs(self) -> int:
+        """Runs that ended before their last sample."""
+        return sum(s is not None for s in self.stopped)
+
+    @property
     def bounded_share(self) -> float:
         """Share of runs that completed with every |e| within the error bound."""
         return float(self.bounded.mean()) if self.bounded.size else 0.0
@@ -55,7 +66,11 @@ class MonteCarloResult:
     def summary(self) -> dict[str, Any]:
         """Median, 5th and 95th percentiles of every metric per axis, over the bounded runs."""
         keep = self.bounded
-        out: dict[str, Any] = {"runs": self.runs, "bounded_share": self.bounded_share}
+        out: dict[str, Any] = {
+            "runs": self.runs,
+            "bounded_share": self.bounded_share,
+            "stopped_runs": self.stopped_runs,
+        }
         for name, values in self.metrics.items():
             data = values[keep] if keep.any() else np.full((1, 3), np.nan)
             out[name] = {
@@ -116,6 +131,9 @@ def sweep(
     ``perturbations`` holds relative half-widths of uniform factors ``1 + U(-w, w)``: ``inertia``,
     ``max_static``, ``coulomb``, ``viscous``, ``disturbance``, ``nominal_inertia``, and
     ``noise_seed`` (bool: every run its own noise seed, default true).
+
+    Runs that stop early (gimbal lock, a rejected value) get NaN metrics and a
+    ``RuntimeWarning`` names how many stopped and why the first did.
     """
     if label not in scenario.controllers:
         raise ScenarioError(scenario.source, f"controllers.{label}: no such controller")
@@ -158,11 +176,24 @@ def sweep(
                     progress(done, runs)
     except ValueError as error:
         raise ScenarioError(scenario.source, str(error)) from None
+    stopped: list[str | None] = [s for p in parts for s in p["stopped"]]
+    early = np.array([s is not None for s in stopped])
+    values = {m: np.concatenate([p[m] for p in parts]) for m in METRICS}
+    for value in values.values():
+        value[early] = np.nan
+    if early.any():
+        first = next(s for s in stopped if s is not None)
+        warnings.warn(
+            f"{label}: {int(early.sum())} of {runs} runs stopped early (first: {first}); "
+            "their metrics are NaN",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     return MonteCarloResult(
         label=label,
-        metrics={m: np.concatenate([p[m] for p in parts]) for m in METRICS},
+        metrics=values,
         bounded=np.concatenate([p["bounded"] for p in parts]),
-        stopped=[s for p in parts for s in p["stopped"]],
+        stopped=stopped,
         factors=np.concatenate([p["factors"] for p in parts]),
         factor_names=list(parts[0]["factor_names"]),
         seed=seed,
@@ -181,13 +212,15 @@ def write(results: Mapping[str, MonteCarloResult], out: Path) -> list[Path]:
         writer = csv.writer(handle)
         first = next(iter(results.values()))
         metric_columns = [f"{m}_{a}" for m in METRICS for a in AXES]
-        writer.writerow(["controller", "run", "bounded", *metric_columns, *first.factor_names])
+        writer.writerow(
+            ["controller", "run", "bounded", "stopped", *metric_columns, *first.factor_names]
+        )
         for label, result in results.items():
             for run in range(result.runs):
                 values = [result.metrics[m][run, i] for m in METRICS for i in range(3)]
-                writer.writerow(
-                    [label, run, bool(result.bounded[run]), *values, *result.factors[run].tolist()]
-                )
+                why = result.stopped[run] or ""
+                row = [label, run, bool(result.bounded[run]), why, *values]
+                writer.writerow(row + result.factors[run].tolist())
     written.append(csv_path)
     summary_path = out / "montecarlo_summary.json"
     summary = {

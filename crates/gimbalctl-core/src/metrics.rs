@@ -16,6 +16,7 @@ pub struct MetricsAccumulator<T> {
     square_sum: Vector3<T>,
     time_abs_sum: Vector3<T>,
     max_settled: Vector3<T>,
+    settled_samples: u64,
     torque_abs_sum: Vector3<T>,
     peak_torque: Vector3<T>,
     chattering: Vector3<T>,
@@ -38,7 +39,8 @@ pub struct RunMetrics<T> {
     pub itae: Vector3<T>,
     /// Root mean square of `e`, rad.
     pub rms: Vector3<T>,
-    /// `max |e|` over samples at or after the settling time, rad (0 if none).
+    /// `max |e|` over samples at or after the settling time, rad; NaN if there was none (the run
+    /// was shorter than the settling time or stopped before it): undefined, not a small error.
     pub max_error_settled: Vector3<T>,
     /// `∫|u|dt`, N·m·s.
     pub effort: Vector3<T>,
@@ -98,6 +100,7 @@ impl<T: Real> MetricsAccumulator<T> {
             square_sum: z,
             time_abs_sum: z,
             max_settled: z,
+            settled_samples: 0,
             torque_abs_sum: z,
             peak_torque: z,
             chattering: z,
@@ -117,6 +120,7 @@ impl<T: Real> MetricsAccumulator<T> {
         self.time_abs_sum += abs_error * t;
         if t >= self.settling_time {
             self.max_settled = self.max_settled.sup(&abs_error);
+            self.settled_samples += 1;
         }
         self.torque_abs_sum += abs_torque;
         self.peak_torque = self.peak_torque.sup(&abs_torque);
@@ -145,7 +149,11 @@ impl<T: Real> MetricsAccumulator<T> {
             ise: self.square_sum * dt,
             itae: self.time_abs_sum * dt,
             rms: (self.square_sum / n).map(|v| v.sqrt()),
-            max_error_settled: self.max_settled,
+            max_error_settled: if self.settled_samples == 0 {
+                Vector3::repeat(lit(f64::NAN))
+            } else {
+                self.max_settled
+            },
             effort: self.torque_abs_sum * dt,
             peak_torque: self.peak_torque,
             chattering: self.chattering,
@@ -154,5 +162,57 @@ impl<T: Real> MetricsAccumulator<T> {
             }),
             samples: self.samples,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The hand values of `tests/test_metrics.py`: four samples at dt = 0.5 s, roll carries
+    /// e = [1, -2, 0, 3] and u = [0, 2, -1, 1], and the torque limit clips roll at t = 0.5.
+    #[test]
+    fn hand_values() {
+        let mut acc = MetricsAccumulator::new(1.0);
+        for (k, (e, u)) in [(1.0, 0.0), (-2.0, 2.0), (0.0, -1.0), (3.0, 1.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let t = 0.5 * k as f64;
+            acc.add(
+                t,
+                &Vector3::new(e, 0.0, 0.5),
+                &Vector3::new(u, 0.0, 1.0),
+                &[k == 1, false, false],
+            );
+        }
+        let m = acc.finish(0.5);
+        assert_eq!(m.iae_sum.x, 6.0);
+        assert_eq!(m.ise_sum.x, 14.0);
+        assert_eq!(m.iae.x, 3.0);
+        assert_eq!(m.itae.x, 0.5 * (0.5 * 2.0 + 1.5 * 3.0));
+        assert_eq!(m.max_error_settled, Vector3::new(3.0, 0.0, 0.5));
+        assert_eq!(m.effort.x, 2.0);
+        assert_eq!(m.peak_torque.x, 2.0);
+        assert_eq!(m.chattering, Vector3::new(7.0, 0.0, 0.0));
+        assert_eq!(m.saturated_share, Vector3::new(0.25, 0.0, 0.0));
+        assert_eq!(m.samples, 4);
+    }
+
+    /// No sample at or after the settling time: the settled maximum is undefined, not 0.
+    #[test]
+    fn settled_error_is_nan_when_no_sample_is_late_enough() {
+        let mut acc = MetricsAccumulator::new(5.0);
+        acc.add(0.0, &Vector3::repeat(1.0), &Vector3::zeros(), &[false; 3]);
+        let m = acc.finish(1e-3);
+        assert!(m.max_error_settled.iter().all(|v: &f64| v.is_nan()));
+        assert_eq!(m.iae_sum, Vector3::repeat(1.0));
+        assert!(
+            MetricsAccumulator::<f32>::new(0.0)
+                .finish(1e-3)
+                .max_error_settled
+                .x
+                .is_nan()
+        );
     }
 }

@@ -342,7 +342,10 @@ pub fn outcome_dict<'py>(
     out.set_item("samples", samples.into_pyarray(py))?;
     let stopped: Vec<Option<String>> = outcomes
         .iter()
-        .map(|o| o.stopped.map(|e| e.to_string()))
+        .map(|o| {
+            o.stopped
+                .map(|e| format!("after {} samples: {e}", o.metrics.samples))
+        })
         .collect();
     out.set_item("stopped", stopped)?;
     Ok(out)
