@@ -100,8 +100,10 @@ def test_controller_sets_share_the_tuned_baselines_and_the_torque_limit() -> Non
 @pytest.mark.slow
 def test_shipped_tuned_gains_reproduce_their_recorded_score() -> None:
     """Each shipped tuned table, run with `simulate` on the tuning variants and scored with the
-    NumPy metrics, gives the best score its record states (1e-9 relative), stays within the
-    torque limit and within every variation budget."""
+    NumPy metrics, gives the best score its record states, stays within the torque limit and
+    within every variation budget. The record was taken with fixed stepping (10 sub-steps on
+    every sample); the adaptive default moves Σ|e| by at most a few 1e-8 relative on these runs
+    (2e-9 for PID), so the tolerance is 1e-6, against gaps of percents between gain sets."""
     sine = gimbalctl.load(SCENARIOS / "sine_tracking.toml")
     tuned = gimbalctl.load(SCENARIOS / comparison.TUNED_FILE)
     variants = tune.tuning_variants(sine)
@@ -116,7 +118,7 @@ def test_shipped_tuned_gains_reproduce_their_recorded_score() -> None:
             assert np.all(np.abs(result.signals["torque"]) <= tune.TORQUE_LIMIT)
             assert np.all(values["chattering"] <= budget), (label, variant.name)
             totals.append(values["iae_sum"].sum())
-        assert np.mean(totals) == pytest.approx(tuned.tuning[label]["best"], rel=1e-9)
+        assert np.mean(totals) == pytest.approx(tuned.tuning[label]["best"], rel=1e-6)
 
 
 def test_retuning_the_shipped_file_with_its_seed_is_deterministic() -> None:

@@ -8,7 +8,7 @@ import pytest
 from gimbalctl import _core
 from reference import TABLE1, NnftsmcReference, g_matrix, h_matrix, rk4_sample
 
-SMOOTH_PLANT = {"friction": {"model": "smooth"}, "substeps": 4}
+SMOOTH_PLANT = {"friction": {"model": "smooth"}, "substeps": 4, "stepping": "fixed"}
 
 
 @pytest.mark.parametrize("seed", range(5))

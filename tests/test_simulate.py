@@ -60,6 +60,33 @@ def test_step_by_step_equals_one_call() -> None:
         plant.step(out["torque"], dt, t=t)
 
 
+def test_control_output_gives_every_term_of_the_recorded_run() -> None:
+    """The object `Controller.update` returns: every term by attribute and by key, the same
+    numbers as the one-call run records at that sample, `saturated` as three booleans."""
+    dt = 1e-3
+    loop = {"reference": SINE["reference"], "sample_time": dt, "duration": 2 * dt}
+    table = {"kind": "nnftsmc", "torque_limit": 0.01}
+    whole = _core.simulate(table, loop)
+    controller = _core.Controller(table)
+    plant = _core.Plant()
+    controller.update(plant.angles, plant.rates, [0.0] * 3, dt)
+    plant.step(whole["torque"][:, 0], dt, t=0.0)
+    out = controller.update(plant.angles, plant.rates, [np.sin(np.pi * dt)] * 3, dt)
+    names = [n for n in _core.ControlOutput.keys() if n != "saturated"]  # noqa: SIM118
+    assert len(names) == 10 and set(out.to_dict()) == {*names, "saturated"}
+    for name in names:
+        np.testing.assert_array_equal(getattr(out, name), whole[name][:, 1], err_msg=name)
+        np.testing.assert_array_equal(out[name], whole[name][:, 1], err_msg=name)
+        assert name in out
+    assert out.saturated == tuple(bool(v) for v in whole["saturated"][:, 1]) == (True,) * 3
+    assert out["saturated"] == out.saturated and "ControlOutput(torque=[" in repr(out)
+    import pytest
+
+    with pytest.raises(KeyError):
+        out["nope"]
+    assert "nope" not in out
+
+
 def test_core_errors_become_python_exceptions() -> None:
     import pytest
 

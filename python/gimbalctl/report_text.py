@@ -59,7 +59,7 @@ READINGS_CHOSEN = (
     ),
     (
         "Control hold / plant step",
-        "torque held over each 1 ms sample, plant RK4 with 10 sub-steps",
+        "torque held over each 1 ms sample, plant RK4: one step per sample where the friction is smooth, 10 sub-steps where it is not",
         "convergence check below",
     ),
     (
@@ -190,7 +190,8 @@ def render(report: Report) -> str:
         f"- The paper's own tables: NNFTSMC lowest in {paper_lowest} of {len(claims)} cells, "
         f"full ordering in {paper_ordered} of {len(claims)}.",
         f"- Plant-step convergence: worst relative IAE change {report.convergence['worst']:.2e} "
-        f"between n and 2n sub-steps (tolerance {report.convergence['tolerance']:g}): "
+        "between the runs as reported and a fixed-step reference of 4n sub-steps "
+        f"(tolerance {report.convergence['tolerance']:g}): "
         f"{'holds' if report.convergence['holds'] else '**does not hold**'}.",
         "",
         "Where a claim does not hold in our runs, the tables below say so cell by cell. Our "
@@ -335,29 +336,33 @@ def render(report: Report) -> str:
         "",
         "## Convergence of the plant step",
         "",
-        "Total Σ|e| (three axes) with the scenario's n plant sub-steps per 1 ms sample (used "
-        f"above), 2n and 4n; the check is n against 2n, tolerance {conv['tolerance']:g} relative.",
+        "Total Σ|e| (three axes) as reported above (the scenario's stepping: adaptive takes one "
+        "plant step per 1 ms sample where the friction is smooth and n sub-steps where it is not), "
+        "against fixed stepping at 2n and 4n sub-steps on every sample; the check is the run "
+        f"against 4n, tolerance {conv['tolerance']:g} relative.",
         "",
-        "| experiment | controller | n | Σ\\|e\\| (n) | (2n) | (4n) | change n→2n | change 2n→4n |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| experiment | controller | stepping, n | Σ\\|e\\| as run | fixed 2n | fixed 4n "
+        "| change run→4n | change 2n→4n |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
     ]
     for c in conv["cases"]:
         a, b, d = c["iae"]
         lines.append(
-            f"| {c['experiment']} | {c['controller']} | {c['substeps'][0]} | {_fmt(a)} | "
-            f"{_fmt(b)} | {_fmt(d)} | {c['relative_10_20']:.2e} | {c['relative_20_40']:.2e} |"
+            f"| {c['experiment']} | {c['controller']} | {c['stepping']}, {c['substeps'][0]} | "
+            f"{_fmt(a)} | {_fmt(b)} | {_fmt(d)} | {c['relative_to_reference']:.2e} | "
+            f"{c['relative_20_40']:.2e} |"
         )
-    above = [c for c in conv["cases"] if c["relative_10_20"] > conv["tolerance"]]
+    above = [c for c in conv["cases"] if c["relative_to_reference"] > conv["tolerance"]]
     if not above:
         verdict = "All agree within the tolerance."
     else:
         parts = []
         for c in above:
             trend = (
-                "still converging: the change shrinks from n→2n to 2n→4n, so n sub-steps "
-                "under-resolve this loop"
-                if c["relative_20_40"] < c["relative_10_20"] / 2
-                else "not converging with the step: read this case with care"
+                "the fixed-step reference has converged (2n→4n is below the tolerance), so the "
+                "run under-resolves this loop"
+                if c["relative_20_40"] <= conv["tolerance"]
+                else "the reference itself is still moving with the step: read with care"
             )
             parts.append(f"{c['controller']} in {c['experiment']} ({trend})")
         verdict = "**Above the tolerance**: " + "; ".join(parts) + "."

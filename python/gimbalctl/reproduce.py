@@ -308,15 +308,19 @@ def sensitivity(scenarios: dict[str, Scenario], progress: Progress) -> list[dict
 
 
 def convergence(scenarios: dict[str, Scenario], progress: Progress) -> dict[str, Any]:
-    """Total Σ|e| at the scenario's plant sub-steps per sample n, at 2n and at 4n.
+    """Total Σ|e| as run (the scenario's stepping, n sub-steps where the friction needs them)
+    against fixed stepping at 2n and 4n sub-steps per sample.
 
-    The check is n against 2n; 2n against 4n tells whether a case above the tolerance is still
-    converging (the change shrinks) or not."""
+    The check is the run against the 4n reference; 2n against 4n tells whether the reference
+    itself has converged (the change shrinks) or not."""
     out: dict[str, Any] = {"tolerance": CONVERGENCE_TOLERANCE, "cases": []}
     for experiment, scenario in scenarios.items():
         n = int(scenario.plant.get("substeps", _core.defaults()["plant"]["substeps"]))
-        steps = (n, 2 * n, 4 * n)
-        totals = [_totals(scenario, {"plant": {"substeps": k}}) for k in steps]
+        stepping = str(scenario.plant.get("stepping", _core.defaults()["plant"]["stepping"]))
+        totals = [_totals(scenario)] + [
+            _totals(scenario, {"plant": {"substeps": k, "stepping": "fixed"}})
+            for k in (2 * n, 4 * n)
+        ]
         progress.advance(f"{experiment} convergence", 3 * len(scenario.controllers))
         for label in scenario.controllers:
             iae = [t[label] for t in totals]
@@ -324,13 +328,14 @@ def convergence(scenarios: dict[str, Scenario], progress: Progress) -> dict[str,
                 {
                     "experiment": experiment,
                     "controller": label,
-                    "substeps": list(steps),
+                    "stepping": stepping,
+                    "substeps": [n, 2 * n, 4 * n],
                     "iae": iae,
-                    "relative_10_20": _relative(iae[0], iae[1]),
+                    "relative_to_reference": _relative(iae[0], iae[2]),
                     "relative_20_40": _relative(iae[1], iae[2]),
                 }
             )
-    out["worst"] = max(c["relative_10_20"] for c in out["cases"])
+    out["worst"] = max(c["relative_to_reference"] for c in out["cases"])
     out["holds"] = out["worst"] <= CONVERGENCE_TOLERANCE
     return out
 

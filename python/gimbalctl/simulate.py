@@ -180,7 +180,9 @@ def simulate(
         ``differentiator``, ``nominal`` (sliding-mode laws); ``torque_limit`` (N·m). Missing
         gains take the paper's values (``gimbalctl._core.defaults()["controllers"]``).
     plant
-        ``integrator`` (``"rk4"``, ``"euler"``), ``substeps``, ``initial_angles``,
+        ``integrator`` (``"rk4"``, ``"euler"``), ``substeps``, ``stepping`` (``"adaptive"``:
+        one step of at most ``max_step`` s where the friction is smooth, ``substeps`` where it is
+        not; ``"fixed"``: ``substeps`` on every sample), ``max_step``, ``initial_angles``,
         ``initial_rates``, ``platform`` (inertias, ``g32``, ``h11``, ``h33``,
         ``disturbance_input``, ``gimbal_lock_margin``), ``friction`` (``max_static``,
         ``coulomb``, ``viscous``, ``stick_band``, ``stribeck``, ``form``, ``model``,

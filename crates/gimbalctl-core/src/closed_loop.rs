@@ -188,7 +188,14 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         };
         let output = controller.update(&measurement, &reference, dt)?;
         let disturbance = self.disturbance;
-        let friction = plant.step(&output.torque, t, dt, |time| disturbance.value(time))?;
+        let smooth = !disturbance.has_edge_in(t, t + dt);
+        let friction = plant.step_with(
+            &output.torque,
+            t,
+            dt,
+            |time| disturbance.value(time),
+            smooth,
+        )?;
         self.noise = noise;
         self.controller = controller;
         self.plant = plant;

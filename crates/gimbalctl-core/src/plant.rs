@@ -3,7 +3,9 @@
 
 use crate::Error;
 use crate::friction::{FrictionModel, FrictionParams};
-use crate::math::{Axis, Matrix3, Real, Vector3, all_finite, ensure_finite, ensure_step, sign};
+use crate::math::{
+    Axis, Matrix3, Real, Vector3, all_finite, ensure_finite, ensure_step, lit, sign,
+};
 use crate::platform::{Frame, PlatformParams, Trig};
 
 /// Fixed-step integration method of the plant.
@@ -16,6 +18,24 @@ pub enum Integrator {
     Euler,
 }
 
+/// How many plant steps a control sample takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Stepping {
+    /// Coarse where the friction is smooth, fine where it is not (default). A sample is first
+    /// integrated in steps of at most `max_step`; that is kept when, on every axis, every
+    /// integrator stage and the end stay on one smooth branch of the friction law (the rate keeps
+    /// its sign and stays outside the stick band, or outside 3 × `smoothing` for
+    /// [`FrictionModel::Smooth`], where the tanh is within 2·10⁻⁵ of ±1). Otherwise the sample is
+    /// taken again from its start with `substeps` steps and the stick events of eq. (1), exactly
+    /// as [`Stepping::Fixed`] does. Away from stick and reversal the held torque and the slip law
+    /// are smooth, so one RK4 step of 1 ms is as accurate as ten; near them the fine steps are
+    /// what resolves the friction.
+    #[default]
+    Adaptive,
+    /// Always `substeps` steps per sample.
+    Fixed,
+}
+
 /// Everything that defines the simulated plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantParams<T> {
@@ -25,10 +45,15 @@ pub struct PlantParams<T> {
     pub friction: FrictionParams<T>,
     /// Integration method.
     pub integrator: Integrator,
-    /// Plant sub-steps per control sample (≥ 1); the torque is held over the sample
-    /// (zero-order hold) while the plant takes `substeps` steps of `dt / substeps`.
-    /// Default 10.
+    /// Plant sub-steps per control sample (≥ 1) where the friction needs them (every sample
+    /// with [`Stepping::Fixed`]); the torque is held over the sample (zero-order hold) while the
+    /// plant takes `substeps` steps of `dt / substeps`. Default 10.
     pub substeps: u32,
+    /// Coarse where the friction allows, or always `substeps`. Default [`Stepping::Adaptive`].
+    pub stepping: Stepping,
+    /// Longest plant step of [`Stepping::Adaptive`] away from friction events, s (> 0). Default
+    /// 1 ms: one step per sample at the paper's 1 kHz.
+    pub max_step: T,
 }
 
 impl<T: Real> Default for PlantParams<T> {
@@ -38,19 +63,42 @@ impl<T: Real> Default for PlantParams<T> {
             friction: FrictionParams::default(),
             integrator: Integrator::Rk4,
             substeps: 10,
+            stepping: Stepping::Adaptive,
+            max_step: nalgebra::convert(1e-3),
         }
     }
 }
 
 impl<T: Real> PlantParams<T> {
-    /// Validates the platform, the friction and `substeps ≥ 1`.
+    /// Validates the platform, the friction, `substeps ≥ 1` and `max_step > 0`.
     pub fn validate(&self) -> Result<(), Error> {
         self.platform.validate()?;
         self.friction.validate()?;
         if self.substeps == 0 {
             return Err(Error::invalid("substeps", ">= 1"));
         }
+        if !(self.max_step.is_finite() && self.max_step > T::zero()) {
+            return Err(Error::invalid("max_step", "finite and > 0 (s)"));
+        }
         Ok(())
+    }
+
+    /// Steps a sample of `dt` takes away from friction events with [`Stepping::Adaptive`]:
+    /// `ceil(dt / max_step)`, or `None` where that is not fewer than `substeps` (the fixed path
+    /// is then no dearer).
+    fn coarse_steps(&self, dt: T) -> Option<u32> {
+        let steps = (dt / self.max_step).ceil();
+        (self.stepping == Stepping::Adaptive && steps < lit(f64::from(self.substeps)))
+            .then(|| (1..self.substeps).find(|&n| lit::<T>(f64::from(n)) >= steps))
+            .flatten()
+    }
+
+    /// The smallest |rate| at which the friction law is smooth on its slip branch.
+    fn smooth_rate(&self) -> T {
+        match self.friction.model {
+            FrictionModel::Smooth => self.friction.smoothing * lit(3.0),
+            FrictionModel::StickSlip | FrictionModel::Karnopp => self.friction.stick_band,
+        }
     }
 }
 
@@ -251,6 +299,9 @@ struct SubStep<T> {
     friction: Vector3<T>,
     /// Disturbance at the end (the start of the next sub-step).
     end_disturbance: Vector3<T>,
+    /// Per axis, the smallest `rate · sgn(start rate)` over the stages and the end: at least the
+    /// smooth rate when the axis stayed on one slip branch throughout.
+    branch_margin: Vector3<T>,
 }
 
 /// One plant: its parameters and its current state.
@@ -297,6 +348,9 @@ impl<T: Real> Plant<T> {
     /// On error (non-finite input, `dt ≤ 0`, gimbal lock: roll within `gimbal_lock_margin` of
     /// ±90° at any stage, or stepping across it, a state or friction that overflows) the state is
     /// left unchanged; on success the state and the friction are finite.
+    ///
+    /// With [`Stepping::Adaptive`] the disturbance is taken to be smooth within the sample; one
+    /// that may jump inside it (a window edge) goes through [`Plant::step_with`].
     pub fn step<F: Fn(T) -> Vector3<T>>(
         &mut self,
         torque: &Vector3<T>,
@@ -304,14 +358,91 @@ impl<T: Real> Plant<T> {
         dt: T,
         disturbance: F,
     ) -> Result<Vector3<T>, Error> {
+        self.step_with(torque, t, dt, disturbance, true)
+    }
+
+    /// [`Plant::step`], saying whether the disturbance is smooth over `[t, t + dt]`: a coarse
+    /// RK4 step across a jump would spread it over the whole step, so with `smooth_disturbance`
+    /// false the sample always takes the fine sub-steps.
+    pub fn step_with<F: Fn(T) -> Vector3<T>>(
+        &mut self,
+        torque: &Vector3<T>,
+        t: T,
+        dt: T,
+        disturbance: F,
+        smooth_disturbance: bool,
+    ) -> Result<Vector3<T>, Error> {
         ensure_step(dt, "dt")?;
         ensure_finite(*torque, "torque")?;
+        // The disturbance at the end of a sub-step is the one at the start of the next.
+        let start_disturbance = ensure_finite(disturbance(t), "disturbance")?;
+        if smooth_disturbance
+            && let Some(steps) = self.params.coarse_steps(dt)
+            && let Some((state, friction)) =
+                self.smooth_sample(torque, t, dt, steps, &start_disturbance, &disturbance)
+        {
+            self.state = state;
+            return Ok(friction);
+        }
+        let (state, friction) = self.fine_sample(torque, t, dt, start_disturbance, &disturbance)?;
+        self.state = state;
+        Ok(friction)
+    }
+
+    /// A sample in `steps` steps, if every axis stays on one smooth slip branch throughout
+    /// (see [`Stepping::Adaptive`]): the end state and the friction at the start, or `None`.
+    /// Anything else (a stage at gimbal lock, a value that overflows) is also `None`: the fine
+    /// path then decides, and reports it if it is real.
+    fn smooth_sample<F: Fn(T) -> Vector3<T>>(
+        &self,
+        torque: &Vector3<T>,
+        t: T,
+        dt: T,
+        steps: u32,
+        start_disturbance: &Vector3<T>,
+        disturbance: &F,
+    ) -> Option<(PlantState<T>, Vector3<T>)> {
+        let smooth = self.params.smooth_rate();
+        let h = dt / lit(f64::from(steps));
+        let mut state = self.state;
+        let mut start = *start_disturbance;
+        let mut first_friction = None;
+        for k in 0..steps {
+            if state.rates.iter().any(|r| r.abs() < smooth) {
+                return None;
+            }
+            let time = t + h * lit(f64::from(k));
+            let step = self
+                .integrate(&state, torque, time, h, &start, disturbance)
+                .ok()?;
+            if step.branch_margin.iter().any(|m| *m < smooth)
+                || !(all_finite(&step.state.angles) && all_finite(&step.state.rates))
+                || crosses_gimbal_lock(state.angles.x, step.state.angles.x)
+            {
+                return None;
+            }
+            first_friction.get_or_insert(step.friction);
+            start = step.end_disturbance;
+            state = step.state;
+        }
+        let friction = first_friction.unwrap_or_else(Vector3::zeros);
+        all_finite(&friction).then_some((state, friction))
+    }
+
+    /// A sample in `substeps` steps with the stick events of [`FrictionModel::StickSlip`]: the
+    /// end state and the friction at the start.
+    fn fine_sample<F: Fn(T) -> Vector3<T>>(
+        &self,
+        torque: &Vector3<T>,
+        t: T,
+        dt: T,
+        mut start_disturbance: Vector3<T>,
+        disturbance: &F,
+    ) -> Result<(PlantState<T>, Vector3<T>), Error> {
         let h = dt / nalgebra::convert::<f64, T>(f64::from(self.params.substeps));
         let mut state = self.state;
         let mut previous_rates = state.rates;
         let mut first_friction = None;
-        // The disturbance at the end of a sub-step is the one at the start of the next.
-        let mut start_disturbance = ensure_finite(disturbance(t), "disturbance")?;
         for k in 0..self.params.substeps {
             let time = t + h * nalgebra::convert::<f64, T>(f64::from(k));
             if self.params.friction.model == FrictionModel::StickSlip {
@@ -322,7 +453,8 @@ impl<T: Real> Plant<T> {
                 state: next,
                 friction,
                 end_disturbance,
-            } = self.integrate(&state, torque, time, h, &start_disturbance, &disturbance)?;
+                ..
+            } = self.integrate(&state, torque, time, h, &start_disturbance, disturbance)?;
             start_disturbance = end_disturbance;
             if !(all_finite(&next.angles) && all_finite(&next.rates)) {
                 return Err(Error::NonFinite {
@@ -336,8 +468,7 @@ impl<T: Real> Plant<T> {
             state = next;
         }
         let friction = ensure_finite(first_friction.unwrap_or_else(Vector3::zeros), "friction")?;
-        self.state = state;
-        Ok(friction)
+        Ok((state, friction))
     }
 
     /// Stick events of [`FrictionModel::StickSlip`]: an axis in the band, or whose rate changed
@@ -394,12 +525,25 @@ impl<T: Real> Plant<T> {
             let next = advance(state, k, f);
             (next, base.shifted(&state.angles, &(k.angles * f)))
         };
+        let direction = state.rates.map(sign);
+        let margin = |rates: &[&Vector3<T>]| {
+            Vector3::from_fn(|i, _| {
+                rates
+                    .iter()
+                    .map(|r| r[i] * direction[i])
+                    .fold(T::max_value().unwrap_or_else(T::one), |a, b| a.min(b))
+            })
+        };
         match p.integrator {
-            Integrator::Euler => Ok(SubStep {
-                state: advance(state, &k1, h),
-                friction: k1.friction,
-                end_disturbance,
-            }),
+            Integrator::Euler => {
+                let next = advance(state, &k1, h);
+                Ok(SubStep {
+                    branch_margin: margin(&[&next.rates]),
+                    state: next,
+                    friction: k1.friction,
+                    end_disturbance,
+                })
+            }
             Integrator::Rk4 => {
                 let two: T = nalgebra::convert(2.0);
                 let half = h / two;
@@ -418,6 +562,7 @@ impl<T: Real> Plant<T> {
                         + (k1.rates + (k2.rates + k3.rates) * two + k4.rates) * sixth,
                 };
                 Ok(SubStep {
+                    branch_margin: margin(&[&s2.rates, &s3.rates, &s4.rates, &next.rates]),
                     state: next,
                     friction: k1.friction,
                     end_disturbance,

@@ -142,6 +142,14 @@ impl<T: Real> AxisSignal<T> {
         }
     }
 
+    /// True when a window edge, where the signal may jump, lies in `[from, to]`.
+    pub fn has_edge_in(&self, from: T, to: T) -> bool {
+        self.start <= self.end
+            && [self.start, self.end]
+                .iter()
+                .any(|edge| from <= *edge && *edge <= to)
+    }
+
     /// The `order`-th time derivative at `t` (piecewise: the window edges are not smoothed).
     pub fn derivative(&self, t: T, order: u32) -> T {
         if t >= self.start && t <= self.end {
@@ -178,6 +186,12 @@ impl<T: Real> Signal3<T> {
     /// The `order`-th time derivative at `t`.
     pub fn derivative(&self, t: T, order: u32) -> Vector3<T> {
         Vector3::from_fn(|i, _| self.axes[i].derivative(t, order))
+    }
+
+    /// True when a window edge of any axis lies in `[from, to]`: the signal is smooth over
+    /// that interval otherwise.
+    pub fn has_edge_in(&self, from: T, to: T) -> bool {
+        self.axes.iter().any(|axis| axis.has_edge_in(from, to))
     }
 
     /// True when all three axes carry the same signal.
@@ -219,6 +233,11 @@ impl<T: Real> PreparedSignal<T> {
     /// Value at `t`.
     pub fn value(&self, t: T) -> Vector3<T> {
         self.derivative(t, 0)
+    }
+
+    /// See [`Signal3::has_edge_in`].
+    pub fn has_edge_in(&self, from: T, to: T) -> bool {
+        self.signal.has_edge_in(from, to)
     }
 
     /// The `order`-th time derivative at `t`.
@@ -314,5 +333,33 @@ impl NoiseSource {
     /// A 3-vector of samples scaled by `amplitude`.
     pub fn sample3<T: Real>(&mut self, amplitude: T) -> Vector3<T> {
         Vector3::from_fn(|_, _| self.sample::<T>() * amplitude)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The burst window of attitude locking, `[3.0, 3.2]`: the edges lie in the samples that
+    /// end at 3.0 and start at 3.2, and in no other; a signal without a window has none.
+    #[test]
+    fn window_edges_are_found_in_the_samples_that_hold_them() {
+        let burst = AxisSignal::windowed(
+            Waveform::sine(0.5, 0.5),
+            Waveform::sine(1.0, 2.5),
+            3.0_f64,
+            3.2,
+        );
+        let signal = Signal3 {
+            axes: [burst, AxisSignal::always(Waveform::sine(0.5, 0.5)), burst],
+        };
+        assert!(signal.has_edge_in(2.999, 3.0));
+        assert!(signal.has_edge_in(3.2, 3.201));
+        assert!(!signal.has_edge_in(3.0005, 3.1995));
+        assert!(!signal.has_edge_in(3.2005, 3.3));
+        assert!(
+            !Signal3::uniform(AxisSignal::always(Waveform::sine(1.0, 0.5))).has_edge_in(0.0, 1e9)
+        );
+        assert!(PreparedSignal::new(signal).has_edge_in(3.1995, 3.2005));
     }
 }

@@ -7,7 +7,7 @@ use common::{f64_of, plant_with};
 use gimbalctl_core::math::lit;
 use gimbalctl_core::{
     FrictionParams, H11Reading, H33Reading, Integrator, PlantParams, PlantState, PlatformParams,
-    Real, Vector3,
+    Real, Stepping, Vector3,
 };
 
 /// Control samples of the run and their length, s (the run lasts 1 s).
@@ -29,6 +29,9 @@ fn simulate<T: Real>(integrator: Integrator, substeps: u32) -> PlantState<T> {
         friction: FrictionParams::frictionless(),
         integrator,
         substeps,
+        // The order of the integrator is measured on fixed steps.
+        stepping: Stepping::Fixed,
+        ..PlantParams::default()
     };
     let initial = PlantState {
         angles: Vector3::new(lit(0.2), lit(-0.3), lit(0.5)),

@@ -51,6 +51,8 @@ fn plant<'py>(py: Python<'py>, p: &gc::PlantParams<f64>) -> PyResult<Bound<'py, 
     d.set_item("friction", friction)?;
     d.set_item("integrator", name_of(config::INTEGRATOR, p.integrator))?;
     d.set_item("substeps", p.substeps)?;
+    d.set_item("stepping", name_of(config::STEPPING, p.stepping))?;
+    d.set_item("max_step", p.max_step)?;
     d.set_item("initial_angles", vec![0.0; 3])?;
     d.set_item("initial_rates", vec![0.0; 3])?;
     Ok(d)

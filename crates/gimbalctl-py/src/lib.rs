@@ -466,5 +466,5 @@ mod _core {
     }
 
     #[pymodule_export]
-    use super::stepwise::{PyController, PyPlant};
+    use super::stepwise::{PyControlOutput, PyController, PyPlant};
 }

@@ -25,19 +25,18 @@ impl PyController {
         })
     }
 
-    /// One sample: returns the torque and its named terms as arrays of 3.
+    /// One sample: returns the torque and its named terms (a [`PyControlOutput`]).
     #[allow(clippy::too_many_arguments)] // the Python signature: positional plus keyword-only
     #[pyo3(signature = (angles, rates, reference, dt, *, reference_rate=None, reference_acceleration=None))]
-    fn update<'py>(
+    fn update(
         &mut self,
-        py: Python<'py>,
         #[pyo3(from_py_with = arg_angles)] angles: [f64; 3],
         #[pyo3(from_py_with = arg_rates)] rates: [f64; 3],
         #[pyo3(from_py_with = arg_reference)] reference: [f64; 3],
         #[pyo3(from_py_with = arg_dt)] dt: f64,
         #[pyo3(from_py_with = arg_reference_rate)] reference_rate: Option<[f64; 3]>,
         #[pyo3(from_py_with = arg_reference_acceleration)] reference_acceleration: Option<[f64; 3]>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    ) -> PyResult<PyControlOutput> {
         let measurement = gc::Measurement {
             angles: vector3(angles),
             rates: vector3(rates),
@@ -47,16 +46,11 @@ impl PyController {
             rates: reference_rate.map(vector3),
             accelerations: reference_acceleration.map(vector3),
         };
-        let out = self
+        let inner = self
             .inner
             .update(&measurement, &reference, dt)
             .map_err(to_py_err)?;
-        let dict = PyDict::new(py);
-        for (name, value) in super::record::output_terms(&out) {
-            dict.set_item(name, value.as_slice().to_vec().into_pyarray(py))?;
-        }
-        dict.set_item("saturated", out.saturated.to_vec())?;
-        Ok(dict)
+        Ok(PyControlOutput { inner })
     }
 
     /// Back to the state right after construction.
@@ -73,6 +67,129 @@ impl PyController {
             numpy::ndarray::Array2::from_shape_fn((3, w.nrows()), |(i, j)| w[(j, i)])
                 .into_pyarray(py)
         })
+    }
+}
+
+/// What one `Controller.update` returns: the torque and its named terms, each an array of 3
+/// made when it is read (`out.torque` or `out["torque"]`), and `saturated`, three booleans.
+/// Reading only the torque costs one array, not ten.
+#[pyclass(name = "ControlOutput", frozen)]
+pub(crate) struct PyControlOutput {
+    inner: gc::ControlOutput<f64>,
+}
+
+impl PyControlOutput {
+    /// Term `index` of [`super::record::output_terms`] as an array.
+    fn term<'py>(&self, py: Python<'py>, index: usize) -> Bound<'py, PyArray1<f64>> {
+        let (_, value) = super::record::output_terms(&self.inner)[index];
+        value.as_slice().to_vec().into_pyarray(py)
+    }
+
+    fn get<'py>(&self, py: Python<'py>, name: &str) -> Option<Bound<'py, PyAny>> {
+        if name == "saturated" {
+            return pyo3::types::PyTuple::new(py, self.inner.saturated)
+                .ok()
+                .map(Bound::into_any);
+        }
+        Self::keys()
+            .iter()
+            .position(|n| *n == name)
+            .map(|index| self.term(py, index).into_any())
+    }
+}
+
+#[pymethods]
+impl PyControlOutput {
+    fn __getitem__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        self.get(py, name)
+            .ok_or_else(|| pyo3::exceptions::PyKeyError::new_err(name.to_owned()))
+    }
+
+    #[getter]
+    fn torque<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.term(py, 0)
+    }
+
+    #[getter]
+    fn surface<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.term(py, 1)
+    }
+
+    #[getter]
+    fn equivalent<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.term(py, 2)
+    }
+
+    #[getter]
+    fn reaching<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.term(py, 3)
+    }
+
+    #[getter]
+    fn compensation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.term(py, 4)
+    }
+
+    #[getter]
+    fn proportional<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.term(py, 5)
+    }
+
+    #[getter]
+    fn integral<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.term(py, 6)
+    }
+
+    #[getter]
+    fn derivative<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.term(py, 7)
+    }
+
+    #[getter]
+    fn reference_rate_used<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.term(py, 8)
+    }
+
+    #[getter]
+    fn reference_acceleration_used<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.term(py, 9)
+    }
+
+    #[getter]
+    fn saturated(&self) -> (bool, bool, bool) {
+        let [roll, pitch, yaw] = self.inner.saturated;
+        (roll, pitch, yaw)
+    }
+
+    fn __contains__(&self, name: &str) -> bool {
+        Self::keys().contains(&name)
+    }
+
+    /// The names of the terms, then `saturated`.
+    #[staticmethod]
+    fn keys() -> Vec<&'static str> {
+        super::record::output_terms(&gc::ControlOutput::zero())
+            .iter()
+            .map(|(n, _)| *n)
+            .chain(["saturated"])
+            .collect()
+    }
+
+    /// Every term as a dict of arrays, and `saturated`.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let dict = PyDict::new(py);
+        for name in Self::keys() {
+            dict.set_item(name, self.get(py, name))?;
+        }
+        Ok(dict)
+    }
+
+    fn __repr__(&self) -> String {
+        let t = self.inner.torque;
+        format!(
+            "ControlOutput(torque=[{}, {}, {}], saturated={:?})",
+            t.x, t.y, t.z, self.inner.saturated
+        )
     }
 }
 

@@ -71,6 +71,12 @@ pub const INTEGRATOR: &[(&str, gc::Integrator)] = &[
     ("euler", gc::Integrator::Euler),
 ];
 
+/// Names of [`Stepping`] in scenario files.
+pub const STEPPING: &[(&str, gc::Stepping)] = &[
+    ("adaptive", gc::Stepping::Adaptive),
+    ("fixed", gc::Stepping::Fixed),
+];
+
 /// Names of [`DerivativeOn`] in scenario files.
 pub const DERIVATIVE_ON: &[(&str, gc::DerivativeOn)] = &[
     ("measurement", gc::DerivativeOn::Measurement),
@@ -164,6 +170,8 @@ pub const PLANT_KEYS: &[&str] = &[
     "friction",
     "integrator",
     "substeps",
+    "stepping",
+    "max_step",
     "initial_angles",
     "initial_rates",
 ];
@@ -194,6 +202,8 @@ pub fn plant(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<PlantCon
         integrator: s.choice("integrator", INTEGRATOR, d.integrator)?,
         substeps: u32::try_from(substeps)
             .map_err(|_| field_error(&join(path, "substeps"), "too large"))?,
+        stepping: s.choice("stepping", STEPPING, d.stepping)?,
+        max_step: s.float("max_step", d.max_step)?,
     };
     params.validate().map_err(|e| core_error(path, e))?;
     let initial = gc::PlantState {

@@ -177,6 +177,15 @@ pub fn count(v: &Bound<'_, PyAny>, path: &str) -> PyResult<u64> {
 
 /// `v` as exactly three numbers ([`as_number`]), or `"<path>: must be a list of 3 numbers"`.
 pub fn triple(v: &Bound<'_, PyAny>, path: &str) -> PyResult<[f64; 3]> {
+    // A float64 array of 3 (what a step-by-step loop passes) is read without making a Python
+    // object per element.
+    use numpy::PyArrayMethods as _;
+    if let Ok(array) = v.cast::<numpy::PyArray1<f64>>()
+        && let Ok(view) = array.try_readonly()
+        && let Ok(&[a, b, c]) = view.as_slice()
+    {
+        return Ok([a, b, c]);
+    }
     as_numbers(v)
         .and_then(|x| <[f64; 3]>::try_from(x).ok())
         .ok_or_else(|| field_error(path, "must be a list of 3 numbers"))

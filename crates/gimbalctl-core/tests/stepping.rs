@@ -1,0 +1,167 @@
+//! Adaptive stepping of the plant: where it takes one coarse step, where it falls back to the fine
+//! sub-steps, and how far its runs lie from a fixed-step reference four times finer.
+
+mod common;
+
+use common::{
+    SAMPLE_TIME, assert_bitwise_eq, attitude_locking, plant_with, run, samples_in, sine_tracking,
+};
+use gimbalctl_core::math::lit;
+use gimbalctl_core::{
+    ClosedLoop, Error, FrictionModel, FrictionParams, LoopParams, PlantParams, PlantState, Real,
+    SlidingMode, SlidingModeParams, Stepping, Vector3,
+};
+
+fn params<T: Real>(stepping: Stepping, substeps: u32) -> PlantParams<T> {
+    PlantParams {
+        stepping,
+        substeps,
+        ..PlantParams::default()
+    }
+}
+
+/// One sample of `dt` from `initial` under `torque` and a 0.1 sin(20πt) N·m disturbance (the
+/// fast term of section 5.2); the state after it.
+fn one_sample<T: Real>(
+    params: PlantParams<T>,
+    initial: PlantState<T>,
+    torque: [f64; 3],
+    dt: f64,
+) -> PlantState<T> {
+    let mut plant = plant_with(params, initial);
+    let torque = Vector3::new(lit(torque[0]), lit(torque[1]), lit(torque[2]));
+    plant
+        .step(&torque, lit(0.2), lit(dt), |t: T| {
+            Vector3::repeat((t * lit(20.0 * core::f64::consts::PI)).sin() * lit(0.1))
+        })
+        .expect("a valid step");
+    *plant.state()
+}
+
+fn moving<T: Real>(rates: [f64; 3]) -> PlantState<T> {
+    PlantState {
+        angles: Vector3::new(lit(0.1), lit(-0.2), lit(0.3)),
+        rates: Vector3::new(lit(rates[0]), lit(rates[1]), lit(rates[2])),
+    }
+}
+
+/// Every axis slipping at ±0.5 rad/s under 0.05 N·m: over 1 ms the rates change by about
+/// 0.03 rad/s (|ω̇| ≲ 30 rad/s² with J ≈ 0.02 kg·m² and 0.55 N·m of friction), far from the
+/// 0.01 rad/s band, so the sample is one RK4 step of 1 ms: the fixed path with one sub-step,
+/// bit for bit, and not the ten-step result.
+fn smooth_sample_is_one_step<T: Real>() {
+    let start = moving::<T>([0.5, -0.5, 0.5]);
+    let torque = [0.05, 0.05, -0.05];
+    let adaptive = one_sample(params(Stepping::Adaptive, 10), start, torque, SAMPLE_TIME);
+    let one = one_sample(params(Stepping::Fixed, 1), start, torque, SAMPLE_TIME);
+    let ten = one_sample(params(Stepping::Fixed, 10), start, torque, SAMPLE_TIME);
+    assert_bitwise_eq(&adaptive, &one, "adaptive against one fixed step");
+    assert_ne!(adaptive, ten, "the coarse path was taken");
+}
+
+#[test]
+fn smooth_sample_is_one_step_f64() {
+    smooth_sample_is_one_step::<f64>();
+}
+
+#[test]
+fn smooth_sample_is_one_step_f32() {
+    smooth_sample_is_one_step::<f32>();
+}
+
+/// Samples where the friction is not smooth take the fine path, bit for bit the fixed one:
+/// a rate of 0.3 rad/s driven through zero by 10 N·m (|ω̇| ≈ 500 rad/s²: the sign changes
+/// within the sample), a start inside the stick band, and, for the smooth model, a start below
+/// 3 × `smoothing` (0.02 < 0.03 rad/s).
+fn events_take_the_fine_steps<T: Real>() {
+    let cases: [(FrictionModel, [f64; 3], [f64; 3]); 3] = [
+        (FrictionModel::StickSlip, [0.3, 0.5, 0.5], [-10.0, 0.0, 0.0]),
+        (FrictionModel::StickSlip, [0.005, 0.5, 0.5], [0.0, 0.0, 0.0]),
+        (FrictionModel::Smooth, [0.02, 0.5, 0.5], [0.0, 0.0, 0.0]),
+    ];
+    for (model, rates, torque) in cases {
+        let with_model = |stepping| PlantParams {
+            friction: FrictionParams {
+                model,
+                ..FrictionParams::default()
+            },
+            ..params::<T>(stepping, 10)
+        };
+        let start = moving::<T>(rates);
+        let adaptive = one_sample(with_model(Stepping::Adaptive), start, torque, SAMPLE_TIME);
+        let fixed = one_sample(with_model(Stepping::Fixed), start, torque, SAMPLE_TIME);
+        assert_bitwise_eq(&adaptive, &fixed, &format!("{model:?} from {rates:?}"));
+    }
+    // The first case did reverse (or stick): the fine path had work to do.
+    let start = moving::<T>([0.3, 0.5, 0.5]);
+    let end = one_sample(
+        params(Stepping::Adaptive, 10),
+        start,
+        [-10.0, 0.0, 0.0],
+        SAMPLE_TIME,
+    );
+    assert!(end.rates.x <= T::zero());
+}
+
+#[test]
+fn events_take_the_fine_steps_f64() {
+    events_take_the_fine_steps::<f64>();
+}
+
+#[test]
+fn events_take_the_fine_steps_f32() {
+    events_take_the_fine_steps::<f32>();
+}
+
+/// A 4 ms sample with `max_step` 1 ms is four steps of 1 ms where the friction is smooth.
+#[test]
+fn max_step_splits_a_long_sample() {
+    let start = moving::<f64>([0.5, -0.5, 0.5]);
+    let torque = [0.05, 0.05, -0.05];
+    let adaptive = one_sample(params(Stepping::Adaptive, 10), start, torque, 4e-3);
+    let four = one_sample(params(Stepping::Fixed, 4), start, torque, 4e-3);
+    assert_bitwise_eq(&adaptive, &four, "4 ms in steps of 1 ms");
+    let mut invalid = params::<f64>(Stepping::Adaptive, 10);
+    for bad in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+        invalid.max_step = bad;
+        assert_eq!(
+            invalid.validate(),
+            Err(Error::invalid("max_step", "finite and > 0 (s)"))
+        );
+    }
+}
+
+/// Σ|e| over the three axes of a 5 s NNFTSMC run with the paper's gains.
+fn total_error(plant: PlantParams<f64>, loop_params: LoopParams<f64>) -> f64 {
+    let controller = SlidingMode::new(SlidingModeParams::<f64>::nnftsmc()).expect("valid law");
+    let mut closed = ClosedLoop::new(
+        plant_with(plant, PlantState::default()),
+        controller,
+        loop_params,
+    )
+    .expect("valid loop");
+    run(&mut closed, samples_in(5.0))
+        .iter()
+        .map(|s| (s.state.angles - s.reference).abs().sum())
+        .sum()
+}
+
+/// Both section-5 experiments (sine tracking slips most of the time and reverses twice a
+/// second per axis; attitude locking sits in the stick band most of the time): the adaptive run
+/// lies as close to a fixed-step reference of 40 sub-steps as the fixed 10-step run does, within
+/// a factor 2, and within 1e-4 relative in absolute terms (the report's check is 1e-3).
+#[test]
+fn adaptive_runs_match_a_fine_fixed_reference() {
+    for (name, loop_params) in [
+        ("sine tracking", sine_tracking()),
+        ("attitude locking", attitude_locking()),
+    ] {
+        let reference = total_error(params(Stepping::Fixed, 40), loop_params);
+        let fixed = (total_error(params(Stepping::Fixed, 10), loop_params) - reference).abs();
+        let adaptive = (total_error(params(Stepping::Adaptive, 10), loop_params) - reference).abs();
+        assert!(
+            adaptive <= 1e-4 * reference && adaptive <= 2.0 * fixed.max(1e-9 * reference),
+            "{name}: adaptive {adaptive:.3e}, fixed {fixed:.3e}, reference {reference:.6}"
+        );
+    }
+}
