@@ -6,14 +6,16 @@
 //!   reference angles alone, so the tracking differentiator runs; the controller restarts each
 //!   time the recording does.
 //! - `closed_loop_step_*`: one `ClosedLoop::step` of NNFTSMC on the RK4 plant with the default
-//!   stick-slip friction, 10 sub-steps (the default) and 1 sub-step; the loop restarts every 5 s.
-//! - `closed_loop_run_f64`: a whole 5 s, 1 kHz run (5000 steps) of that loop.
+//!   stick-slip friction, stepping adaptively (the default: one step where the friction is
+//!   smooth, 10 sub-steps where not), fixed at 10 and fixed at 1; the loop restarts every 5 s.
+//! - `closed_loop_run_f64`: a whole 5 s, 1 kHz run (5000 steps) of that loop, adaptive and
+//!   fixed at 10.
 
 use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
-use gimbalctl_benches::{Kind, RUN_SAMPLES, SAMPLE_TIME, closed_loop, recorded, run};
+use gimbalctl_benches::{Kind, RUN_SAMPLES, SAMPLE_TIME, Steps, closed_loop, recorded, run};
 use gimbalctl_core::math::lit;
 use gimbalctl_core::{Controller, Real};
 
@@ -26,7 +28,7 @@ fn precision<T>() -> &'static str {
 }
 
 fn controller_update<T: Real>(c: &mut Criterion) {
-    let inputs = recorded::<T>(RECORDED, 10);
+    let inputs = recorded::<T>(RECORDED, Steps::DEFAULT);
     let dt: T = lit(SAMPLE_TIME);
     let mut group = c.benchmark_group(format!("controller_update_{}", precision::<T>()));
     for kind in Kind::ALL {
@@ -54,10 +56,10 @@ fn controller_update<T: Real>(c: &mut Criterion) {
 
 fn closed_loop_step<T: Real>(c: &mut Criterion) {
     let mut group = c.benchmark_group(format!("closed_loop_step_{}", precision::<T>()));
-    for substeps in [10, 1] {
-        let mut closed = closed_loop::<T>(Kind::Nnftsmc, substeps);
+    for how in [Steps::DEFAULT, Steps::fixed(10), Steps::fixed(1)] {
+        let mut closed = closed_loop::<T>(Kind::Nnftsmc, how);
         let mut steps = 0;
-        group.bench_function(format!("nnftsmc_substeps_{substeps}"), |b| {
+        group.bench_function(format!("nnftsmc_{}", how.name()), |b| {
             b.iter(|| {
                 if steps == RUN_SAMPLES {
                     closed.reset();
@@ -75,13 +77,15 @@ fn closed_loop_run(c: &mut Criterion) {
     let mut group = c.benchmark_group("closed_loop_run_f64");
     // A run takes milliseconds: few samples of one run each.
     group.sample_size(20).sampling_mode(SamplingMode::Flat);
-    let mut closed = closed_loop::<f64>(Kind::Nnftsmc, 10);
-    group.bench_function("nnftsmc_5s_1khz", |b| {
-        b.iter(|| {
-            closed.reset();
-            black_box(run(&mut closed, RUN_SAMPLES))
+    for how in [Steps::DEFAULT, Steps::fixed(10)] {
+        let mut closed = closed_loop::<f64>(Kind::Nnftsmc, how);
+        group.bench_function(format!("nnftsmc_5s_1khz_{}", how.name()), |b| {
+            b.iter(|| {
+                closed.reset();
+                black_box(run(&mut closed, RUN_SAMPLES))
+            });
         });
-    });
+    }
     group.finish();
 }
 

@@ -11,7 +11,7 @@ use gimbalctl_core::math::lit;
 use gimbalctl_core::{
     AnyController, ClosedLoop, ControlOutput, Controller, FrictionModel, LoopParams, Measurement,
     Pid, PidParams, Plant, PlantParams, PlantState, Real, Reference, SlidingMode,
-    SlidingModeParams, Vector3,
+    SlidingModeParams, Stepping, Vector3,
 };
 
 /// Neurons of the NNFTSMC network (the paper's seven, as in the bindings).
@@ -87,20 +87,55 @@ impl Kind {
     }
 }
 
-/// The default plant (Table 1, RK4) with `substeps` sub-steps and the friction `model`, at rest.
-pub fn plant<T: Real>(substeps: u32, model: FrictionModel) -> Plant<T> {
+/// How the plant steps: the stepping mode and the sub-steps where it takes them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Steps {
+    /// Adaptive (the default) or fixed.
+    pub stepping: Stepping,
+    /// Sub-steps per sample (where the friction needs them, with adaptive stepping).
+    pub substeps: u32,
+}
+
+impl Steps {
+    /// The plant's default: adaptive, 10 sub-steps where the friction needs them.
+    pub const DEFAULT: Self = Self {
+        stepping: Stepping::Adaptive,
+        substeps: 10,
+    };
+
+    /// `substeps` on every sample.
+    pub const fn fixed(substeps: u32) -> Self {
+        Self {
+            stepping: Stepping::Fixed,
+            substeps,
+        }
+    }
+
+    /// A name for benchmark ids: `adaptive_10`, `fixed_1`.
+    pub fn name(self) -> String {
+        let mode = match self.stepping {
+            Stepping::Adaptive => "adaptive",
+            Stepping::Fixed => "fixed",
+        };
+        format!("{mode}_{}", self.substeps)
+    }
+}
+
+/// The default plant (Table 1, RK4) stepping as `steps` say with the friction `model`, at rest.
+pub fn plant<T: Real>(steps: Steps, model: FrictionModel) -> Plant<T> {
     let mut params = PlantParams::<T> {
-        substeps,
+        substeps: steps.substeps,
+        stepping: steps.stepping,
         ..PlantParams::default()
     };
     params.friction.model = model;
     Plant::new(params, PlantState::default()).expect("valid default plant")
 }
 
-/// `kind` on the default plant (default stick-slip friction) with `substeps` sub-steps, tracking
+/// `kind` on the default plant (default stick-slip friction) stepping as `steps` say, tracking
 /// the sine of the experiment.
-pub fn closed_loop<T: Real>(kind: Kind, substeps: u32) -> Loop<T> {
-    let plant = plant(substeps, FrictionModel::default());
+pub fn closed_loop<T: Real>(kind: Kind, steps: Steps) -> Loop<T> {
+    let plant = plant(steps, FrictionModel::default());
     ClosedLoop::new(plant, kind.build(), LoopParams::sine_tracking()).expect("valid loop")
 }
 
@@ -133,9 +168,9 @@ pub struct Recorded<T> {
     pub torque: Vector3<T>,
 }
 
-/// The first `samples` samples of an NNFTSMC sine-tracking run with `substeps` plant sub-steps.
-pub fn recorded<T: Real>(samples: usize, substeps: u32) -> Vec<Recorded<T>> {
-    let mut closed = closed_loop::<T>(Kind::Nnftsmc, substeps);
+/// The first `samples` samples of an NNFTSMC sine-tracking run stepping as `steps` say.
+pub fn recorded<T: Real>(samples: usize, steps: Steps) -> Vec<Recorded<T>> {
+    let mut closed = closed_loop::<T>(Kind::Nnftsmc, steps);
     (0..samples)
         .map(|_| {
             let sample = closed.step().expect("the sine-tracking loop steps");

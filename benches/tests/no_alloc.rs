@@ -15,7 +15,7 @@ use std::alloc::System;
 use std::hint::black_box;
 use std::process::ExitCode;
 
-use gimbalctl_benches::{AnyCtl, Kind, Recorded, SAMPLE_TIME, closed_loop, plant, recorded};
+use gimbalctl_benches::{AnyCtl, Kind, Recorded, SAMPLE_TIME, Steps, closed_loop, plant, recorded};
 use gimbalctl_core::{Controller, FrictionModel, LoopParams};
 use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
 
@@ -25,9 +25,9 @@ static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 /// Calls counted on each path.
 const CALLS: usize = 5000;
 
-/// Plant sub-steps per sample. The sub-step loop runs the same code at any count (10 by default),
-/// so one keeps the unoptimised test build fast.
-const SUBSTEPS: u32 = 1;
+/// How the plant steps: the default adaptive stepping, which takes both the coarse and the fine
+/// paths on the sine-tracking run.
+const STEPS: Steps = Steps::DEFAULT;
 
 /// Calls made before counting starts.
 const WARM_UP: usize = 10;
@@ -57,7 +57,7 @@ fn controller_update(kind: Kind, inputs: &[Recorded<f64>]) -> usize {
 }
 
 fn main() -> ExitCode {
-    let inputs = recorded::<f64>(WARM_UP + CALLS, SUBSTEPS);
+    let inputs = recorded::<f64>(WARM_UP + CALLS, STEPS);
     let disturbance = LoopParams::<f64>::sine_tracking().disturbance;
     let mut checks: Vec<(String, usize, usize)> = Vec::new();
     // The counter itself: one allocation and one deallocation per call.
@@ -68,7 +68,7 @@ fn main() -> ExitCode {
         2 * CALLS,
     ));
     for kind in [Kind::Nnftsmc, Kind::Pid] {
-        let mut closed = closed_loop::<f64>(kind, SUBSTEPS);
+        let mut closed = closed_loop::<f64>(kind, STEPS);
         let calls = allocator_calls(|_| {
             black_box(closed.step().expect("the sine-tracking loop steps"));
         });
@@ -79,7 +79,7 @@ fn main() -> ExitCode {
         checks.push((format!("Controller::update ({})", kind.name()), calls, 0));
     }
     for model in [FrictionModel::StickSlip, FrictionModel::Smooth] {
-        let mut plant = plant::<f64>(SUBSTEPS, model);
+        let mut plant = plant::<f64>(STEPS, model);
         let calls = allocator_calls(|k| {
             let input = &inputs[k];
             let friction = plant.step(&input.torque, input.time, SAMPLE_TIME, |t| {
