@@ -169,9 +169,7 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         let t = self.time();
         let dt = p.sample_time;
         let mut noise = self.noise.clone();
-        let mut controller = self.controller.clone();
-        let mut plant = self.plant;
-        let state = *plant.state();
+        let state = *self.plant.state();
         let measurement = Measurement {
             angles: state.angles + noise.sample3(p.noise.angle_amplitude),
             rates: state.rates + noise.sample3(p.noise.rate_amplitude),
@@ -186,19 +184,24 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
                 self.reference.derivative(t, 2),
             ),
         };
-        let output = controller.update(&measurement, &reference, dt)?;
+        // A failed update leaves the controller as it was (the contract of `Controller`), and
+        // a failed plant step the plant; the controller is restored from a copy if the plant
+        // fails after it updated.
+        let before = self.controller.clone();
+        let output = self.controller.update(&measurement, &reference, dt)?;
         let disturbance = self.disturbance;
         let smooth = !disturbance.has_edge_in(t, t + dt);
-        let friction = plant.step_with(
-            &output.torque,
-            t,
-            dt,
-            |time| disturbance.value(time),
-            smooth,
-        )?;
+        let friction = self
+            .plant
+            .step_with(
+                &output.torque,
+                t,
+                dt,
+                |time| disturbance.value(time),
+                smooth,
+            )
+            .inspect_err(|_| self.controller = before)?;
         self.noise = noise;
-        self.controller = controller;
-        self.plant = plant;
         self.index += 1;
         Ok(Sample {
             time: t,
