@@ -3,6 +3,7 @@ single-run metrics."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -202,6 +203,23 @@ def test_montecarlo_command_says_why_it_failed_and_when_runs_are_identical(tmp_p
     assert len(lines) == 1 and "Traceback" not in failed.stderr, failed.stderr
     assert lines[0].startswith("PID: ") and "of 20 runs bounded; " in lines[0]
     assert "stopped early (first: after " in lines[0] and "samples: gimbal lock" in lines[0]
+
+    # No run bounded (the disturbance at its full 3.5 N·m on every run): the summary's
+    # statistics are undefined, and strict JSON says so with null, not NaN.
+    none = subprocess.run(
+        [*command, "--runs", "2", "--perturb", "disturbance=0", "--out", str(tmp_path / "c")],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert none.returncode == 1 and "PID: 0 of 2 runs bounded" in none.stderr
+
+    def refuse(token: str) -> None:
+        raise ValueError(token)
+
+    text = (tmp_path / "c" / "montecarlo_summary.json").read_text(encoding="utf-8")
+    summary = json.loads(text, parse_constant=refuse)
+    assert summary["PID"]["iae"]["roll"]["median"] is None
     holding = tmp_path / "holding.toml"
     holding.write_bytes(
         tomli_w.dumps(STOPPING | {"loop": {"duration": 0.2}, "montecarlo": {}}).encode()

@@ -124,3 +124,21 @@ def test_recording_too_large_is_refused_before_running_and_says_what_to_do() -> 
     message = str(caught.value)
     assert "loop.duration" in message and "2.2 GiB" in message and "467 bytes" in message
     assert "record_every" in message
+
+
+def test_a_run_that_stops_keeps_the_decimated_prefix_of_the_whole_recording() -> None:
+    # A huge constant roll reference drives roll into gimbal lock: the run stops early, and the
+    # decimated buffers, compacted to the samples run, hold exactly the full run's samples.
+    arguments = {
+        "controller": {"kind": "pid", "bandwidth": 20.0},
+        "reference": {"offset": 3.0},
+        "duration": 2.0,
+    }
+    whole = gimbalctl.simulate(**arguments)  # type: ignore[arg-type]
+    part = gimbalctl.simulate(**arguments, record=("angles", "rates"), record_every=3)  # type: ignore[arg-type]
+    assert whole.stopped is not None and part.stopped == whole.stopped
+    assert 0 < whole.samples < 2000 and part.samples == whole.samples
+    np.testing.assert_array_equal(part.time, whole.time[::3])
+    np.testing.assert_array_equal(part.angles, whole.angles[:, ::3])
+    np.testing.assert_array_equal(part.rates, whole.rates[:, ::3])
+    np.testing.assert_array_equal(part.saturated, whole.saturated[:, ::3])

@@ -100,7 +100,12 @@ def test_open_loop_matches_scipy_solve_ivp() -> None:
     dt, steps = 0.01, 100
     rng = np.random.default_rng(3)
     torques = rng.uniform(-0.5, 0.5, (steps, 3))
-    plant = {"friction": {"model": "smooth"}, "substeps": 100, "initial_rates": [0.5, -0.3, 0.2]}
+    plant = {
+        "friction": {"model": "smooth"},
+        "substeps": 100,
+        "stepping": "fixed",
+        "initial_rates": [0.5, -0.3, 0.2],
+    }
     rust = _core.simulate_open_loop(torques, dt, plant=plant)
     x = np.array([0, 0, 0, 0.5, -0.3, 0.2], dtype=float)
     states = [x]

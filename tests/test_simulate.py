@@ -85,6 +85,11 @@ def test_control_output_gives_every_term_of_the_recorded_run() -> None:
     with pytest.raises(KeyError):
         out["nope"]
     assert "nope" not in out
+    # It reads as a mapping: names, length, items, dict().
+    assert list(out) == _core.ControlOutput.keys() and len(out) == 11
+    as_dict = dict(out.items())
+    assert set(as_dict) == set(out) and as_dict["saturated"] == out.saturated
+    np.testing.assert_array_equal(dict(out.to_dict())["torque"], out.torque)
 
 
 def test_core_errors_become_python_exceptions() -> None:

@@ -292,3 +292,17 @@ def test_summary_names_every_part(short: gimbalctl.Scenario) -> None:
         assert part in text
     assert result.ablation is not None
     assert len(result.sensitivity) == 15
+
+
+def test_settled_error_objective_needs_variants_longer_than_the_settling_time(
+    short: gimbalctl.Scenario,
+) -> None:
+    """The settled error is taken after 1 s; on shorter variants it is undefined (NaN), so it is
+    refused as an objective there instead of feeding NaN to the optimizer."""
+    variants = tune.tuning_variants(short)[:1]
+    table = tune.check_label(short, "SMC")
+    budgets = np.full((1, 3), 10.0)
+    assert float(variants[0].loop["duration"]) <= tune.SETTLING_TIME
+    with pytest.raises(ValueError, match="max_error_settled is taken after 1 s"):
+        tune.Problem(table, variants, budgets, metric="max_error_settled")
+    tune.Problem(table, variants, budgets, metric="iae_sum")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import warnings
 from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
@@ -201,6 +202,18 @@ def sweep(
     )
 
 
+def _finite(value: Any) -> Any:
+    """``value`` with every NaN or infinite float replaced by ``None`` (strict JSON: an
+    undefined statistic, such as that of no bounded run, is ``null``)."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def write(results: Mapping[str, MonteCarloResult], out: Path) -> list[Path]:
     """CSV (one row per run and controller), JSON summary and box plots in ``out``."""
     from .plots import boxplot
@@ -227,7 +240,7 @@ def write(results: Mapping[str, MonteCarloResult], out: Path) -> list[Path]:
         label: r.summary() | {"seed": r.seed, "perturbations": r.perturbations}
         for label, r in results.items()
     }
-    summary_path.write_text(json.dumps(summary, indent=2), encoding="utf-8")
+    summary_path.write_text(json.dumps(_finite(summary), indent=2), encoding="utf-8")
     written.append(summary_path)
     for metric in ("iae_sum", "ise_sum"):
         totals = {label: r.metrics[metric][r.bounded].sum(axis=1) for label, r in results.items()}

@@ -195,7 +195,8 @@ def simulate(
     noise
         ``{"angle_amplitude", "rate_amplitude", "kind": "uniform" | "gaussian", "seed"}``.
     sample_time, substeps, duration
-        Control sample time (s), plant integration steps per sample, run length (s).
+        Control sample time (s), plant integration steps per sample where the friction needs
+        them (every sample with ``stepping = "fixed"``), run length (s).
     record, record_every
         The signals to record (names of :data:`SIGNALS`; default :data:`DEFAULT_RECORD`; ``()``
         for metrics only) and every how many samples (1: all). A recorded sample costs 8 bytes

@@ -99,6 +99,8 @@ POPULATION = 20
 PENALTY = 1e6
 #: A run whose |e| reaches this (rad) diverged (as in the report and Monte Carlo sweeps).
 ERROR_BOUND = 10.0
+#: The objective ``max_error_settled`` is taken after this time, s.
+SETTLING_TIME = 1.0
 #: Metrics a tuner may minimise.
 OBJECTIVES = ("iae_sum", "ise_sum", "iae", "ise", "itae", "rms", "max_error_settled")
 #: How the objective combines the variants.
@@ -113,6 +115,7 @@ def _evaluate_chunk(payload: dict[str, Any]) -> dict[str, Any]:
         payload["variants"][0]["plant"],
         variants=payload["variants"],
         threads=payload["threads"],
+        settling_time=SETTLING_TIME,
         error_bound=ERROR_BOUND,
     )
 
@@ -151,6 +154,14 @@ class Problem:
             self.table["torque_limit"] = float(torque_limit)
         self.gains = gains_of(str(self.table["kind"]))
         self.variants = list(variants)
+        if metric == "max_error_settled":
+            default = float(_core.defaults()["loop"]["duration"])
+            durations = [float(v.loop.get("duration", default)) for v in self.variants]
+            if min(durations) <= SETTLING_TIME:
+                raise ValueError(
+                    f"metric: max_error_settled is taken after {SETTLING_TIME:g} s and a tuning "
+                    f"variant lasts {min(durations):g} s: it would be undefined (NaN)"
+                )
         self.budgets = np.asarray(budgets, dtype=float).reshape(len(self.variants), 3)
         self.metric = metric
         self.aggregate = aggregate

@@ -113,6 +113,9 @@ pub struct ClosedLoop<T: Real, C> {
     disturbance: PreparedSignal<T>,
     noise: NoiseSource,
     index: u64,
+    /// The disturbance has a term too fast for a coarse plant step
+    /// ([`crate::PlantParams::coarse_steps_resolve`]).
+    fast_disturbance: bool,
 }
 
 impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
@@ -120,7 +123,11 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
     pub fn new(plant: Plant<T>, controller: C, params: LoopParams<T>) -> Result<Self, Error> {
         params.validate()?;
         let noise = NoiseSource::new(params.noise.kind, params.noise.seed);
+        let fast_disturbance = !plant
+            .params()
+            .coarse_steps_resolve(params.disturbance.highest_frequency());
         Ok(Self {
+            fast_disturbance,
             plant,
             controller,
             reference: PreparedSignal::new(params.reference),
@@ -184,13 +191,18 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
                 self.reference.derivative(t, 2),
             ),
         };
-        // A failed update leaves the controller as it was (the contract of `Controller`), and
-        // a failed plant step the plant; the controller is restored from a copy if the plant
-        // fails after it updated.
+        // The controller steps in place and is restored from a copy if the sample fails; a
+        // failed plant step leaves the plant as it was.
         let before = self.controller.clone();
-        let output = self.controller.update(&measurement, &reference, dt)?;
+        let output = match self.controller.update(&measurement, &reference, dt) {
+            Ok(output) => output,
+            Err(e) => {
+                self.controller = before;
+                return Err(e);
+            }
+        };
         let disturbance = self.disturbance;
-        let smooth = !disturbance.has_edge_in(t, t + dt);
+        let smooth = !(self.fast_disturbance || disturbance.has_edge_in(t, t + dt));
         let friction = self
             .plant
             .step_with(

@@ -174,8 +174,8 @@ impl<T: Real> TorqueLimit<T> {
 /// ([`Error::NonFinite`] naming the term). A rejected update never leaves a state from which
 /// later valid samples fail.
 ///
-/// Controllers are `Clone` (this crate's are small and `Copy`) so that a loop can step a copy
-/// and commit it only when the whole sample succeeds ([`crate::ClosedLoop::step`]).
+/// Controllers are `Clone` (this crate's are small and `Copy`) so that a loop can restore a
+/// controller from a copy when the rest of the sample fails ([`crate::ClosedLoop::step`]).
 pub trait Controller<T: Real>: Clone {
     /// One sample.
     fn update(

@@ -21,20 +21,32 @@ pub enum Integrator {
 /// How many plant steps a control sample takes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Stepping {
-    /// Coarse where the friction is smooth, fine where it is not (default). A sample is first
-    /// integrated in steps of at most `max_step`; that is kept when, on every axis, every
-    /// integrator stage and the end stay on one smooth branch of the friction law (the rate keeps
-    /// its sign and stays outside the stick band, or outside 3 × `smoothing` for
-    /// [`FrictionModel::Smooth`], where the tanh is within 2·10⁻⁵ of ±1). Otherwise the sample is
-    /// taken again from its start with `substeps` steps and the stick events of eq. (1), exactly
-    /// as [`Stepping::Fixed`] does. Away from stick and reversal the held torque and the slip law
-    /// are smooth, so one RK4 step of 1 ms is as accurate as ten; near them the fine steps are
-    /// what resolves the friction.
+    /// Coarse where the friction is smooth, fine where it is not (default). With the RK4
+    /// integrator, a sample is first integrated in `ceil(dt / max_step)` steps (when that is
+    /// fewer than `substeps`); that is kept when, on every axis, every integrator stage and the
+    /// end stay on one smooth branch of the friction law: the rate keeps its sign and stays
+    /// outside the stick band, or for [`FrictionModel::Smooth`] outside 3 × `smoothing`, where
+    /// the slope of the tanh has fallen to 1 % of its value at zero (sech² 3 ≈ 0.0099).
+    /// Otherwise the sample is taken again from its start with `substeps` steps and the stick
+    /// events of eq. (1), as [`Stepping::Fixed`] takes every sample. The check is made at the
+    /// stages, so a rate that touches the band between two of them and leaves it again goes
+    /// unseen; over a millisecond the held torque leaves no room for that. Away from stick and
+    /// reversal the held torque and the slip law are smooth, so one RK4 step of 1 ms is as
+    /// accurate as ten; near them the fine steps resolve the friction. The disturbance must be
+    /// smooth over the coarse step too: [`crate::ClosedLoop`] takes the fine steps on a sample
+    /// that holds a window edge, or every sample if the disturbance has a sine term faster than
+    /// [`COARSE_PERIODS`] coarse steps per period. Euler, first order, always takes the fine
+    /// steps.
     #[default]
     Adaptive,
     /// Always `substeps` steps per sample.
     Fixed,
 }
+
+/// A disturbance term must span at least this many coarse steps per period for a coarse step
+/// across it to be as accurate as the fine ones (50: RK4's local error on a sine is then below
+/// 3·10⁻⁷ of its amplitude per step).
+pub const COARSE_PERIODS: f64 = 50.0;
 
 /// Everything that defines the simulated plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -88,9 +100,17 @@ impl<T: Real> PlantParams<T> {
     /// is then no dearer).
     fn coarse_steps(&self, dt: T) -> Option<u32> {
         let steps = (dt / self.max_step).ceil();
-        (self.stepping == Stepping::Adaptive && steps < lit(f64::from(self.substeps)))
-            .then(|| (1..self.substeps).find(|&n| lit::<T>(f64::from(n)) >= steps))
-            .flatten()
+        (self.stepping == Stepping::Adaptive
+            && self.integrator == Integrator::Rk4
+            && steps < lit(f64::from(self.substeps)))
+        .then(|| (1..self.substeps).find(|&n| lit::<T>(f64::from(n)) >= steps))
+        .flatten()
+    }
+
+    /// Whether a disturbance whose fastest sine term is `highest_frequency` (Hz) is slow enough
+    /// for coarse steps: at least [`COARSE_PERIODS`] steps of `max_step` per period.
+    pub fn coarse_steps_resolve(&self, highest_frequency: T) -> bool {
+        highest_frequency * self.max_step * lit(COARSE_PERIODS) <= T::one()
     }
 
     /// The smallest |rate| at which the friction law is smooth on its slip branch.
@@ -342,8 +362,8 @@ impl<T: Real> Plant<T> {
     }
 
     /// Advances one control sample of length `dt` from time `t` with the motor torque held,
-    /// taking `substeps` integrator steps; the disturbance is evaluated as `disturbance(time)` at
-    /// every stage. Returns the friction at the start of the sample.
+    /// taking integrator steps as [`PlantParams::stepping`] says; the disturbance is evaluated as
+    /// `disturbance(time)` at every stage. Returns the friction at the start of the sample.
     ///
     /// On error (non-finite input, `dt ≤ 0`, gimbal lock: roll within `gimbal_lock_margin` of
     /// ±90° at any stage, or stepping across it, a state or friction that overflows) the state is
@@ -361,9 +381,10 @@ impl<T: Real> Plant<T> {
         self.step_with(torque, t, dt, disturbance, true)
     }
 
-    /// [`Plant::step`], saying whether the disturbance is smooth over `[t, t + dt]`: a coarse
-    /// RK4 step across a jump would spread it over the whole step, so with `smooth_disturbance`
-    /// false the sample always takes the fine sub-steps.
+    /// [`Plant::step`], saying whether the disturbance is smooth over `[t, t + dt]` on the scale
+    /// of a coarse step (no jump, no term faster than [`COARSE_PERIODS`] steps per period): a
+    /// coarse RK4 step across a jump would spread it over the whole step, so with
+    /// `smooth_disturbance` false the sample always takes the fine sub-steps.
     pub fn step_with<F: Fn(T) -> Vector3<T>>(
         &mut self,
         torque: &Vector3<T>,

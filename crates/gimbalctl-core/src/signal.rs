@@ -188,6 +188,17 @@ impl<T: Real> Signal3<T> {
         Vector3::from_fn(|i, _| self.axes[i].derivative(t, order))
     }
 
+    /// The highest frequency of a sine term with a non-zero amplitude on any axis, inside or
+    /// outside the windows, Hz (0 for a constant signal).
+    pub fn highest_frequency(&self) -> T {
+        self.axes
+            .iter()
+            .flat_map(|axis| [&axis.outside, &axis.inside])
+            .flat_map(|waveform| waveform.terms.iter())
+            .filter(|term| term.amplitude != T::zero())
+            .fold(T::zero(), |highest, term| highest.max(term.frequency.abs()))
+    }
+
     /// True when a window edge of any axis lies in `[from, to]`: the signal is smooth over
     /// that interval otherwise.
     pub fn has_edge_in(&self, from: T, to: T) -> bool {

@@ -142,7 +142,7 @@ fn valid<T: Real>(k: u64) -> (Measurement<T>, Reference<T>) {
     };
     let w = core::f64::consts::PI;
     let angles = axis(&|i| (w * t).sin() * (i + 1.0) / 3.0);
-    let reference = if k % 3 == 0 {
+    let reference = if k.is_multiple_of(3) {
         Reference::with_derivatives(
             angles,
             axis(&|i| w * (w * t).cos() * (i + 1.0) / 3.0),

@@ -8,8 +8,9 @@ use common::{
 };
 use gimbalctl_core::math::lit;
 use gimbalctl_core::{
-    ClosedLoop, Error, FrictionModel, FrictionParams, LoopParams, PlantParams, PlantState, Real,
-    SlidingMode, SlidingModeParams, Stepping, Vector3,
+    AxisSignal, ClosedLoop, Error, FrictionModel, FrictionParams, Integrator, LoopParams, Pid,
+    PidParams, PlantParams, PlantState, Real, Signal3, SlidingMode, SlidingModeParams, Stepping,
+    Vector3, Waveform,
 };
 
 fn params<T: Real>(stepping: Stepping, substeps: u32) -> PlantParams<T> {
@@ -164,4 +165,61 @@ fn adaptive_runs_match_a_fine_fixed_reference() {
             "{name}: adaptive {adaptive:.3e}, fixed {fixed:.3e}, reference {reference:.6}"
         );
     }
+}
+
+/// One 1 ms sample of a PID loop from `initial` with `disturbance`, stepping as `stepping`
+/// says (10 sub-steps where fine): the plant state after it.
+fn loop_sample(
+    stepping: Stepping,
+    integrator: Integrator,
+    disturbance: Signal3<f64>,
+    samples: usize,
+) -> PlantState<f64> {
+    let plant = PlantParams {
+        integrator,
+        ..params(stepping, 10)
+    };
+    let initial = moving::<f64>([0.5, -0.5, 0.5]);
+    let controller = Pid::new(PidParams::default()).expect("valid PID");
+    let loop_params = common::loop_params(Signal3::zero(), disturbance);
+    let mut closed =
+        ClosedLoop::new(plant_with(plant, initial), controller, loop_params).expect("valid loop");
+    run(&mut closed, samples);
+    *closed.plant().state()
+}
+
+/// The loop tells the plant where the disturbance is not smooth: a window edge inside the
+/// sample (0.3 N·m more from t = 0.5 ms) and a term faster than 50 coarse steps per period
+/// (25 Hz at 1 ms) make the sample take the fine steps, bit for bit as fixed stepping; the same
+/// loop with the edge outside the sample, or a 10 Hz term, takes the coarse step.
+#[test]
+fn loop_takes_fine_steps_where_the_disturbance_is_not_smooth() {
+    let edge_at = |start: f64| {
+        Signal3::uniform(AxisSignal::windowed(
+            Waveform::zero(),
+            Waveform::constant(0.3),
+            start,
+            10.0,
+        ))
+    };
+    let sine = |hz: f64| Signal3::uniform(AxisSignal::always(Waveform::sine(0.05, hz)));
+    for (what, disturbance, samples, fine) in [
+        ("edge inside the sample", edge_at(5e-4), 1, true),
+        ("edge after the sample", edge_at(0.5), 1, false),
+        ("25 Hz term", sine(25.0), 20, true),
+        ("10 Hz term", sine(10.0), 20, false),
+    ] {
+        let adaptive = loop_sample(Stepping::Adaptive, Integrator::Rk4, disturbance, samples);
+        let fixed = loop_sample(Stepping::Fixed, Integrator::Rk4, disturbance, samples);
+        assert_eq!(adaptive == fixed, fine, "{what}");
+    }
+}
+
+/// Euler, first order, is never stepped coarsely: its error grows with the step.
+#[test]
+fn euler_always_takes_the_fine_steps() {
+    let disturbance = Signal3::zero();
+    let adaptive = loop_sample(Stepping::Adaptive, Integrator::Euler, disturbance, 20);
+    let fixed = loop_sample(Stepping::Fixed, Integrator::Euler, disturbance, 20);
+    assert_bitwise_eq(&adaptive, &fixed, "Euler, adaptive against fixed");
 }

@@ -116,13 +116,19 @@ mod _core {
             .map(|r| Vector3::new(r[0], r[1], r[2]))
             .collect();
         let mut model = gc::Plant::new(config.params, config.initial).map_err(to_py_err)?;
+        let slow = config
+            .params
+            .coarse_steps_resolve(signal.highest_frequency());
         let result = py.detach(move || {
             let mut angles = vec![model.state().angles];
             let mut rates = vec![model.state().rates];
             let mut friction = Vec::with_capacity(rows.len());
             for (k, torque) in rows.iter().enumerate() {
                 let t = sample_time * k as f64;
-                friction.push(model.step(torque, t, sample_time, |time| signal.value(time))?);
+                // Coarse plant steps only where the disturbance is smooth (see `Stepping`).
+                let smooth = slow && !signal.has_edge_in(t, t + sample_time);
+                let disturbance = |time| signal.value(time);
+                friction.push(model.step_with(torque, t, sample_time, disturbance, smooth)?);
                 angles.push(model.state().angles);
                 rates.push(model.state().rates);
             }

@@ -165,6 +165,22 @@ impl PyControlOutput {
         Self::keys().contains(&name)
     }
 
+    /// The names, as a dict iterates its keys.
+    fn __iter__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        pyo3::types::PyList::new(py, Self::keys())?
+            .try_iter()
+            .map(Bound::into_any)
+    }
+
+    fn __len__(&self) -> usize {
+        Self::keys().len()
+    }
+
+    /// `(name, value)` pairs, as a dict's items.
+    fn items<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.to_dict(py)?.call_method0("items")
+    }
+
     /// The names of the terms, then `saturated`.
     #[staticmethod]
     fn keys() -> Vec<&'static str> {

@@ -27,8 +27,8 @@ pub const MAX_SAMPLES: u64 = 10_000_000;
 /// core (the paper's runs take 5·10⁴; [`MAX_SAMPLES`] at the default 10 substeps is 10⁸).
 pub const MAX_PLANT_STEPS: u64 = 100_000_000;
 /// Most memory the logged signals of one call may take, bytes (2 GiB): `simulate`'s recording
-/// (see `record::RecordOptions::bytes_per_sample`), `batch`'s trajectories. The numpy arrays handed to Python
-/// take about as much again.
+/// (see `record::RecordOptions::bytes_per_sample`; its buffers move into numpy without a copy),
+/// `batch`'s trajectories (copied into numpy arrays, so about as much again).
 pub const MAX_RECORDING_BYTES: u64 = 2 << 30;
 /// Most runs in one `batch` call, and controllers × variants in one `batch_gains` call: 10⁶.
 /// Each run's outcome takes about 0.6 kB while the call lasts and as much again as numpy arrays,
