@@ -24,6 +24,7 @@ __all__ = [
     "dynamics",
     "fhan",
     "simulate",
+    "simulate_object",
     "simulate_open_loop",
 ]
 
@@ -59,6 +60,16 @@ def simulate(
     loop: _Table,
     plant: _Table | None = None,
     *,
+    record: Sequence[str] | None = None,
+    record_every: int = 1,
+    settling_time: float = 1.0,
+) -> dict[str, Any]: ...
+def simulate_object(
+    controller: object,
+    loop: _Table,
+    plant: _Table | None = None,
+    *,
+    torque_limit: float | _Vec3 | None = None,
     record: Sequence[str] | None = None,
     record_every: int = 1,
     settling_time: float = 1.0,

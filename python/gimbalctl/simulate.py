@@ -8,6 +8,7 @@ signal-major, shape ``(3, n)`` for per-axis signals (rows roll, pitch, yaw), ``n
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from . import _core, baselines
+from . import _core, baselines, custom
 from .errors import ScenarioError
 from .scenario import Scenario
 
@@ -153,7 +154,7 @@ def _result(
 
 def simulate(
     scenario: Scenario | None = None,
-    controller: str | Mapping[str, Any] | None = None,
+    controller: str | Mapping[str, Any] | custom.ControllerObject | None = None,
     *,
     plant: Mapping[str, Any] | None = None,
     reference: Signal | None = None,
@@ -165,11 +166,13 @@ def simulate(
     record: Sequence[str] | None = None,
     record_every: int = 1,
     settling_time: float = 1.0,
+    torque_limit: float | Sequence[float] | None = None,
 ) -> SimulationResult:
     """Runs one closed loop in Rust and returns its recorded signals and metrics.
 
     Either pass a :class:`Scenario` and the label of one of its controllers (``controller`` may
-    be left out if it has only one) or a controller table, or build the run from its parts.
+    be left out if it has only one), a controller table or a controller object (any object with
+    ``update``, :class:`gimbalctl.custom.ControllerObject`), or build the run from its parts.
     Keyword arguments left at ``None`` keep the scenario's value (or the core's default); the
     others replace it whole (``substeps`` only that key of the plant table).
 
@@ -204,6 +207,9 @@ def simulate(
         ``record=("angles", "torque")``.
     settling_time
         ``max_error_settled`` of ``metrics`` is taken over ``t ≥ settling_time`` (s).
+    torque_limit
+        ``|T_i| ≤ limit_i`` (N·m, a number or three) on the controller's torque; with a table
+        that has a ``torque_limit`` of its own, the smaller of the two applies on each axis.
 
     The :class:`SimulationResult` holds ``time`` ``(n,)`` and, in ``signals`` (also as
     attributes), ``(3, n)`` arrays: ``reference``, ``reference_rate``, ``angles``, ``rates``,
@@ -215,7 +221,8 @@ def simulate(
     :data:`SIGNALS`), and ``weight_norm`` when asked for; ``saturated`` ``(3, n)``;
     ``stopped``, ``None`` or why the run ended early; and ``metrics`` over every sample run
     (``samples``). Raises :class:`ScenarioError` naming the field of an invalid table, and as
-    its source the scenario's file, or ``arguments`` when the field came from the arguments here.
+    its source the scenario's file, or ``arguments`` when the field came from the arguments here;
+    :class:`gimbalctl.custom.ControllerError` when a controller object fails.
     """
     base = scenario or Scenario(name="custom", plant={}, loop={}, controllers={})
     if controller is None:
@@ -224,14 +231,23 @@ def simulate(
         controller = next(iter(base.controllers))
     # Where a field came from: the arguments here, or the scenario (its file).
     given: list[str] = []
-    if isinstance(controller, str):
+    table: dict[str, Any] | None = None
+    controller_object = controller if custom.is_controller_object(controller) else None
+    if controller_object is not None:
+        label = custom.label_of(controller_object)
+    elif isinstance(controller, str):
         if controller not in base.controllers:
             known = ", ".join(base.controllers) or "none"
             raise ValueError(f"controller: unknown label {controller!r}; known: {known}")
         label, table = controller, base.controllers[controller]
     else:
         if not isinstance(controller, Mapping):
-            raise ScenarioError("arguments", "controller: must be a label or a controller table")
+            raise ScenarioError(
+                "arguments",
+                "controller: must be a label, a controller table or an object with a callable "
+                "update(angles, rates, reference, dt, *, reference_rate=None, "
+                "reference_acceleration=None)",
+            )
         label, table = str(controller.get("kind", "controller")), dict(controller)
         given.append("controller")
     if plant is not None and not isinstance(plant, Mapping):
@@ -254,16 +270,14 @@ def simulate(
             loop[key] = value
             given.append(f"loop.{key}")
     given += ["record", "record_every", "settling_time"]
+    recording = {"record": record, "record_every": record_every, "settling_time": settling_time}
+    limit = _torque_limit(torque_limit)
     try:
-        table = baselines.resolve(table, plant_table, loop)
-        raw = _core.simulate(
-            table,
-            loop,
-            plant=plant_table,
-            record=record,
-            record_every=record_every,
-            settling_time=settling_time,
-        )
+        if controller_object is not None:
+            raw = custom.run(controller_object, loop, plant_table, limit, recording)
+        elif table is not None:
+            table = baselines.resolve(_limited(table, limit), plant_table, loop)
+            raw = _core.simulate(table, loop, plant=plant_table, **recording)
     except ValueError as error:
         message = str(error)
         if isinstance(controller, str) and message.startswith(("controller.", "controller:")):
@@ -276,7 +290,39 @@ def simulate(
     result = _result(raw, label, record_every, settling_time)
     result.meta.update(
         scenario=base.name,
-        controller=table,
+        controller=table if table is not None else controller,
         sample_time=float(loop.get("sample_time", _core.defaults()["loop"]["sample_time"])),
     )
     return result
+
+
+def _torque_limit(value: object) -> list[float] | None:
+    """The ``torque_limit`` argument as three limits, N·m (``None``: no limit)."""
+    if value is None:
+        return None
+    items = value if isinstance(value, Sequence | np.ndarray) else [value] * 3
+    numbers = [
+        float(x)
+        for x in items
+        if isinstance(x, int | float | np.number) and not isinstance(x, bool | np.bool_)
+    ]
+    if len(items) != 3 or len(numbers) != 3 or not all(0 < x < math.inf for x in numbers):
+        raise ScenarioError(
+            "arguments", "torque_limit: must be a number > 0 or 3 numbers > 0 (N·m)"
+        )
+    return numbers
+
+
+def _limited(table: dict[str, Any], limit: list[float] | None) -> dict[str, Any]:
+    """``table`` under ``limit`` too: the smaller of it and the table's own on each axis (an
+    invalid own limit is left for the table's reader to name)."""
+    own = table.get("torque_limit")
+    if limit is None:
+        return table
+    if own is None:
+        return {**table, "torque_limit": limit}
+    try:
+        own_limits = np.broadcast_to(np.asarray(own, dtype=float), (3,))
+    except (TypeError, ValueError):
+        return table
+    return {**table, "torque_limit": np.minimum(limit, own_limits).tolist()}

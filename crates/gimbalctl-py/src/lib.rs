@@ -6,6 +6,7 @@
 
 mod args;
 mod batch;
+mod callback;
 mod config;
 mod export;
 mod record;
@@ -464,6 +465,9 @@ mod _core {
             ))
         }
     }
+
+    #[pymodule_export]
+    use super::callback::simulate_object;
 
     #[pymodule_export]
     use super::stepwise::{PyControlOutput, PyController, PyPlant};

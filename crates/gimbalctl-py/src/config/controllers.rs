@@ -11,10 +11,22 @@ use super::reader::{
 use super::{DERIVATIVE_ON, ERROR_REFERENCE, PLATFORM_KEYS, platform};
 
 fn torque_limit(s: &Section<'_>) -> PyResult<gc::TorqueLimit<f64>> {
-    Ok(match s.raw("torque_limit")? {
+    torque_limit_at(
+        s.raw("torque_limit")?.as_ref(),
+        &join(s.path(), "torque_limit"),
+    )
+}
+
+/// A torque limit read at `path`: absent or `None` for none, a number or 3 numbers (N·m; their
+/// sign is checked where the limit is validated).
+pub fn torque_limit_at(
+    value: Option<&Bound<'_, PyAny>>,
+    path: &str,
+) -> PyResult<gc::TorqueLimit<f64>> {
+    Ok(match value {
         None => gc::TorqueLimit::none(),
         Some(v) if v.is_none() => gc::TorqueLimit::none(),
-        Some(v) => gc::TorqueLimit(Some(vector_from(&v, &join(s.path(), "torque_limit"))?)),
+        Some(v) => gc::TorqueLimit(Some(vector_from(v, path)?)),
     })
 }
 

@@ -5,7 +5,7 @@ mod controllers;
 mod reader;
 
 pub use controllers::{
-    DEFAULT_DURATION, DEFAULT_SAMPLE_TIME, NEURONS, controller, sliding_presets,
+    DEFAULT_DURATION, DEFAULT_SAMPLE_TIME, NEURONS, controller, sliding_presets, torque_limit_at,
 };
 pub use reader::{Section, core_error, count, field_error, join, name_of, number, triple};
 
