@@ -9,7 +9,7 @@ this package holds scenarios, metrics, plots, Monte Carlo sweeps, tuning, the re
 
 from __future__ import annotations
 
-from . import metrics, montecarlo, tune
+from . import custom, metrics, montecarlo, tune
 from ._core import __version__
 from .errors import ScenarioError
 from .scenario import Scenario, from_dict, load
@@ -22,6 +22,7 @@ __all__ = [
     "ScenarioError",
     "SimulationResult",
     "__version__",
+    "custom",
     "from_dict",
     "load",
     "metrics",

@@ -1,0 +1,114 @@
+"""What a controller written in Python costs per sample in the Rust loop.
+
+The sine-tracking loop of section 5.2 (5000 samples at 1 kHz, the Table 1 plant with stick-slip
+friction, RK4 with 10 sub-steps) run five ways, side by side in one process:
+
+- ``built-in PID``: the PID table, entirely in Rust;
+- ``open loop``: the plant alone under a held torque (``_core.simulate_open_loop``);
+- ``constant object``: a Python object whose ``update`` returns a fixed NumPy array, the
+  callback's own cost (crossing into Python with four arguments and reading the torque back);
+- ``NumPy PD object``: a PD written with NumPy (three array operations), what a simple user
+  controller costs;
+- ``_core.Controller object``: the built-in PID called back through Python (it returns a dict
+  of ten arrays).
+
+Each is timed with ``time.perf_counter``, best of N rounds after a warm-up round, every round
+running every case once; the per-sample cost of a case is its time over 5000, and what the
+callback adds is the difference to the built-in PID.
+Results go to ``benches/results/callback_cost.json``.
+
+Run: ``.venv/bin/python benches/callback_cost.py [--runs N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from collections.abc import Callable
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import gimbalctl
+from gimbalctl import _core, baselines
+
+RESULTS = Path(__file__).resolve().parent / "results" / "callback_cost.json"
+SAMPLES = 5000
+SCENARIO = gimbalctl.load("sine_tracking")
+PID = baselines.resolve(dict(SCENARIO.controllers["PID"]), SCENARIO.plant, SCENARIO.loop)
+
+
+class Constant:
+    """Returns the same torque every sample."""
+
+    def __init__(self) -> None:
+        self.torque = np.zeros(3)
+
+    def update(self, *args: Any, **kwargs: Any) -> Any:
+        return self.torque
+
+
+class NumpyPd:
+    """``kp (xd - x) - kd ẋ`` with NumPy arrays."""
+
+    def update(self, angles: Any, rates: Any, reference: Any, dt: float, **kwargs: Any) -> Any:
+        return 5.0 * (reference - angles) - 0.3 * rates
+
+
+def best_of(runs: int, cases: dict[str, Callable[[], object]]) -> dict[str, float]:
+    """Best time of each case over ``runs`` rounds, every round running every case once (so
+    that a change of the machine's load hits all cases alike), after one warm-up round."""
+    best = dict.fromkeys(cases, float("inf"))
+    for _ in range(runs + 1):
+        for name, run in cases.items():
+            start = time.perf_counter()
+            run()
+            best[name] = min(best[name], time.perf_counter() - start)
+    return best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=20, help="timed runs per case (best kept)")
+    args = parser.parse_args()
+    cases: dict[str, Callable[[], object]] = {
+        "built-in PID": lambda: gimbalctl.simulate(SCENARIO, "PID"),
+        "open loop": lambda: _core.simulate_open_loop(np.zeros((SAMPLES, 3)), 1e-3),
+        "constant object": lambda: gimbalctl.simulate(SCENARIO, Constant()),
+        "NumPy PD object": lambda: gimbalctl.simulate(SCENARIO, NumpyPd()),
+        "_core.Controller object": lambda: gimbalctl.simulate(SCENARIO, _core.Controller(PID)),
+    }
+    seconds = best_of(args.runs, cases)
+    per_sample = {name: s / SAMPLES * 1e6 for name, s in seconds.items()}
+    base = per_sample["built-in PID"]
+    print(f"{'case':26} {'run (ms)':>9} {'per sample (µs)':>16} {'over built-in (µs)':>19}")
+    for name, s in seconds.items():
+        extra = per_sample[name] - base
+        print(f"{name:26} {s * 1e3:9.2f} {per_sample[name]:16.2f} {extra:19.2f}")
+    RESULTS.parent.mkdir(exist_ok=True)
+    RESULTS.write_text(
+        json.dumps(
+            {
+                "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+                "python": platform.python_version(),
+                "load_average": os.getloadavg()[0],
+                "samples": SAMPLES,
+                "best_of": args.runs,
+                "seconds": seconds,
+                "microseconds_per_sample": per_sample,
+            },
+            indent=2,
+        )
+        + "\n",
+        encoding="utf-8",
+    )
+
+
+if __name__ == "__main__":
+    main()
