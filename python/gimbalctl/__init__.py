@@ -9,9 +9,10 @@ this package holds scenarios, metrics, plots, Monte Carlo sweeps, tuning, the re
 
 from __future__ import annotations
 
-from . import custom, metrics, montecarlo, tune
+from . import custom, metrics, montecarlo, responses, tune
 from ._core import __version__
 from .errors import ScenarioError
+from .responses import frequency_response, step_response
 from .scenario import Scenario, from_dict, load
 from .simulate import DEFAULT_RECORD, SIGNALS, SimulationResult, simulate
 
@@ -23,10 +24,13 @@ __all__ = [
     "SimulationResult",
     "__version__",
     "custom",
+    "frequency_response",
     "from_dict",
     "load",
     "metrics",
     "montecarlo",
+    "responses",
     "simulate",
+    "step_response",
     "tune",
 ]

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__, metrics
+from . import __version__, cli_responses, metrics
 from .errors import ScenarioError
 from .scenario import bundled, load
 from .simulate import AXES, simulate
@@ -139,6 +139,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     mc.add_argument("--quiet", action="store_true", help="no progress bar")
     _tune_parser(verbs)
+    cli_responses.add_parsers(verbs, SCENARIO_HELP)
     return parser
 
 
@@ -411,6 +412,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _tune(args)
         if args.verb == "scenarios":
             return _scenarios(args)
+        if args.verb in cli_responses.VERBS:
+            return cli_responses.main(args)
         return _reproduce(args)
     except ScenarioError as error:
         print(f"gimbalctl: error: {error}", file=sys.stderr)
