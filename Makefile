@@ -9,7 +9,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
-PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1" "control>=0.10"
+PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1" "control>=0.10" "pandas>=2"
 
 .PHONY: all setup test test-rust test-python test-wheel lint reproduce tune bench soak clean
 

@@ -38,7 +38,9 @@ def test_result_shapes_unpacking_and_files(tmp_path: Path) -> None:
     result.to_csv(tmp_path / "run.csv")
     result.to_npz(tmp_path / "run.npz")
     rows = (tmp_path / "run.csv").read_text().splitlines()
-    assert len(rows) == 201 and rows[0].startswith("time,reference_roll")
+    assert len(rows) == 202 and rows[0].startswith("time,reference_roll")
+    assert rows[0].endswith("saturated_roll,saturated_pitch,saturated_yaw")
+    assert rows[1].startswith("s,rad,rad,rad,rad/s") and rows[1].endswith("bool,bool,bool")
     with np.load(tmp_path / "run.npz") as data:
         np.testing.assert_array_equal(data["angles"], result.angles)
     fig, axes = result.plot()

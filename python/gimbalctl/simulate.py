@@ -123,14 +123,27 @@ class SimulationResult:
         np.savez_compressed(Path(path), **arrays)
 
     def to_csv(self, path: str | Path) -> None:
-        """Writes one row per sample: ``time`` then ``<signal>_<axis>`` columns."""
+        """Writes a header row (``time``, ``<signal>_<axis>`` columns, ``saturated_<axis>``), a
+        row of units, then one row per sample (the flags as 0 or 1). Read it back with
+        ``pandas.read_csv(path, header=[0, 1])`` or skip the units with ``skiprows=[1]``."""
         names = list(self.signals)
         header = ["time"] + [f"{n}_{a}" for n in names for a in AXES]
+        units = ["s"] + [SIGNALS.get(n, "") for n in names for _ in AXES]
         with Path(path).open("w", newline="", encoding="utf-8") as handle:
             writer = csv.writer(handle)
-            writer.writerow(header)
-            stacked = np.vstack([self.time[None, :]] + [self.signals[n] for n in names])
+            writer.writerow(header + [f"saturated_{a}" for a in AXES])
+            writer.writerow(units + ["bool"] * 3)
+            stacked = np.vstack(
+                [self.time[None, :]] + [self.signals[n] for n in names] + [self.saturated]
+            )
             writer.writerows(stacked.T.tolist())
+
+    def to_pandas(self) -> Any:
+        """A ``pandas.DataFrame`` indexed by time, one column per signal and axis, units in
+        ``frame.attrs["units"]`` (:func:`gimbalctl.interop.result_frame`; needs pandas)."""
+        from .interop import result_frame
+
+        return result_frame(self)
 
 
 _NOT_SIGNALS = ("time", "saturated", "stopped", "metrics", "samples")
