@@ -83,6 +83,7 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="run only this controller label (repeatable)",
     )
+    cli_responses.add_torque_limit(run)
     run.add_argument(
         "--settling-time",
         type=float,
@@ -138,6 +139,7 @@ def _parser() -> argparse.ArgumentParser:
         "('local' starts a local cluster; needs gimbalctl[dask])",
     )
     mc.add_argument("--quiet", action="store_true", help="no progress bar")
+    cli_responses.add_torque_limit(mc)
     _tune_parser(verbs)
     cli_responses.add_parsers(verbs, SCENARIO_HELP)
     return parser
@@ -308,7 +310,7 @@ def _tune(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.settling_time) and args.settling_time >= 0):
         raise ScenarioError("--settling-time", "must be a finite number >= 0 (s)")
-    scenario = load(args.scenario)
+    scenario = cli_responses.load_limited(args)
     if not scenario.controllers:
         raise ScenarioError(
             str(args.scenario), "controllers: none to run (a [differentiator] table only)"
@@ -323,7 +325,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
     failed = False
-    header = f"{'controller':<10} {'metric':<18} " + " ".join(f"{a:>12}" for a in AXES)
+    header = f"{'controller':<10} {'metric':<18} {'unit':<9} " + " ".join(f"{a:>12}" for a in AXES)
     print(f"scenario {scenario.name}: {scenario.description}")
     print(header)
     print("-" * len(header))
@@ -336,18 +338,10 @@ def _run(args: argparse.Namespace) -> int:
             if samples == 0:
                 continue
         values = metrics.of_result(result, args.settling_time)
-        for name in (
-            "iae_sum",
-            "ise_sum",
-            "iae",
-            "ise",
-            "rms",
-            "max_error_settled",
-            "peak_torque",
-            "chattering",
-        ):
+        for name in metrics.TABLE:
             cells = " ".join(f"{v:12.5g}" for v in values[name])
-            print(f"{label:<10} {name:<18} {cells}")
+            unit = f"[{metrics.DESCRIPTIONS[name][1]}]"
+            print(f"{label:<10} {name:<18} {unit:<9} {cells}")
         if not np.all(np.isfinite(result.signals["error"])) or np.any(
             np.abs(result.signals["error"]) > 10
         ):
@@ -357,6 +351,8 @@ def _run(args: argparse.Namespace) -> int:
             result.to_npz(args.out / f"{scenario.name}_{label}.npz")
             fig, _ = result.plot()
             fig.savefig(args.out / f"{scenario.name}_{label}.png", dpi=100)
+    for name in ("iae", "iae_sum", "chattering"):
+        print(f"{name}: {metrics.DESCRIPTIONS[name][0]}")
     return EXIT_RUN_FAILED if failed else EXIT_OK
 
 

@@ -10,10 +10,10 @@ import numpy as np
 
 from . import _core
 from .cli import EXIT_OK, EXIT_RUN_FAILED, _executor
+from .cli_responses import load_limited
 from .errors import ScenarioError
 from .montecarlo import MonteCarloResult, sweep, write
 from .progress import Progress
-from .scenario import load
 
 #: The loop's noise table keys that make runs differ without any perturbation.
 NOISE_AMPLITUDES = ("angle_amplitude", "rate_amplitude")
@@ -39,7 +39,7 @@ def perturbations_of(
 def montecarlo(args: argparse.Namespace) -> int:
     """The ``montecarlo`` verb."""
 
-    scenario = load(args.scenario)
+    scenario = load_limited(args)
     source = str(args.scenario)
     settings = scenario.montecarlo
     runs = args.runs if args.runs is not None else int(settings.get("runs", 100))

@@ -72,17 +72,29 @@ def _common(parser: Any, scenario_help: str, amplitude: str | None, unit: str) -
     parser.add_argument(
         "--amplitude", default=amplitude, help=f"excitation amplitude, {unit} (default {default})"
     )
-    parser.add_argument(
-        "--torque-limit",
-        default=None,
-        help="|torque| limit applied to every controller, N·m (default: the tables' own)",
-    )
+    add_torque_limit(parser)
     parser.add_argument(
         "--out", type=Path, default=Path("."), help="folder for the files (default: here)"
     )
 
 
-def _number(option: str, text: str | None, what: str) -> float | None:
+def add_torque_limit(parser: Any) -> None:
+    """``--torque-limit``, for every verb that runs a scenario's controllers."""
+    parser.add_argument(
+        "--torque-limit",
+        default=None,
+        help="|torque| limit for every controller, N·m; a controller's own smaller limit stays "
+        "(default: the scenario's)",
+    )
+
+
+def load_limited(args: argparse.Namespace) -> Scenario:
+    """The scenario ``args.scenario``, every controller under ``--torque-limit`` if given."""
+    limit = positive_option("--torque-limit", args.torque_limit, "N·m")
+    return load(args.scenario).with_torque_limit(limit)
+
+
+def positive_option(option: str, text: str | None, what: str) -> float | None:
     """``text`` as a finite number > 0, else a one-line error naming ``option``."""
     if text is None:
         return None
@@ -104,7 +116,7 @@ def _choice(option: str, text: str, allowed: tuple[str, ...]) -> str:
 def _frequencies(text: str | None) -> tuple[float, ...]:
     if text is None:
         return responses.FREQUENCIES
-    values = [_number("--frequencies", part.strip(), "Hz") for part in text.split(",")]
+    values = [positive_option("--frequencies", part.strip(), "Hz") for part in text.split(",")]
     return tuple(v for v in values if v is not None)
 
 
@@ -124,16 +136,14 @@ def _labels(scenario: Scenario, args: argparse.Namespace) -> list[str]:
 def main(args: argparse.Namespace) -> int:
     """Runs ``gimbalctl step`` or ``gimbalctl bode``; the exit code."""
     _choice("--axis", args.axis, AXES)
-    amplitude = _number("--amplitude", args.amplitude, "rad or N·m")
-    torque_limit = _number("--torque-limit", args.torque_limit, "N·m")
-    scenario = load(args.scenario)
+    amplitude = positive_option("--amplitude", args.amplitude, "rad or N·m")
+    scenario = load_limited(args)
     labels = _labels(scenario, args)
     args.out.mkdir(parents=True, exist_ok=True)
     stem = args.out / f"{scenario.name}_{args.verb}_{args.axis}"
     options: dict[str, Any] = {"axis": args.axis, "amplitude": amplitude}
-    options["torque_limit"] = torque_limit
     if args.verb == "step":
-        options["duration"] = _number("--duration", args.duration, "s")
+        options["duration"] = positive_option("--duration", args.duration, "s")
         return _step(scenario, labels, options, stem)
     options["frequencies"] = _frequencies(args.frequencies)
     options["excitation"] = _choice("--input", args.input, ("reference", "disturbance"))

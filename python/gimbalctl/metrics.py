@@ -2,8 +2,10 @@
 
 The paper's Tables 2-5 cannot be time integrals (PID roll: IAE 492.2 with ISE 59.85, while over
 5 s any signal has IAE ≤ sqrt(5·ISE) = 17.3); they are plain sums over the 5000 samples. Both
-conventions are given here, labelled: ``iae_sum``/``ise_sum`` (the paper's tables) and
-``iae``/``ise`` (time integrals, rectangle rule ``Σ · dt`` on the samples).
+conventions are given here, labelled: ``iae``/``ise`` (time integrals, rectangle rule ``Σ · dt``
+on the samples) and ``iae_sum``/``ise_sum`` (the paper's tables). The integrals are the primary
+metrics: they do not change with the sample time, where the sums scale with the number of
+samples. The sums are shown where the paper's tables are reproduced, and say so.
 """
 
 from __future__ import annotations
@@ -29,9 +31,22 @@ DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "max_error_settled": ("max |e| after the settling time (NaN if the run ended before)", "rad"),
     "effort": ("∫|u|dt", "N·m·s"),
     "peak_torque": ("max |u|", "N·m"),
-    "chattering": ("Σ|u_k - u_(k-1)|, the torque's total variation", "N·m"),
+    "chattering": ("Σ|u_k - u_(k-1)| over the run, the torque's total variation", "N·m"),
     "saturated_share": ("share of samples with the torque clipped by its limit", "1"),
 }
+
+
+#: The metrics of a results table (``gimbalctl run``), the time integrals first.
+TABLE = (
+    "iae",
+    "ise",
+    "rms",
+    "max_error_settled",
+    "peak_torque",
+    "chattering",
+    "iae_sum",
+    "ise_sum",
+)
 
 
 def compute(

@@ -7,7 +7,10 @@ A scenario has four tables, each passed to the Rust core as it is:
     ``initial_angles``, ``initial_rates``.
 ``[loop]``
     ``reference``, ``disturbance`` (signals), ``noise``, ``sample_time``, ``duration``,
-    ``reference_derivatives``.
+    ``reference_derivatives``, and ``torque_limit`` (N·m, a number or three): the actuators'
+    limit, applied to every controller when the scenario is built (a controller's own, smaller
+    limit stays; :meth:`Scenario.with_torque_limit`). It is the one loop key the core never
+    sees.
 ``[controllers.<label>]``
     one table per controller, with ``kind`` one of ``pid``, ``smc``, ``ftsmc``, ``gftsmc``,
     ``nnftsmc`` and its gains (missing gains take the core's presets: the paper's for gftsmc and
@@ -29,9 +32,10 @@ steps per run, ``_core.MAX_RECORDING_BYTES`` (2 GiB) for a recorded run, ``_core
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,6 +44,8 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:
     import tomli as tomllib
+
+import numpy as np
 
 from . import _core, baselines
 from .errors import ScenarioError
@@ -121,17 +127,57 @@ class Scenario:
         new_controllers = copy.deepcopy(self.controllers)
         for label, table in (controllers or {}).items():
             new_controllers[label] = _merge(new_controllers.get(label, {}), table)
+        new_loop = _merge(self.loop, loop or {})
+        limit = torque_limits(new_loop.pop("torque_limit", None), "arguments", "loop.torque_limit")
         return Scenario(
             name=self.name,
             plant=_merge(self.plant, plant or {}),
-            loop=_merge(self.loop, loop or {}),
-            controllers=new_controllers,
+            loop=new_loop,
+            controllers={k: limited(v, limit) for k, v in new_controllers.items()},
             description=self.description,
             source=self.source,
             differentiator=dict(self.differentiator),
             montecarlo=copy.deepcopy(self.montecarlo),
             tuning=copy.deepcopy(self.tuning),
         )
+
+    def with_torque_limit(self, limit: float | Sequence[float] | None) -> Scenario:
+        """A copy with every controller under ``limit`` too (N·m, a number or three; ``None``
+        changes nothing): on each axis the smaller of it and the controller's own."""
+        checked = torque_limits(limit, "arguments", "torque_limit")
+        controllers = {k: limited(v, checked) for k, v in self.controllers.items()}
+        return dataclasses.replace(self, controllers=controllers)
+
+
+def torque_limits(value: object, source: str, path: str) -> list[float] | None:
+    """A torque limit given as a number or three, as three limits (N·m; ``None`` stays
+    ``None``); :class:`ScenarioError` from ``source`` naming ``path`` unless each is > 0."""
+    if value is None:
+        return None
+    items = value if isinstance(value, Sequence | np.ndarray) else [value] * 3
+    numbers = [
+        float(x)
+        for x in items
+        if isinstance(x, int | float | np.number) and not isinstance(x, bool | np.bool_)
+    ]
+    if len(items) != 3 or len(numbers) != 3 or not all(0 < x < math.inf for x in numbers):
+        raise ScenarioError(source, f"{path}: must be a number > 0 or 3 numbers > 0 (N·m)")
+    return numbers
+
+
+def limited(table: dict[str, Any], limit: list[float] | None) -> dict[str, Any]:
+    """Controller ``table`` under ``limit`` too: the smaller of it and the table's own on each
+    axis (an own limit of the wrong form is left for the table's reader to name)."""
+    own = table.get("torque_limit")
+    if limit is None:
+        return table
+    if own is None:
+        return {**table, "torque_limit": limit}
+    try:
+        own_limits = np.broadcast_to(np.asarray(own, dtype=float), (3,))
+    except (TypeError, ValueError):
+        return table
+    return {**table, "torque_limit": np.minimum(limit, own_limits).tolist()}
 
 
 def _merge(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
@@ -162,7 +208,8 @@ def from_dict(data: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
     if not isinstance(description, str):
         raise ScenarioError(source, "description: must be a string")
     plant = _table(data.get("plant", {}), source, "plant")
-    loop = _table(data.get("loop", {}), source, "loop")
+    loop = dict(_table(data.get("loop", {}), source, "loop"))
+    limit = torque_limits(loop.pop("torque_limit", None), source, "loop.torque_limit")
     differentiator = _differentiator(data.get("differentiator"), source)
     if differentiator and "controllers" not in data:
         return Scenario(name, {}, {}, {}, description, source, differentiator)
@@ -181,7 +228,7 @@ def from_dict(data: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
         name=name,
         plant=copy.deepcopy(plant),
         loop=copy.deepcopy(loop),
-        controllers={k: copy.deepcopy(v) for k, v in controllers.items()},
+        controllers={k: limited(copy.deepcopy(v), limit) for k, v in controllers.items()},
         description=description,
         source=source,
         differentiator=differentiator,

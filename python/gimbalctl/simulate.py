@@ -8,7 +8,6 @@ signal-major, shape ``(3, n)`` for per-axis signals (rows roll, pitch, yaw), ``n
 from __future__ import annotations
 
 import csv
-import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,7 +18,7 @@ import numpy.typing as npt
 
 from . import _core, baselines, custom
 from .errors import ScenarioError
-from .scenario import Scenario
+from .scenario import Scenario, limited, torque_limits
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -283,13 +282,17 @@ def simulate(
             loop[key] = value
             given.append(f"loop.{key}")
     given += ["record", "record_every", "settling_time"]
-    recording = {"record": record, "record_every": record_every, "settling_time": settling_time}
-    limit = _torque_limit(torque_limit)
+    recording: dict[str, Any] = {
+        "record": record,
+        "record_every": record_every,
+        "settling_time": settling_time,
+    }
+    limit = torque_limits(torque_limit, "arguments", "torque_limit")
     try:
         if controller_object is not None:
             raw = custom.run(controller_object, loop, plant_table, limit, recording)
         elif table is not None:
-            table = baselines.resolve(_limited(table, limit), plant_table, loop)
+            table = baselines.resolve(limited(table, limit), plant_table, loop)
             raw = _core.simulate(table, loop, plant=plant_table, **recording)
     except ValueError as error:
         message = str(error)
@@ -307,35 +310,3 @@ def simulate(
         sample_time=float(loop.get("sample_time", _core.defaults()["loop"]["sample_time"])),
     )
     return result
-
-
-def _torque_limit(value: object) -> list[float] | None:
-    """The ``torque_limit`` argument as three limits, N·m (``None``: no limit)."""
-    if value is None:
-        return None
-    items = value if isinstance(value, Sequence | np.ndarray) else [value] * 3
-    numbers = [
-        float(x)
-        for x in items
-        if isinstance(x, int | float | np.number) and not isinstance(x, bool | np.bool_)
-    ]
-    if len(items) != 3 or len(numbers) != 3 or not all(0 < x < math.inf for x in numbers):
-        raise ScenarioError(
-            "arguments", "torque_limit: must be a number > 0 or 3 numbers > 0 (N·m)"
-        )
-    return numbers
-
-
-def _limited(table: dict[str, Any], limit: list[float] | None) -> dict[str, Any]:
-    """``table`` under ``limit`` too: the smaller of it and the table's own on each axis (an
-    invalid own limit is left for the table's reader to name)."""
-    own = table.get("torque_limit")
-    if limit is None:
-        return table
-    if own is None:
-        return {**table, "torque_limit": limit}
-    try:
-        own_limits = np.broadcast_to(np.asarray(own, dtype=float), (3,))
-    except (TypeError, ValueError):
-        return table
-    return {**table, "torque_limit": np.minimum(limit, own_limits).tolist()}
