@@ -47,6 +47,11 @@ def test_reproduce_writes_every_promised_file(tmp_path: Path) -> None:
         assert heading in report
     for number in range(4, 16):
         assert f"### Figure {number}" in report
+    # Every figure has a one-line caption under it.
+    lines = report.splitlines()
+    images = [i for i, line in enumerate(lines) if line.startswith("![")]
+    captions = [lines[i + 2] for i in images]
+    assert images and all(c.startswith("*") and c.endswith("*") for c in captions)
     results = json.loads((out / "results.json").read_text(encoding="utf-8"))
     assert set(results["comparisons"]) == {"paper gains", "all tuned"}
     for comparison in results["comparisons"].values():

@@ -18,29 +18,40 @@ if TYPE_CHECKING:
 Array = npt.NDArray[np.float64]
 
 
+#: The reference curve drawn with a signal: its desired value.
+REFERENCES = {"angles": "reference", "rates": "reference_rate"}
+
+
 def _label(signal: str) -> str:
     return f"{signal.replace('_', ' ')} [{SIGNALS.get(signal, '')}]"
 
 
+def _legend_below(fig: Figure, ax: Any) -> None:
+    """One legend for the figure, below the panels, outside the data (the title is above)."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 6), fontsize=8)
+
+
 def plot_result(result: SimulationResult, signals: Sequence[str]) -> tuple[Figure, Any]:
-    """One row per signal, one column per axis."""
+    """One row per signal, one column per axis; angles and rates with their reference dashed."""
     fig = Figure(figsize=(11, 2.4 * len(signals)), layout="constrained")
     axes = fig.subplots(len(signals), 3, squeeze=False, sharex=True)
     for row, name in enumerate(signals):
         values = result.signals[name]
         for col, axis in enumerate(AXES):
             ax = axes[row, col]
-            ax.plot(result.time, values[col], lw=0.9)
-            if name == "angles":
-                ax.plot(
-                    result.time, result.signals["reference"][col], "k--", lw=0.8, label="reference"
-                )
-                ax.legend(loc="upper right", fontsize=7)
+            ax.plot(result.time, values[col], lw=0.9, label=result.label or name)
+            if name in REFERENCES:
+                reference = result.signals[REFERENCES[name]][col]
+                ax.plot(result.time, reference, "k--", lw=0.8, label="reference")
             ax.set_title(f"{axis}", fontsize=9)
             ax.set_ylabel(_label(name), fontsize=8)
             ax.grid(alpha=0.3)
         for ax in axes[-1]:
             ax.set_xlabel("time [s]")
+    with_reference = [row for row, name in enumerate(signals) if name in REFERENCES]
+    if with_reference:
+        _legend_below(fig, axes[with_reference[0], 0])
     fig.suptitle(f"{result.label}")
     return fig, axes
 
@@ -51,14 +62,15 @@ def compare(
     title: str,
     reference: bool = False,
 ) -> tuple[Figure, Any]:
-    """One panel per axis, one line per controller (one legend entry each)."""
-    fig = Figure(figsize=(8, 7), layout="constrained")
+    """One panel per axis, one line per controller; with ``reference`` the desired value of an
+    angle or rate signal (:data:`REFERENCES`) dashed. One legend below the panels."""
+    fig = Figure(figsize=(8, 7.5), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     for col, (ax, axis) in enumerate(zip(axes, AXES, strict=True)):
         if reference and results:
             ax.plot(
                 results[0].time,
-                results[0].signals["reference"][col],
+                results[0].signals[REFERENCES[signal]][col],
                 "k--",
                 lw=1.0,
                 label="reference",
@@ -67,7 +79,7 @@ def compare(
             ax.plot(result.time, result.signals[signal][col], lw=0.9, label=result.label)
         ax.set_ylabel(f"{axis}\n{_label(signal)}", fontsize=8)
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
+    _legend_below(fig, axes[0])
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(title)
     return fig, axes
@@ -77,14 +89,15 @@ def signals_panel(
     time: Array, series: Sequence[tuple[str, Array, str]], title: str
 ) -> tuple[Figure, Any]:
     """One panel per axis with several named ``(3, n)`` series ``(label, values, unit)``."""
-    fig = Figure(figsize=(8, 7), layout="constrained")
+    fig = Figure(figsize=(8, 7.5), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
+    units = " | ".join(dict.fromkeys(unit for _, _, unit in series))
     for col, (ax, axis) in enumerate(zip(axes, AXES, strict=True)):
         for label, values, unit in series:
             ax.plot(time, values[col], lw=0.9, label=f"{label} [{unit}]")
-        ax.set_ylabel(axis)
+        ax.set_ylabel(f"{axis} [{units}]", fontsize=8)
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8)
+    _legend_below(fig, axes[0])
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(title)
     return fig, axes
@@ -95,7 +108,7 @@ def differentiator(
 ) -> tuple[Figure, Any]:
     """Figures 4 and 5: (a) the tracking differentiator, (b) the difference quotient, each against
     the true derivative."""
-    fig = Figure(figsize=(8, 6), layout="constrained")
+    fig = Figure(figsize=(8, 6.5), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
     for ax, estimate, name in (
         (axes[0], td_rate, "(a) nonlinear tracking differentiator"),
@@ -106,7 +119,7 @@ def differentiator(
         ax.set_title(name, fontsize=9)
         ax.set_ylabel("rate [rad/s]")
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+    _legend_below(fig, axes[0])
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(title)
     return fig, axes

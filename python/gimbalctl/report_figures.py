@@ -6,9 +6,41 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from . import plots
+from .tune import TORQUE_LIMIT
 
 if TYPE_CHECKING:
     from .reproduce import Report, Run
+
+
+#: What to look at in each figure of a closed-loop experiment, by its place in the five (6-10,
+#: 11-15).
+_EXPERIMENT_CAPTIONS = (
+    "The disturbance d_t on each axis and the NNFTSMC platform rate it drives.",
+    "The NNFTSMC angle on each axis against the reference.",
+    "Each controller's tracking error e = x - xd per axis: smaller and flatter is better.",
+    "Each controller's angle against the reference (dashed).",
+    "Each controller's rate against the reference rate (dashed).",
+)
+
+
+def caption(name: str) -> str:
+    """One line under figure ``name`` (a key of :func:`figures`) saying what to look at."""
+    if name in ("Figure 4", "Figure 5"):
+        return (
+            "How closely each estimate follows the true rate π cos(πt) (dashed), and the "
+            "noise each leaves."
+        )
+    if name.startswith("Figure "):
+        return _EXPERIMENT_CAPTIONS[(int(name.removeprefix("Figure ")) - 6) % 5]
+    if name.startswith("torque "):
+        return (
+            f"The torque each controller commands, within the shared {TORQUE_LIMIT:g} N·m "
+            "limit: its size and chatter."
+        )
+    return (
+        "The same for every controller tuned by one procedure: compare it with the paper-gains "
+        "figure."
+    )
 
 
 def _save(fig: Any, path: Path) -> None:
@@ -60,7 +92,12 @@ def _experiment_figures(
         (
             first + 4,
             "rate",
-            plots.compare(results, "rates", f"Figure {first + 4}: angular velocity ({title})"),
+            plots.compare(
+                results,
+                "rates",
+                f"Figure {first + 4}: angular velocity ({title})",
+                reference=True,
+            ),
         ),
     ]
 

@@ -10,6 +10,7 @@ import numpy as np
 from . import paper, paper_fit
 from .comparison import COMPARISONS, FAILS, HOLDS, TIE
 from .metrics import DESCRIPTIONS
+from .report_figures import caption
 from .simulate import AXES
 from .tune_report import score_text
 
@@ -368,7 +369,7 @@ def render(report: Report) -> str:
         verdict = "**Above the tolerance**: " + "; ".join(parts) + "."
     lines += ["", verdict, "", "## Figures", ""]
     for name, path in report.figures.items():
-        lines += [f"### {name}", "", f"![{name}]({path})", ""]
+        lines += [f"### {name}", "", f"![{name}]({path})", "", f"*{caption(name)}*", ""]
     return "\n".join(lines) + "\n"
 
 
