@@ -1,21 +1,21 @@
 """What a controller written in Python costs per sample in the Rust loop.
 
 The sine-tracking loop of section 5.2 (5000 samples at 1 kHz, the Table 1 plant with stick-slip
-friction, RK4 with 10 sub-steps) run five ways, side by side in one process:
+friction, RK4 with 10 sub-steps, every signal recorded) run in pairs that differ only in where
+the controller runs, side by side in one process:
 
-- ``built-in PID``: the PID table, entirely in Rust;
-- ``open loop``: the plant alone under a held torque (``_core.simulate_open_loop``);
-- ``constant object``: a Python object whose ``update`` returns a fixed NumPy array, the
-  callback's own cost (crossing into Python with four arguments and reading the torque back);
-- ``NumPy PD object``: a PD written with NumPy (three array operations), what a simple user
-  controller costs;
-- ``_core.Controller object``: the built-in PID called back through Python (it returns a dict
-  of ten arrays).
+- ``zero PID`` (a built-in PID with zero gains, in Rust) against ``zeros object`` (a Python
+  object whose ``update`` returns a fixed zero array): the same torque, so the same plant work;
+  the difference is the callback itself (taking the GIL, four NumPy arrays and a dict of
+  keyword arguments in, the torque read back);
+- ``PID`` (the scenario's PID, in Rust) against ``NumPy PD object`` (a PD written with three
+  NumPy operations) and ``_core.Controller object`` (the same PID called back through Python,
+  returning a dict of ten arrays): what a simple user controller costs.
 
-Each is timed with ``time.perf_counter``, best of N rounds after a warm-up round, every round
-running every case once; the per-sample cost of a case is its time over 5000, and what the
-callback adds is the difference to the built-in PID.
-Results go to ``benches/results/callback_cost.json``.
+Each case is timed with ``time.perf_counter``, best of N rounds after a warm-up round, every
+round running every case once (so that a change of the machine's load hits all cases alike);
+the per-sample cost is the time over 5000 samples. Results go to
+``benches/results/callback_cost.json``.
 
 Run: ``.venv/bin/python benches/callback_cost.py [--runs N]``.
 """
@@ -43,8 +43,8 @@ SCENARIO = gimbalctl.load("sine_tracking")
 PID = baselines.resolve(dict(SCENARIO.controllers["PID"]), SCENARIO.plant, SCENARIO.loop)
 
 
-class Constant:
-    """Returns the same torque every sample."""
+class Zeros:
+    """Returns the same zero torque every sample."""
 
     def __init__(self) -> None:
         self.torque = np.zeros(3)
@@ -76,20 +76,28 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=20, help="timed runs per case (best kept)")
     args = parser.parse_args()
+    zero_pid = {"kind": "pid", "kp": 0.0, "ki": 0.0, "kd": 0.0}
     cases: dict[str, Callable[[], object]] = {
-        "built-in PID": lambda: gimbalctl.simulate(SCENARIO, "PID"),
-        "open loop": lambda: _core.simulate_open_loop(np.zeros((SAMPLES, 3)), 1e-3),
-        "constant object": lambda: gimbalctl.simulate(SCENARIO, Constant()),
+        "zero PID": lambda: gimbalctl.simulate(SCENARIO, zero_pid),
+        "zeros object": lambda: gimbalctl.simulate(SCENARIO, Zeros()),
+        "PID": lambda: gimbalctl.simulate(SCENARIO, "PID"),
         "NumPy PD object": lambda: gimbalctl.simulate(SCENARIO, NumpyPd()),
         "_core.Controller object": lambda: gimbalctl.simulate(SCENARIO, _core.Controller(PID)),
     }
+    #: The Rust run each case is compared with.
+    baseline = {
+        "zero PID": "zero PID",
+        "zeros object": "zero PID",
+        "PID": "PID",
+        "NumPy PD object": "PID",
+        "_core.Controller object": "PID",
+    }
     seconds = best_of(args.runs, cases)
     per_sample = {name: s / SAMPLES * 1e6 for name, s in seconds.items()}
-    base = per_sample["built-in PID"]
-    print(f"{'case':26} {'run (ms)':>9} {'per sample (µs)':>16} {'over built-in (µs)':>19}")
+    print(f"{'case':26} {'run (ms)':>9} {'per sample (µs)':>16} {'over Rust (µs)':>15}")
     for name, s in seconds.items():
-        extra = per_sample[name] - base
-        print(f"{name:26} {s * 1e3:9.2f} {per_sample[name]:16.2f} {extra:19.2f}")
+        extra = per_sample[name] - per_sample[baseline[name]]
+        print(f"{name:26} {s * 1e3:9.2f} {per_sample[name]:16.2f} {extra:15.2f}")
     RESULTS.parent.mkdir(exist_ok=True)
     RESULTS.write_text(
         json.dumps(
