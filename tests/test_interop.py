@@ -96,6 +96,23 @@ def test_to_pandas_has_every_signal_with_units() -> None:
     assert frame.attrs["label"] == "pid" and result.saturated.any()
 
 
+def test_montecarlo_to_pandas_has_a_row_per_run() -> None:
+    scenario = gimbalctl.from_dict(
+        {"loop": {"reference": {"terms": [[1.0, 0.5]]}, "duration": 0.2},
+         "controllers": {"PID": {"kind": "pid"}}}
+    )  # fmt: skip
+    runs = gimbalctl.montecarlo.sweep(
+        scenario, "PID", runs=3, seed=2, perturbations={"inertia": 0.2}
+    )
+    frame = runs.to_pandas()
+    assert frame.index.name == "run" and len(frame) == 3
+    np.testing.assert_array_equal(frame["iae_yaw"], runs.metrics["iae"][:, 2])
+    np.testing.assert_array_equal(frame["JRxx"], runs.factors[:, 0])
+    assert frame["JPyy"].min() >= 0.8 and frame["JPyy"].max() <= 1.2
+    assert frame.attrs["units"]["iae_roll"] == "rad·s" and frame["bounded"].all()
+    assert list(frame["stopped"]) == ["", "", ""]
+
+
 def test_the_csv_reads_back_with_its_units(tmp_path: Path) -> None:
     result = gimbalctl.simulate(controller={"kind": "pid", "torque_limit": 0.05}, duration=0.05,
                                 reference={"terms": [[1.0, 0.5]]})  # fmt: skip

@@ -9,8 +9,10 @@ one that is not installed raises :class:`MissingExtraError`, one line saying wha
   so it is the very model the runs integrate.
 - :func:`linearize`: that system linearized about an operating point by python-control
   (``control.linearize``, forward differences), a ``control.StateSpace``.
-- :func:`result_frame`: a :class:`~gimbalctl.simulate.SimulationResult` as a
-  ``pandas.DataFrame`` (``SimulationResult.to_pandas``).
+- :func:`result_frame`, :func:`montecarlo_frame`: a
+  :class:`~gimbalctl.simulate.SimulationResult` or a
+  :class:`~gimbalctl.montecarlo.MonteCarloResult` as a ``pandas.DataFrame`` (their
+  ``to_pandas``).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from . import _core
 from .simulate import AXES, SIGNALS
 
 if TYPE_CHECKING:
+    from .montecarlo import MonteCarloResult
     from .simulate import SimulationResult
 
 STATES = [f"{axis}" for axis in AXES] + [f"{axis}_rate" for axis in AXES]
@@ -126,4 +129,28 @@ def result_frame(result: SimulationResult) -> Any:
         units[f"saturated_{axis}"] = "bool"
     frame = pandas.DataFrame(columns, index=pandas.Index(result.time, name="time"))
     frame.attrs.update(units={"time": "s", **units}, label=result.label, stopped=result.stopped)
+    return frame
+
+
+def montecarlo_frame(result: MonteCarloResult) -> Any:
+    """``result`` as a ``pandas.DataFrame``, one row per run (index ``run``): every metric per
+    axis (``iae_roll``, ...), the drawn factors by name, ``bounded`` and ``stopped`` (the
+    reason, or empty); ``frame.attrs["units"]`` gives the metrics' units, ``attrs["label"]``
+    and ``attrs["seed"]`` the sweep's."""
+    pandas = _require("pandas", "pandas", "to_pandas")
+    from .metrics import DESCRIPTIONS
+
+    columns: dict[str, Any] = {}
+    units: dict[str, str] = {}
+    for name, values in result.metrics.items():
+        for i, axis in enumerate(AXES):
+            columns[f"{name}_{axis}"] = values[:, i]
+            units[f"{name}_{axis}"] = DESCRIPTIONS[name][1]
+    for j, name in enumerate(result.factor_names):
+        columns[name] = result.factors[:, j]
+        units[name] = "1"
+    columns["bounded"] = result.bounded
+    columns["stopped"] = [reason or "" for reason in result.stopped]
+    frame = pandas.DataFrame(columns, index=pandas.RangeIndex(result.runs, name="run"))
+    frame.attrs.update(units=units, label=result.label, seed=result.seed)
     return frame

@@ -63,6 +63,13 @@ class MonteCarloResult:
         """Share of runs that completed with every |e| within the error bound."""
         return float(self.bounded.mean()) if self.bounded.size else 0.0
 
+    def to_pandas(self) -> Any:
+        """One row per run: metrics per axis, factors, ``bounded``, ``stopped``
+        (:func:`gimbalctl.interop.montecarlo_frame`; needs pandas)."""
+        from .interop import montecarlo_frame
+
+        return montecarlo_frame(self)
+
     def summary(self) -> dict[str, Any]:
         """Median, 5th and 95th percentiles of every metric per axis, over the bounded runs."""
         keep = self.bounded
