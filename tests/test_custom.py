@@ -4,6 +4,7 @@ NumPy loop, the torque limit, reset, and one-line errors naming the object."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -62,6 +63,9 @@ def test_a_built_in_controller_object_runs_exactly_as_its_table(kind: str) -> No
         controller=_core.Controller(table), plant=plant, **_loop_args(loop)
     )
     assert built_in.saturated.any(), "the limit must bind for the test to mean something"
+    assert set(through_python.signals) == set(built_in.signals)
+    for name in built_in.metrics:
+        np.testing.assert_array_equal(through_python.metrics[name], built_in.metrics[name])
     for name, values in built_in.signals.items():
         np.testing.assert_array_equal(through_python.signals[name], values, err_msg=name)
     np.testing.assert_array_equal(through_python.saturated, built_in.saturated)
@@ -128,6 +132,21 @@ def test_torque_limit_clips_the_object_and_is_the_smaller_for_tables() -> None:
         torque_limit=[1.0, 0.3, 1.0],
     )
     np.testing.assert_allclose(np.abs(limited.torque).max(axis=1), [0.2, 0.3, 1.0])
+
+
+def test_recording_options_work_as_for_the_built_ins(tmp_path: Path) -> None:
+    """A signal subset, decimation and metrics only, with the metrics over every sample."""
+    full = gimbalctl.simulate(controller=Pd(), **_loop_args(SINE_LOOP))
+    some = gimbalctl.simulate(
+        controller=Pd(), record=("angles", "torque"), record_every=10, **_loop_args(SINE_LOOP)
+    )
+    assert set(some.signals) == {"angles", "torque"} and some.angles.shape == (3, 30)
+    np.testing.assert_array_equal(some.angles, full.angles[:, ::10])
+    only = gimbalctl.simulate(controller=Pd(), record=(), **_loop_args(SINE_LOOP))
+    assert only.samples == 300 and only.time.size == 0
+    np.testing.assert_array_equal(only.metrics["iae"], full.metrics["iae"])
+    full.to_csv(tmp_path / "run.csv")
+    assert (tmp_path / "run.csv").read_text().count("\n") == 302
 
 
 def test_dict_outputs_are_logged_and_reset_runs_before_every_run() -> None:

@@ -99,10 +99,10 @@ def run(
     raw = _core.simulate_object(
         controller, loop, plant=plant, torque_limit=torque_limit, **recording
     )
-    failure = raw["controller_failure"]
+    raw = dict(raw)
+    failure, exception = raw.pop("controller_failure"), raw.pop("controller_exception")
     if failure is None:
-        return dict(raw)
-    exception = raw["controller_exception"]
+        return raw
     if exception is not None and not isinstance(exception, Exception):
         raise exception
     raise ControllerError(f"controller {label_of(controller)}: {failure}") from exception
