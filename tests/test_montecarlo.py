@@ -133,7 +133,7 @@ def test_montecarlo_command_writes_results(tmp_path: Path) -> None:
     assert "bounded" in proc.stdout
     rows = (out / "montecarlo_runs.csv").read_text(encoding="utf-8").splitlines()
     assert len(rows) == 1 + 2 * 4
-    for name in ("montecarlo_summary.json", "montecarlo_iae_sum.png", "montecarlo_ise_sum.png"):
+    for name in ("montecarlo_summary.json", "montecarlo_iae.png", "montecarlo_ise.png"):
         assert (out / name).is_file()
     bad = subprocess.run(
         [sys.executable, "-m", "gimbalctl.cli", "montecarlo", str(short), "--perturb", "inertia"],

@@ -92,18 +92,19 @@ def montecarlo(args: argparse.Namespace) -> int:
         noisy = any(scenario.loop.get("noise", {}).get(k, 0) for k in NOISE_AMPLITUDES)
         differ = "only in their sensor noise" if noisy else "in nothing: they are identical"
         print(f"note: nothing is perturbed, so the runs differ {differ}")
-    columns = ("total iae_sum median [p5, p95]", "total ise_sum median")
-    print(f"{'controller':<10} {'bounded':>8} {columns[0]:>34} {columns[1]:>22}")
+    # The time integrals, which do not change with the sample time, summed over the axes.
+    columns = ("total iae [rad·s] median [p5, p95]", "total ise [rad²·s] median")
+    print(f"{'controller':<10} {'bounded':>8} {columns[0]:>38} {columns[1]:>26}")
     for label, result in results.items():
         keep = result.bounded
-        iae = result.metrics["iae_sum"][keep].sum(axis=1)
-        ise = result.metrics["ise_sum"][keep].sum(axis=1)
+        iae = result.metrics["iae"][keep].sum(axis=1)
+        ise = result.metrics["ise"][keep].sum(axis=1)
         if iae.size:
             low, high = np.percentile(iae, [5, 95])
             spread = f"{np.median(iae):10.4g} [{low:.4g}, {high:.4g}]"
-            print(f"{label:<10} {result.bounded_share:8.1%} {spread:>34} {np.median(ise):22.4g}")
+            print(f"{label:<10} {result.bounded_share:8.1%} {spread:>38} {np.median(ise):26.4g}")
         else:
-            print(f"{label:<10} {result.bounded_share:8.1%} {'no bounded run':>34}")
+            print(f"{label:<10} {result.bounded_share:8.1%} {'no bounded run':>38}")
     for path in write(results, args.out):
         print(f"wrote {path}")
     failures = [_failures(label, r, error_bound) for label, r in results.items()]

@@ -236,12 +236,12 @@ def write(results: Mapping[str, MonteCarloResult], out: Path) -> list[Path]:
     }
     summary_path.write_text(json.dumps(summary, indent=2), encoding="utf-8")
     written.append(summary_path)
-    for metric in ("iae_sum", "ise_sum"):
+    for metric in ("iae", "ise"):
         totals = {label: r.metrics[metric][r.bounded].sum(axis=1) for label, r in results.items()}
         fig, _ = boxplot(
             totals,
-            f"total {metric} over 3 axes (bounded runs)",
-            f"Monte Carlo: {metric} per controller",
+            f"total {metric} over 3 axes [{metrics.DESCRIPTIONS[metric][1]}] (bounded runs)",
+            f"Monte Carlo: {metric}, {metrics.DESCRIPTIONS[metric][0]}, per controller",
         )
         path = out / f"montecarlo_{metric}.png"
         fig.savefig(path, dpi=100)
