@@ -63,11 +63,12 @@ def compare(
     reference: bool = False,
 ) -> tuple[Figure, Any]:
     """One panel per axis, one line per controller; with ``reference`` the desired value of an
-    angle or rate signal (:data:`REFERENCES`) dashed. One legend below the panels."""
+    angle or rate signal (:data:`REFERENCES`; other signals have none) dashed. One legend below
+    the panels."""
     fig = Figure(figsize=(8, 7.5), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     for col, (ax, axis) in enumerate(zip(axes, AXES, strict=True)):
-        if reference and results:
+        if reference and results and signal in REFERENCES:
             ax.plot(
                 results[0].time,
                 results[0].signals[REFERENCES[signal]][col],
