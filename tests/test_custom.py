@@ -245,3 +245,9 @@ def test_bad_arguments_are_one_line_errors(call: Callable[[], Any], says: str) -
     with pytest.raises(gimbalctl.ScenarioError, match=r"^arguments: ") as caught:
         call()
     assert says in str(caught.value)
+
+
+def test_monte_carlo_says_it_takes_tables_not_objects() -> None:
+    scenario = gimbalctl.from_dict({"controllers": {"PID": {"kind": "pid"}}})
+    with pytest.raises(gimbalctl.ScenarioError, match=r"^arguments: label: must be the label"):
+        gimbalctl.montecarlo.sweep(scenario, Pd(), runs=2)  # type: ignore[arg-type]

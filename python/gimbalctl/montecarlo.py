@@ -142,6 +142,12 @@ def sweep(
     Runs that stop early (gimbal lock, a rejected value) get NaN metrics and a
     ``RuntimeWarning`` names how many stopped and why the first did.
     """
+    if not isinstance(label, str):
+        raise ScenarioError(
+            "arguments",
+            "label: must be the label of one of the scenario's controller tables (the sweep "
+            "runs them in Rust; a controller object runs with gimbalctl.simulate)",
+        )
     if label not in scenario.controllers:
         raise ScenarioError(scenario.source, f"controllers.{label}: no such controller")
     if runs < 1:
