@@ -81,6 +81,7 @@ soak: setup
 bench: setup
 	cargo bench -p gimbalctl-benches
 	MPLBACKEND=Agg $(BIN)/python benches/python_vs_numpy.py
+	$(BIN)/python benches/callback_cost.py
 
 clean:
 	rm -rf $(STAMPS) report tune target $(VENV)
