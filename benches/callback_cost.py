@@ -12,10 +12,11 @@ the controller runs, side by side in one process:
   NumPy operations) and ``_core.Controller object`` (the same PID called back through Python,
   returning a dict of ten arrays): what a simple user controller costs.
 
-Each case is timed with ``time.perf_counter``, best of N rounds after a warm-up round, every
-round running every case once (so that a change of the machine's load hits all cases alike);
-the per-sample cost is the time over 5000 samples. Results go to
-``benches/results/callback_cost.json``.
+Each case is timed on the process's CPU time (``time.process_time``: what the run itself
+computes, whatever else the machine runs) and on the wall clock (``time.perf_counter``), best
+of N rounds after a warm-up round, every round running every case once (so that a change of
+the machine's load hits all cases alike); the per-sample cost is the time over 5000 samples.
+Results go to ``benches/results/callback_cost.json``.
 
 Run: ``.venv/bin/python benches/callback_cost.py [--runs N]``.
 """
@@ -60,15 +61,18 @@ class NumpyPd:
         return 5.0 * (reference - angles) - 0.3 * rates
 
 
-def best_of(runs: int, cases: dict[str, Callable[[], object]]) -> dict[str, float]:
-    """Best time of each case over ``runs`` rounds, every round running every case once (so
-    that a change of the machine's load hits all cases alike), after one warm-up round."""
+def best_of(
+    runs: int, cases: dict[str, Callable[[], object]], clock: Callable[[], float]
+) -> dict[str, float]:
+    """Best time of each case on ``clock`` over ``runs`` rounds, every round running every case
+    once (so that a change of the machine's load hits all cases alike), after one warm-up
+    round."""
     best = dict.fromkeys(cases, float("inf"))
     for _ in range(runs + 1):
         for name, run in cases.items():
-            start = time.perf_counter()
+            start = clock()
             run()
-            best[name] = min(best[name], time.perf_counter() - start)
+            best[name] = min(best[name], clock() - start)
     return best
 
 
@@ -92,12 +96,17 @@ def main() -> None:
         "NumPy PD object": "PID",
         "_core.Controller object": "PID",
     }
-    seconds = best_of(args.runs, cases)
-    per_sample = {name: s / SAMPLES * 1e6 for name, s in seconds.items()}
-    print(f"{'case':26} {'run (ms)':>9} {'per sample (µs)':>16} {'over Rust (µs)':>15}")
-    for name, s in seconds.items():
-        extra = per_sample[name] - per_sample[baseline[name]]
-        print(f"{name:26} {s * 1e3:9.2f} {per_sample[name]:16.2f} {extra:15.2f}")
+    clocks = {"cpu": time.process_time, "wall": time.perf_counter}
+    seconds = {kind: best_of(args.runs, cases, clock) for kind, clock in clocks.items()}
+    per_sample = {
+        kind: {name: s / SAMPLES * 1e6 for name, s in times.items()}
+        for kind, times in seconds.items()
+    }
+    for kind, values in per_sample.items():
+        print(f"{kind} time: {'case':26} {'per sample (µs)':>16} {'over Rust (µs)':>15}")
+        for name, value in values.items():
+            extra = value - values[baseline[name]]
+            print(f"{'':10}{name:26} {value:16.2f} {extra:15.2f}")
     RESULTS.parent.mkdir(exist_ok=True)
     RESULTS.write_text(
         json.dumps(

@@ -209,11 +209,28 @@ def test_an_exception_ends_the_run_in_one_line_naming_the_object() -> None:
 
 
 @pytest.mark.parametrize(
+    "returned",
+    [
+        np.array([0.1, -0.2, 0.3]),
+        np.array([0.1, -0.2, 0.3], dtype=np.float32),
+        np.array([0.1, -0.2, 0.3, 9.0, 9.0, 9.0])[:3],
+        np.array([0.1, 9.0, -0.2, 9.0, 0.3, 9.0])[::2],
+        [0.1, -0.2, 0.3],
+        (0.1, -0.2, 0.3),
+    ],
+)
+def test_every_form_of_three_numbers_is_a_torque(returned: Any) -> None:
+    result = gimbalctl.simulate(controller=_Constant(returned), duration=0.002)
+    np.testing.assert_allclose(result.torque[:, 0], [0.1, -0.2, 0.3], rtol=1e-7)
+
+
+@pytest.mark.parametrize(
     ("returned", "says"),
     [
         (np.zeros(2), "update returned torque as ndarray of shape (2,)"),
         ([np.nan, 0.0, 0.0], "update returned a non-finite torque [NaN, 0.0, 0.0]"),
         ([1.0, np.inf, 0.0], "update returned a non-finite torque [1.0, inf, 0.0]"),
+        (np.array([0.0, 0.0, -np.inf]), "update returned a non-finite torque [0.0, 0.0, -inf]"),
         (None, "update returned torque as NoneType"),
         ("abc", "update returned torque as str"),
         ([True, False, True], "update returned torque as list"),

@@ -10,7 +10,7 @@ use crate::config::{self, field_error};
 use crate::record::{OUTPUT_TERMS, Recording, WeightNorms, into_dict, output_terms, vector3};
 use gc::{ControlOutput, Measurement, Reference, TorqueLimit, Vector3};
 use gimbalctl_core as gc;
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -212,6 +212,13 @@ fn term_mut(output: &mut ControlOutput<f64>, index: usize) -> &mut Vector3<f64> 
     }
 }
 
+/// The three values of a contiguous 1-D float64 NumPy array of length 3, read in place (the
+/// common return value; the general reader goes element by element, three times slower).
+fn float_array_triple(value: &Bound<'_, PyAny>) -> Option<[f64; 3]> {
+    let array = value.cast::<PyArray1<f64>>().ok()?.try_readonly().ok()?;
+    <[f64; 3]>::try_from(array.as_slice().ok()?).ok()
+}
+
 /// Three finite numbers, or what was wrong with `value` (returned as `name`).
 fn finite_triple(value: &Bound<'_, PyAny>, name: &str) -> Result<Vector3<f64>, String> {
     let described = || {
@@ -227,7 +234,9 @@ fn finite_triple(value: &Bound<'_, PyAny>, name: &str) -> Result<Vector3<f64>, S
             .map_or_else(|_| "?".to_owned(), |n| n.to_string());
         format!("returned {name} as {kind}{shape}; it {RETURNS}")
     };
-    let numbers = config::triple(value, name).map_err(|_| described())?;
+    let numbers = float_array_triple(value)
+        .map_or_else(|| config::triple(value, name), Ok)
+        .map_err(|_| described())?;
     if numbers.iter().all(|x| x.is_finite()) {
         Ok(vector3(numbers))
     } else {
