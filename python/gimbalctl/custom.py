@@ -8,9 +8,10 @@ result is a :class:`~gimbalctl.simulate.SimulationResult` like any other: metric
 files work the same.
 
 ``update`` has the signature of ``gimbalctl._core.Controller.update``, so a built-in controller
-object fits too (and runs exactly as its table does). It returns the torque, three numbers in
-N·m, or a dict with ``"torque"`` and optionally any other term of :data:`OUTPUT_TERMS` (logged
-as the built-ins' terms are, zero when absent) and ``"saturated"`` (three booleans). A callable
+object fits too (and runs exactly as its table does: its ``ControlOutput`` is read whole). It
+returns the torque, three numbers in N·m, or a dict with ``"torque"`` and optionally any other
+term of :data:`OUTPUT_TERMS` (logged as the built-ins' terms are, zero when absent) and
+``"saturated"`` (three booleans). A callable
 ``reset()``, if present, is called before every run, so one object serves many runs.
 
 Anything the object does wrong ends the run with a :class:`ControllerError` naming the object,
@@ -66,7 +67,7 @@ class ControllerObject(Protocol):
         *,
         reference_rate: Array | None = None,
         reference_acceleration: Array | None = None,
-    ) -> npt.ArrayLike | Mapping[str, Any]: ...
+    ) -> npt.ArrayLike | Mapping[str, Any] | _core.ControlOutput: ...
 
 
 class ControllerError(RuntimeError):

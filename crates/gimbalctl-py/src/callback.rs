@@ -8,6 +8,7 @@
 use crate::args::{arg_record_every, arg_settling_time, to_py_err};
 use crate::config::{self, field_error};
 use crate::record::{OUTPUT_TERMS, Recording, WeightNorms, into_dict, output_terms, vector3};
+use crate::stepwise::PyControlOutput;
 use gc::{ControlOutput, Measurement, Reference, TorqueLimit, Vector3};
 use gimbalctl_core as gc;
 use numpy::{PyArray1, PyArrayMethods};
@@ -29,9 +30,9 @@ pub(crate) struct Failure {
 /// reference_acceleration=None)` (the signature of `_core.Controller.update`) as a core
 /// [`gc::Controller`].
 ///
-/// `update` returns the torque (3 numbers, N·m) or a dict with `"torque"` and optionally any
-/// other named term of a controller output and `"saturated"`; the loop's torque limit is
-/// applied to the torque afterwards. Clones share the object: the loop steps a copy and
+/// `update` returns the torque (3 numbers, N·m), a dict with `"torque"` and optionally any
+/// other named term of a controller output and `"saturated"`, or the `ControlOutput` of a
+/// built-in `_core.Controller`; the loop's torque limit is applied to the torque afterwards. Clones share the object: the loop steps a copy and
 /// commits it, and the object's own state is the object's.
 #[derive(Clone)]
 pub(crate) struct PythonController {
@@ -160,6 +161,10 @@ const RETURNS: &str = "must return the torque (3 finite numbers, N·m) or a dict
 
 /// Reads what `update` returned; `Err` says what was wrong with it.
 fn read_output(returned: &Bound<'_, PyAny>) -> Result<ControlOutput<f64>, String> {
+    if let Ok(built_in) = returned.cast::<PyControlOutput>() {
+        // A built-in controller's output, whole (its terms are finite by the core's contract).
+        return Ok(built_in.get().output());
+    }
     let mut output = ControlOutput::zero();
     let Ok(dict) = returned.cast::<PyDict>() else {
         output.torque = finite_triple(returned, "torque")?;

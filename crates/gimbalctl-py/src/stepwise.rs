@@ -79,6 +79,11 @@ pub(crate) struct PyControlOutput {
 }
 
 impl PyControlOutput {
+    /// The core's output it holds.
+    pub(crate) fn output(&self) -> gc::ControlOutput<f64> {
+        self.inner
+    }
+
     /// Term `index` of [`super::record::output_terms`] as an array.
     fn term<'py>(&self, py: Python<'py>, index: usize) -> Bound<'py, PyArray1<f64>> {
         let (_, value) = super::record::output_terms(&self.inner)[index];
