@@ -8,9 +8,9 @@ the controller runs, side by side in one process:
   object whose ``update`` returns a fixed zero array): the same torque, so the same plant work;
   the difference is the callback itself (taking the GIL, four NumPy arrays and a dict of
   keyword arguments in, the torque read back);
-- ``PID`` (the scenario's PID, in Rust) against ``NumPy PD object`` (a PD written with three
+- ``PID`` (the scenario's PID, in Rust) against ``NumPy PD object`` (a PD written with four
   NumPy operations) and ``_core.Controller object`` (the same PID called back through Python,
-  returning a dict of ten arrays): what a simple user controller costs.
+  whose ControlOutput is read whole): what a simple user controller costs.
 
 Each case is timed on the process's CPU time (``time.process_time``: what the run itself
 computes, whatever else the machine runs) and on the wall clock (``time.perf_counter``), best
