@@ -9,9 +9,10 @@ this package holds scenarios, metrics, plots, Monte Carlo sweeps, tuning, the re
 
 from __future__ import annotations
 
-from . import metrics, montecarlo, tune
+from . import custom, metrics, montecarlo, responses, tune
 from ._core import __version__
 from .errors import ScenarioError
+from .responses import frequency_response, step_response
 from .scenario import Scenario, from_dict, load
 from .simulate import DEFAULT_RECORD, SIGNALS, SimulationResult, simulate
 
@@ -22,10 +23,14 @@ __all__ = [
     "ScenarioError",
     "SimulationResult",
     "__version__",
+    "custom",
+    "frequency_response",
     "from_dict",
     "load",
     "metrics",
     "montecarlo",
+    "responses",
     "simulate",
+    "step_response",
     "tune",
 ]

@@ -64,6 +64,13 @@ class MonteCarloResult:
         """Share of runs that completed with every |e| within the error bound."""
         return float(self.bounded.mean()) if self.bounded.size else 0.0
 
+    def to_pandas(self) -> Any:
+        """One row per run: metrics per axis, factors, ``bounded``, ``stopped``
+        (:func:`gimbalctl.interop.montecarlo_frame`; needs pandas)."""
+        from .interop import montecarlo_frame
+
+        return montecarlo_frame(self)
+
     def summary(self) -> dict[str, Any]:
         """Median, 5th and 95th percentiles of every metric per axis, over the bounded runs."""
         keep = self.bounded
@@ -136,6 +143,12 @@ def sweep(
     Runs that stop early (gimbal lock, a rejected value) get NaN metrics and a
     ``RuntimeWarning`` names how many stopped and why the first did.
     """
+    if not isinstance(label, str):
+        raise ScenarioError(
+            "arguments",
+            "label: must be the label of one of the scenario's controller tables (the sweep "
+            "runs them in Rust; a controller object runs with gimbalctl.simulate)",
+        )
     if label not in scenario.controllers:
         raise ScenarioError(scenario.source, f"controllers.{label}: no such controller")
     if runs < 1:
@@ -242,12 +255,12 @@ def write(results: Mapping[str, MonteCarloResult], out: Path) -> list[Path]:
     }
     summary_path.write_text(json.dumps(_finite(summary), indent=2), encoding="utf-8")
     written.append(summary_path)
-    for metric in ("iae_sum", "ise_sum"):
+    for metric in ("iae", "ise"):
         totals = {label: r.metrics[metric][r.bounded].sum(axis=1) for label, r in results.items()}
         fig, _ = boxplot(
             totals,
-            f"total {metric} over 3 axes (bounded runs)",
-            f"Monte Carlo: {metric} per controller",
+            f"total {metric} over 3 axes [{metrics.DESCRIPTIONS[metric][1]}] (bounded runs)",
+            f"Monte Carlo: {metric}, {metrics.DESCRIPTIONS[metric][0]}, per controller",
         )
         path = out / f"montecarlo_{metric}.png"
         fig.savefig(path, dpi=100)

@@ -16,9 +16,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from . import _core, baselines
+from . import _core, baselines, custom
 from .errors import ScenarioError
-from .scenario import Scenario
+from .scenario import Scenario, limited, torque_limits
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -122,14 +122,27 @@ class SimulationResult:
         np.savez_compressed(Path(path), **arrays)
 
     def to_csv(self, path: str | Path) -> None:
-        """Writes one row per sample: ``time`` then ``<signal>_<axis>`` columns."""
+        """Writes a header row (``time``, ``<signal>_<axis>`` columns, ``saturated_<axis>``), a
+        row of units, then one row per sample (the flags as 0 or 1). Read it back with
+        ``pandas.read_csv(path, header=[0, 1])`` or skip the units with ``skiprows=[1]``."""
         names = list(self.signals)
         header = ["time"] + [f"{n}_{a}" for n in names for a in AXES]
+        units = ["s"] + [SIGNALS.get(n, "") for n in names for _ in AXES]
         with Path(path).open("w", newline="", encoding="utf-8") as handle:
             writer = csv.writer(handle)
-            writer.writerow(header)
-            stacked = np.vstack([self.time[None, :]] + [self.signals[n] for n in names])
+            writer.writerow(header + [f"saturated_{a}" for a in AXES])
+            writer.writerow(units + ["bool"] * 3)
+            stacked = np.vstack(
+                [self.time[None, :]] + [self.signals[n] for n in names] + [self.saturated]
+            )
             writer.writerows(stacked.T.tolist())
+
+    def to_pandas(self) -> Any:
+        """A ``pandas.DataFrame`` indexed by time, one column per signal and axis, units in
+        ``frame.attrs["units"]`` (:func:`gimbalctl.interop.result_frame`; needs pandas)."""
+        from .interop import result_frame
+
+        return result_frame(self)
 
 
 _NOT_SIGNALS = ("time", "saturated", "stopped", "metrics", "samples")
@@ -153,7 +166,7 @@ def _result(
 
 def simulate(
     scenario: Scenario | None = None,
-    controller: str | Mapping[str, Any] | None = None,
+    controller: str | Mapping[str, Any] | custom.ControllerObject | None = None,
     *,
     plant: Mapping[str, Any] | None = None,
     reference: Signal | None = None,
@@ -165,11 +178,13 @@ def simulate(
     record: Sequence[str] | None = None,
     record_every: int = 1,
     settling_time: float = 1.0,
+    torque_limit: float | Sequence[float] | None = None,
 ) -> SimulationResult:
     """Runs one closed loop in Rust and returns its recorded signals and metrics.
 
     Either pass a :class:`Scenario` and the label of one of its controllers (``controller`` may
-    be left out if it has only one) or a controller table, or build the run from its parts.
+    be left out if it has only one), a controller table or a controller object (any object with
+    ``update``, :class:`gimbalctl.custom.ControllerObject`), or build the run from its parts.
     Keyword arguments left at ``None`` keep the scenario's value (or the core's default); the
     others replace it whole (``substeps`` only that key of the plant table).
 
@@ -205,6 +220,9 @@ def simulate(
         ``record=("angles", "torque")``.
     settling_time
         ``max_error_settled`` of ``metrics`` is taken over ``t ≥ settling_time`` (s).
+    torque_limit
+        ``|T_i| ≤ limit_i`` (N·m, a number or three) on the controller's torque; with a table
+        that has a ``torque_limit`` of its own, the smaller of the two applies on each axis.
 
     The :class:`SimulationResult` holds ``time`` ``(n,)`` and, in ``signals`` (also as
     attributes), ``(3, n)`` arrays: ``reference``, ``reference_rate``, ``angles``, ``rates``,
@@ -216,7 +234,8 @@ def simulate(
     :data:`SIGNALS`), and ``weight_norm`` when asked for; ``saturated`` ``(3, n)``;
     ``stopped``, ``None`` or why the run ended early; and ``metrics`` over every sample run
     (``samples``). Raises :class:`ScenarioError` naming the field of an invalid table, and as
-    its source the scenario's file, or ``arguments`` when the field came from the arguments here.
+    its source the scenario's file, or ``arguments`` when the field came from the arguments here;
+    :class:`gimbalctl.custom.ControllerError` when a controller object fails.
     """
     base = scenario or Scenario(name="custom", plant={}, loop={}, controllers={})
     if controller is None:
@@ -225,14 +244,23 @@ def simulate(
         controller = next(iter(base.controllers))
     # Where a field came from: the arguments here, or the scenario (its file).
     given: list[str] = []
-    if isinstance(controller, str):
+    table: dict[str, Any] | None = None
+    controller_object = controller if custom.is_controller_object(controller) else None
+    if controller_object is not None:
+        label = custom.label_of(controller_object)
+    elif isinstance(controller, str):
         if controller not in base.controllers:
             known = ", ".join(base.controllers) or "none"
             raise ValueError(f"controller: unknown label {controller!r}; known: {known}")
         label, table = controller, base.controllers[controller]
     else:
         if not isinstance(controller, Mapping):
-            raise ScenarioError("arguments", "controller: must be a label or a controller table")
+            raise ScenarioError(
+                "arguments",
+                "controller: must be a label, a controller table or an object with a callable "
+                "update(angles, rates, reference, dt, *, reference_rate=None, "
+                "reference_acceleration=None)",
+            )
         label, table = str(controller.get("kind", "controller")), dict(controller)
         given.append("controller")
     if plant is not None and not isinstance(plant, Mapping):
@@ -255,16 +283,18 @@ def simulate(
             loop[key] = value
             given.append(f"loop.{key}")
     given += ["record", "record_every", "settling_time"]
+    recording: dict[str, Any] = {
+        "record": record,
+        "record_every": record_every,
+        "settling_time": settling_time,
+    }
+    limit = torque_limits(torque_limit, "arguments", "torque_limit")
     try:
-        table = baselines.resolve(table, plant_table, loop)
-        raw = _core.simulate(
-            table,
-            loop,
-            plant=plant_table,
-            record=record,
-            record_every=record_every,
-            settling_time=settling_time,
-        )
+        if controller_object is not None:
+            raw = custom.run(controller_object, loop, plant_table, limit, recording)
+        elif table is not None:
+            table = baselines.resolve(limited(table, limit), plant_table, loop)
+            raw = _core.simulate(table, loop, plant=plant_table, **recording)
     except ValueError as error:
         message = str(error)
         if isinstance(controller, str) and message.startswith(("controller.", "controller:")):
@@ -277,7 +307,7 @@ def simulate(
     result = _result(raw, label, record_every, settling_time)
     result.meta.update(
         scenario=base.name,
-        controller=table,
+        controller=table if table is not None else controller,
         sample_time=float(loop.get("sample_time", _core.defaults()["loop"]["sample_time"])),
     )
     return result
