@@ -324,12 +324,25 @@ struct SubStep<T> {
     branch_margin: Vector3<T>,
 }
 
+/// The outcome of a sample in fine sub-steps.
+struct FineSample<T> {
+    /// State at the end.
+    state: PlantState<T>,
+    /// Friction at the start.
+    friction: Vector3<T>,
+    /// Rates at the start of the last sub-step.
+    last_rates: Vector3<T>,
+}
+
 /// One plant: its parameters and its current state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Plant<T> {
     params: PlantParams<T>,
     state: PlantState<T>,
     initial: PlantState<T>,
+    /// Rates at the start of the last sub-step, for the sign-change stick condition: kept across
+    /// samples, so that a rate crossing zero in a sample's last sub-step is caught at the next.
+    previous_rates: Vector3<T>,
 }
 
 impl<T: Real> Plant<T> {
@@ -343,6 +356,7 @@ impl<T: Real> Plant<T> {
             params,
             state: initial,
             initial,
+            previous_rates: initial.rates,
         })
     }
 
@@ -359,6 +373,7 @@ impl<T: Real> Plant<T> {
     /// Returns to the initial state.
     pub fn reset(&mut self) {
         self.state = self.initial;
+        self.previous_rates = self.initial.rates;
     }
 
     /// Advances one control sample of length `dt` from time `t` with the motor torque held,
@@ -402,12 +417,15 @@ impl<T: Real> Plant<T> {
             && let Some((state, friction)) =
                 self.smooth_sample(torque, t, dt, steps, &start_disturbance, &disturbance)
         {
+            // One smooth branch throughout: no rate crossed zero, and none will seem to.
             self.state = state;
+            self.previous_rates = state.rates;
             return Ok(friction);
         }
-        let (state, friction) = self.fine_sample(torque, t, dt, start_disturbance, &disturbance)?;
-        self.state = state;
-        Ok(friction)
+        let fine = self.fine_sample(torque, t, dt, start_disturbance, &disturbance)?;
+        self.state = fine.state;
+        self.previous_rates = fine.last_rates;
+        Ok(fine.friction)
     }
 
     /// A sample in `steps` steps, if every axis stays on one smooth slip branch throughout
@@ -450,8 +468,7 @@ impl<T: Real> Plant<T> {
         all_finite(&friction).then_some((state, friction))
     }
 
-    /// A sample in `substeps` steps with the stick events of [`FrictionModel::StickSlip`]: the
-    /// end state and the friction at the start.
+    /// A sample in `substeps` steps with the stick events of [`FrictionModel::StickSlip`].
     fn fine_sample<F: Fn(T) -> Vector3<T>>(
         &self,
         torque: &Vector3<T>,
@@ -459,10 +476,10 @@ impl<T: Real> Plant<T> {
         dt: T,
         mut start_disturbance: Vector3<T>,
         disturbance: &F,
-    ) -> Result<(PlantState<T>, Vector3<T>), Error> {
+    ) -> Result<FineSample<T>, Error> {
         let h = dt / nalgebra::convert::<f64, T>(f64::from(self.params.substeps));
         let mut state = self.state;
-        let mut previous_rates = state.rates;
+        let mut previous_rates = self.previous_rates;
         let mut first_friction = None;
         for k in 0..self.params.substeps {
             let time = t + h * nalgebra::convert::<f64, T>(f64::from(k));
@@ -489,7 +506,11 @@ impl<T: Real> Plant<T> {
             state = next;
         }
         let friction = ensure_finite(first_friction.unwrap_or_else(Vector3::zeros), "friction")?;
-        Ok((state, friction))
+        Ok(FineSample {
+            state,
+            friction,
+            last_rates: previous_rates,
+        })
     }
 
     /// Stick events of [`FrictionModel::StickSlip`]: an axis in the band, or whose rate changed
