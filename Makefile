@@ -11,7 +11,7 @@ STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
 PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1" "control>=0.10" "pandas>=2"
 
-.PHONY: all setup test test-rust test-python test-wheel lint reproduce tune bench soak clean
+.PHONY: all setup test test-rust test-python test-wheel lint reproduce tune bench soak mutants clean
 
 all: test
 
@@ -52,7 +52,8 @@ test-rust:
 
 test-python: setup
 	$(BIN)/python -m mypy.stubtest gimbalctl._core
-	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+	@# The Dask test fails here instead of skipping when dask is missing.
+	GIMBALCTL_REQUIRE_DASK=1 MPLBACKEND=Agg $(BIN)/python -m pytest -q
 
 # The wheel users get: built, installed into fresh venvs of the oldest and newest CPython that
 # pyenv has, and run from outside the checkout (.ci/test-wheel).
@@ -82,6 +83,22 @@ bench: setup
 	cargo bench -p gimbalctl-benches
 	MPLBACKEND=Agg $(BIN)/python benches/python_vs_numpy.py
 	$(BIN)/python benches/callback_cost.py
+
+# Mutation testing of the core with cargo-mutants (docs/testing.md; `cargo install --locked
+# cargo-mutants`). Long, so not part of `make test`: one build and test at a time, at low priority,
+# one or more files per run, optionally one shard of them and only some test targets (cargo test
+# arguments; all of the core's tests by default), e.g.
+#   make mutants MUTANTS_FILES=crates/gimbalctl-core/src/plant.rs MUTANTS_SHARD=1/2 \
+#       MUTANTS_TESTS="--lib --test friction --test stick_slip"
+# Results go to target/mutants/<first file's name>/mutants.out.
+MUTANTS_FILES ?= $(wildcard crates/gimbalctl-core/src/*.rs)
+MUTANTS_SHARD ?= 1/1
+MUTANTS_TESTS ?=
+mutants:
+	nice -n 15 cargo mutants -p gimbalctl-core --profile mutants --jobs 1 --timeout 300 \
+	    --gitignore true $(foreach f,$(MUTANTS_FILES),--file $(f)) --shard $(MUTANTS_SHARD) \
+	    $(foreach a,$(MUTANTS_TESTS),--cargo-test-arg=$(a)) \
+	    --output target/mutants/$(basename $(notdir $(firstword $(MUTANTS_FILES))))
 
 clean:
 	rm -rf $(STAMPS) report tune target $(VENV)

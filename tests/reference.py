@@ -125,9 +125,10 @@ class NnftsmcReference:
     centres = np.array([-4.5, -3.0, -1.5, 0.0, 1.5, 3.0, 4.5])
     width = 4.0
 
-    def __init__(self) -> None:
+    def __init__(self, torque_limit: float | None = None) -> None:
         self.w = np.zeros((7, 3))
         self.td = None  # [x1, x2, x3, x4] per axis once started
+        self.torque_limit = torque_limit
 
     def _terminal(self, e):
         if abs(e) >= self.eps:
@@ -171,5 +172,64 @@ class NnftsmcReference:
             -((omega[None, :] - self.centres[:, None]) ** 2).sum(axis=1) / (2 * self.width**2)
         )
         torque = g @ v + self.w.T @ hx
-        self.w = self.w + dt * (-np.outer(hx, (s @ b) * self.gamma))
+        step = dt * (-np.outer(hx, (s @ b) * self.gamma))
+        if self.torque_limit is not None:
+            limited = np.clip(torque, -self.torque_limit, self.torque_limit)
+            # A saturated axis's weights do not adapt (no wind-up of the estimate).
+            step[:, limited != torque] = 0.0
+            torque = limited
+        self.w = self.w + step
         return torque, s
+
+
+def stribeck_slip(omega: float, direction: float, fm=0.06, fc=0.045, kv=0.5, a1=1.0) -> float:
+    """Eq. (2) on one axis, N·m, with sgn θ̇ = ``direction`` (fixed over a slip phase, so that the
+    right-hand side is smooth up to the stop): kv θ̇ + (Fc + (Fm - Fc) e^(-α1 |θ̇|)) direction."""
+    return kv * omega + (fc + (fm - fc) * np.exp(-a1 * abs(omega))) * direction
+
+
+def stick_slip_axis(torques, dt: float, inertia: float, rate0: float = 0.0, fm: float = 0.06):
+    """One decoupled axis under eqs. (1)-(2), integrated event by event (no stick band): while
+    slipping, J θ̇' = u - eq. (2) by scipy's RK45 until the rate reaches 0; there the axis sticks
+    if |u| ≤ Fm (eq. 1), else slips on towards sgn u; at rest it stays while |u| ≤ Fm.
+
+    ``torques`` are held over each sample of ``dt``. Returns angles and rates at the sample ends.
+    """
+    from scipy.integrate import solve_ivp
+
+    def slipping(_t, y, u, direction):
+        return [y[1], (u - stribeck_slip(y[1], direction)) / inertia]
+
+    def stops(_t, y, _u, _direction):
+        return y[1]
+
+    stops.terminal = True
+    angle, rate = 0.0, rate0
+    angles, rates = [], []
+    for u in torques:
+        left = dt
+        while left > 0.0:
+            if rate == 0.0:
+                if abs(u) <= fm:
+                    break
+                # Breakaway: start just off zero towards u, so the event is not at t = 0.
+                rate = np.sign(u) * 1e-12
+            sol = solve_ivp(
+                slipping,
+                (0.0, left),
+                [angle, rate],
+                args=(u, np.sign(rate)),
+                events=stops,
+                rtol=1e-10,
+                atol=1e-13,
+            )
+            angle, rate = sol.y[0, -1], sol.y[1, -1]
+            if sol.status == 1:  # the rate reached zero
+                left -= sol.t_events[0][0]
+                angle = sol.y_events[0][0][0]
+                rate = 0.0 if abs(u) <= fm else np.sign(u) * 1e-12
+            else:
+                left = 0.0
+        angles.append(angle)
+        rates.append(rate)
+    return np.array(angles), np.array(rates)

@@ -28,13 +28,24 @@ def test_metrics_hand_values() -> None:
     assert m["max_error_settled"][1] == 0.0
 
 
-def test_paper_convention_is_a_sum() -> None:
-    """The NOTES bound: a time-integral IAE over 5 s never exceeds sqrt(5·ISE)."""
-    time = np.arange(5000) * 1e-3
-    error = np.vstack([np.sin(np.pi * time)] * 3)
+def test_sine_error_gives_the_integrals_of_sin() -> None:
+    """e = sin(πt) (and -sin, 0.5 sin on the other axes) on 0 ≤ t < 5 s at dt = 1 ms against the
+    integrals worked out by hand: ∫|sin πt| = 10/π, ∫sin² πt = 5/2, ∫t|sin πt| = Σ_k (2k + 1)/π
+    = 25/π, RMS 1/√2. The samples form a left Riemann sum; the integrands vanish at every whole
+    second, on the grid, so it is the composite trapezoid rule, with error ≤ T·dt²·max|f''|/12:
+    4e-6 for IAE (f'' ≤ π²), 2.3e-5 for ITAE (f'' ≤ 5π² + 2π); measured 2.6e-6 and 6.5e-6.
+    Tolerance 1e-4; a metric missing dt, or with dt twice, is off by a factor of 1000."""
+    dt = 1e-3
+    time = np.arange(5000) * dt
+    error = np.vstack([np.sin(np.pi * time), -np.sin(np.pi * time), 0.5 * np.sin(np.pi * time)])
     m = metrics.compute(time, error, np.zeros_like(error))
-    assert np.all(m["iae"] <= np.sqrt(5.0 * m["ise"]) + 1e-12)
-    assert np.allclose(m["iae_sum"], m["iae"] / 1e-3)
+    scale = np.array([1.0, 1.0, 0.5])
+    np.testing.assert_allclose(m["iae"], scale * 10 / np.pi, rtol=0, atol=1e-4)
+    np.testing.assert_allclose(m["ise"], scale**2 * 2.5, rtol=0, atol=1e-4)
+    np.testing.assert_allclose(m["itae"], scale * 25 / np.pi, rtol=0, atol=1e-4)
+    np.testing.assert_allclose(m["rms"], scale / np.sqrt(2), rtol=0, atol=1e-4)
+    # The paper's convention is the plain sum: the integral over dt.
+    np.testing.assert_allclose(m["iae_sum"], scale * 10 / np.pi / dt, rtol=0, atol=0.1)
 
 
 def test_settling_after_the_end_is_undefined_not_zero() -> None:

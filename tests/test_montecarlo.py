@@ -4,6 +4,7 @@ single-run metrics."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -78,7 +79,11 @@ def test_unperturbed_batch_run_matches_single_run_metrics(
 
 @pytest.mark.slow
 def test_dask_local_cluster_matches_local_batch(short_scenario: gimbalctl.Scenario) -> None:
-    distributed = pytest.importorskip("distributed")
+    # `make test` sets GIMBALCTL_REQUIRE_DASK: there a missing dask is a failure, not a skip.
+    if os.environ.get("GIMBALCTL_REQUIRE_DASK"):
+        import distributed
+    else:
+        distributed = pytest.importorskip("distributed")
     local = sweep(short_scenario, "NNFTSMC", 8, seed=11, perturbations=WIDTHS)
     with (
         distributed.LocalCluster(

@@ -58,19 +58,25 @@ def test_reference_h_is_derivative_of_g() -> None:
         np.testing.assert_allclose(h_matrix(theta, omega), k[:, None] * dg, rtol=0, atol=1e-10)
 
 
-def test_nnftsmc_closed_loop_matches_numpy_reference() -> None:
-    """300 samples of sine tracking with the TD, the network and a smooth-friction RK4 plant:
-    angles agree to 1e-9 rad and torques to 1e-7 N·m (only rounding differs)."""
-    dt, steps = 1e-3, 300
+@pytest.mark.parametrize(("steps", "limit"), [(300, None), (5000, 1.5)])
+def test_nnftsmc_closed_loop_matches_numpy_reference(steps: int, limit: float | None) -> None:
+    """Sine tracking with the TD, the network and a smooth-friction RK4 plant: 300 samples
+    unlimited, and the whole 5 s with the torque limited to 1.5 N·m (saturated on part of the
+    run, where the weights of the saturated axes freeze). Angles agree to 1e-9 rad and torques to
+    1e-7 N·m: only rounding differs."""
+    dt = 1e-3
     loop = {
         "reference": {"terms": [[1.0, 0.5]]},
         "disturbance": {"terms": [[1.0, 0.5], [0.1, 10.0]]},
         "sample_time": dt,
         "duration": steps * dt,
     }
-    rust = _core.simulate({"kind": "nnftsmc"}, loop, plant=SMOOTH_PLANT)
+    controller_table: dict[str, object] = {"kind": "nnftsmc"}
+    if limit is not None:
+        controller_table["torque_limit"] = limit
+    rust = _core.simulate(controller_table, loop, plant=SMOOTH_PLANT)
     assert rust["stopped"] is None
-    controller = NnftsmcReference()
+    controller = NnftsmcReference(torque_limit=limit)
     x = np.zeros(6)
     angles, torques = [], []
 
@@ -86,6 +92,9 @@ def test_nnftsmc_closed_loop_matches_numpy_reference() -> None:
         x = rk4_sample(x, torque, t, dt, 4, disturbance)
     np.testing.assert_allclose(rust["angles"], np.array(angles).T, rtol=0, atol=1e-9)
     np.testing.assert_allclose(rust["torque"], np.array(torques).T, rtol=0, atol=1e-7)
+    if limit is not None:
+        saturated = np.abs(np.array(torques)) == limit
+        assert 0.01 < saturated.mean() < 0.9, f"saturated share {saturated.mean():.3f}"
 
 
 def test_open_loop_matches_scipy_solve_ivp() -> None:
@@ -123,3 +132,34 @@ def test_open_loop_matches_scipy_solve_ivp() -> None:
     expected = np.array(states).T
     np.testing.assert_allclose(rust["angles"], expected[:3], rtol=0, atol=1e-8)
     np.testing.assert_allclose(rust["rates"], expected[3:], rtol=0, atol=1e-7)
+
+
+def test_stick_slip_matches_event_driven_reference() -> None:
+    """The pitch axis (decoupled: the pitch rows of G and H are [0, JPyy, 0] and 0) under
+    0.09 sin(2πt) N·m, above Fm = 0.06 only near the peaks, for 2 s: it sticks and breaks away
+    twice per period, with the default Stribeck curve (Fc = 0.045). The reference integrates
+    eqs. (1)-(2) event by event, with no stick band (reference.stick_slip_axis). The plant has
+    10 sub-steps of 0.1 ms and a stick band α = 1e-3 rad/s, wide enough that RK4 stages straddling
+    zero cannot creep (α > h·Fm/J/2 = 2.7e-4 rad/s). Inside the band the plant applies eq. (1)
+    (the driving torque clamped to Fm, no viscous term) where the reference already slips by
+    eq. (2); right after a breakaway the net torque u - Fm is small and the axis stays in the band
+    longest. Measured 2.5e-6 rad (8e-5 rad with the default α = 1e-2); tolerance 1e-5 rad on angles
+    up to 1.1e-2 rad, and the rate exactly zero wherever the reference has been at rest for two
+    samples (42 % of the run)."""
+    from reference import stick_slip_axis
+
+    dt, steps = 1e-3, 2000
+    time = np.arange(steps) * dt
+    torques = np.zeros((steps, 3))
+    torques[:, 1] = 0.09 * np.sin(2 * np.pi * time)
+    plant = {"friction": {"stick_band": 1e-3}, "substeps": 10}
+    rust = _core.simulate_open_loop(torques, dt, plant=plant)
+    # Row 0 of the plant's arrays is the initial state; the reference gives the sample ends.
+    pitch_angle, pitch_rate = rust["angles"][1, 1:], rust["rates"][1, 1:]
+    angles, rates = stick_slip_axis(torques[:, 1], dt, inertia=TABLE1["JPyy"])
+    assert np.all(rust["angles"][[0, 2]] == 0.0) and np.all(rust["rates"][[0, 2]] == 0.0)
+    np.testing.assert_allclose(pitch_angle, angles, rtol=0, atol=1e-5)
+    resting = (rates == 0.0) & (np.concatenate([[0.0], rates[:-1]]) == 0.0)
+    assert resting.sum() > 0.3 * steps, "the programme should stick for a good part of the run"
+    assert np.all(pitch_rate[resting] == 0.0)
+    assert np.ptp(angles) > 5e-3, "the programme should break away"

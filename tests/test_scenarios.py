@@ -20,13 +20,34 @@ BUNDLED = sorted(bundled_dir().glob("*.toml"))
 def test_every_bundled_scenario_loads_and_runs(path: Path) -> None:
     scenario = gimbalctl.load(path)
     if scenario.differentiator:
-        assert scenario.differentiator["sample_time"] == 0.002
+        _differentiator_scenario_runs(scenario)
         return
     for label in scenario.controllers:
         result = gimbalctl.simulate(scenario, label, duration=0.5)
         assert result.stopped is None
         assert result.time.shape == (500,)
         assert np.all(np.isfinite(result.signals["torque"]))
+
+
+def _differentiator_scenario_runs(scenario: gimbalctl.Scenario) -> None:
+    """Section 5.1 as the scenario sets it (500 Hz, uniform noise of amplitude a = 0.01), against
+    independent figures. The difference quotient of the noisy signal has the error of the noise
+    difference over h: uniform noise has variance a²/3, the difference of two independent samples
+    2a²/3, so its RMS is a·√(2/3)/h = 4.08 rad/s, beside the quotient's own O(h) truncation
+    (π²h/2 = 0.01 rad/s); within 10 % (the sample RMS of 2000 samples scatters by ~2 %). The TD
+    filters that noise: its RMS stays below a fifth of the quotient's, and without noise its error
+    is the lag of Han's TD, below 0.5 rad/s (the core's test measures 0.425)."""
+    from gimbalctl.reproduce import differentiator_experiment
+
+    p = scenario.differentiator
+    assert p["sample_time"] == 0.002
+    cases = differentiator_experiment(scenario)
+    noisy = cases["noisy"]["errors"]
+    expected = p["noise_amplitude"] * np.sqrt(2 / 3) / p["sample_time"]
+    assert noisy["difference quotient"]["rms"] == pytest.approx(expected, rel=0.1)
+    assert noisy["differentiator"]["rms"] < noisy["difference quotient"]["rms"] / 5
+    assert cases["noise_free"]["errors"]["differentiator"]["max"] < 0.5
+    assert cases["noise_free"]["errors"]["difference quotient"]["max"] < 0.02
 
 
 MINIMAL = '[controllers.a]\nkind = "pid"\n'

@@ -318,6 +318,7 @@ struct SlidingCase {
     phi: [f64; 3],
     switching: [f64; 3],
     boundary_layer: f64,
+    /// Torque limit as a fraction of the first unlimited torque, per axis.
     limit: [f64; 3],
     network: bool,
     inputs: Vec<([f64; 3], [f64; 3], [f64; 3])>,
@@ -342,7 +343,7 @@ fn sliding_case() -> impl Strategy<Value = SlidingCase> {
             axis(0.0..10.0),
             axis(0.01..50.0),
         ),
-        (0.0f64..0.1, axis(0.01..2.0), any::<bool>(), inputs()),
+        (0.0f64..0.1, axis(0.1..0.9), any::<bool>(), inputs()),
     )
         .prop_map(
             |((alpha, beta, psi, phi, switching), (boundary_layer, limit, network, inputs))| {
@@ -361,25 +362,43 @@ fn sliding_case() -> impl Strategy<Value = SlidingCase> {
         )
 }
 
-/// Runs the case's inputs through `controller` and checks `|T_i| ≤ limit_i` (exact: a clamp).
+/// The torque limit reached and held. `limited(limit)` builds the controller with a limit (None:
+/// unlimited). The limit is `fraction` of `drive`, a part of the unlimited controller's first
+/// output that the limited one puts out in full (the whole torque of a sliding-mode controller;
+/// the proportional term of a PID, whose integral anti-windup may hold back), so the first update
+/// must saturate every axis: torque exactly `±limit` with the sign of `drive`.
+/// Over the rest of the inputs, `|T_i| ≤ limit_i` (exact: a clamp), and the torque is the clamp
+/// of the output's own terms, saturated exactly where they exceed the limit. Cases whose `drive`
+/// is below 1e-6 N·m on some axis (gains near zero) are rejected; a controller that put out no
+/// torque would reject them all and fail.
 fn check_limit<T: Real, C: Controller<T>>(
-    mut controller: C,
-    limit: [f64; 3],
+    limited: impl Fn(Option<Vector3<T>>) -> Result<C, TestCaseError>,
+    drive: impl Fn(&gimbalctl_core::ControlOutput<T>) -> Vector3<T>,
+    terms: impl Fn(&gimbalctl_core::ControlOutput<T>) -> Vector3<T>,
+    fraction: [f64; 3],
     inputs: &[([f64; 3], [f64; 3], [f64; 3])],
 ) -> Result<(), TestCaseError> {
-    let limit = vector::<T>(limit);
-    for (angles, rates, reference) in inputs {
+    let update = |controller: &mut C,
+                  (angles, rates, reference): &([f64; 3], [f64; 3], [f64; 3])| {
         let measurement = Measurement {
             angles: vector(*angles),
             rates: vector(*rates),
         };
-        let out = controller
+        controller
             .update(
                 &measurement,
                 &Reference::angles(vector(*reference)),
                 lit(1e-3),
             )
-            .map_err(|e| TestCaseError::fail(format!("{e}")))?;
+            .map_err(|e| TestCaseError::fail(format!("{e}")))
+    };
+    let first = drive(&update(&mut limited(None)?, &inputs[0])?);
+    prop_assume!(first.iter().all(|t| f64_of(*t).abs() > 1e-6));
+    let limit = Vector3::from_fn(|i, _| first[i].abs() * lit(fraction[i]));
+    let mut controller = limited(Some(limit))?;
+    for (k, input) in inputs.iter().enumerate() {
+        let out = update(&mut controller, input)?;
+        let wanted = terms(&out);
         for i in 0..3 {
             prop_assert!(
                 out.torque[i].abs() <= limit[i],
@@ -387,8 +406,12 @@ fn check_limit<T: Real, C: Controller<T>>(
                 out.torque[i],
                 limit[i]
             );
-            // A saturated axis sits exactly on its limit.
-            prop_assert!(!out.saturated[i] || out.torque[i].abs() == limit[i]);
+            prop_assert_eq!(out.torque[i], wanted[i].clamp(-limit[i], limit[i]));
+            prop_assert_eq!(out.saturated[i], wanted[i].abs() > limit[i]);
+            if k == 0 {
+                prop_assert!(out.saturated[i], "axis {i}: the first update must saturate");
+                prop_assert_eq!(out.torque[i], limit[i] * first[i].signum());
+            }
         }
     }
     Ok(())
@@ -403,27 +426,36 @@ fn sliding_limit_holds<T: Real>(case: &SlidingCase) -> Result<(), TestCaseError>
     params.reaching.switching = vector(case.switching);
     params.reaching.boundary_layer = lit(case.boundary_layer);
     params.network = case.network.then(RbfParams::default);
-    params.torque_limit = TorqueLimit(Some(vector(case.limit)));
-    let controller = SlidingMode::new(params).map_err(|e| TestCaseError::fail(format!("{e}")))?;
-    check_limit::<T, _>(controller, case.limit, &case.inputs)
+    let build = |limit: Option<Vector3<T>>| {
+        SlidingMode::new(SlidingModeParams {
+            torque_limit: TorqueLimit(limit),
+            ..params
+        })
+        .map_err(|e| TestCaseError::fail(format!("{e}")))
+    };
+    let terms = |o: &gimbalctl_core::ControlOutput<T>| o.equivalent + o.reaching + o.compensation;
+    check_limit(build, |o| o.torque, terms, case.limit, &case.inputs)
 }
 
 fn pid_limit_holds<T: Real>(
     gains: ([f64; 3], [f64; 3], [f64; 3], f64),
-    limit: [f64; 3],
+    fraction: [f64; 3],
     inputs: &[([f64; 3], [f64; 3], [f64; 3])],
 ) -> Result<(), TestCaseError> {
     let (kp, ki, kd, filter) = gains;
-    let params = PidParams {
-        kp: vector(kp),
-        ki: vector(ki),
-        kd: vector(kd),
-        derivative_filter: lit(filter),
-        torque_limit: TorqueLimit(Some(vector(limit))),
-        ..PidParams::default()
+    let build = |limit: Option<Vector3<T>>| {
+        Pid::new(PidParams {
+            kp: vector(kp),
+            ki: vector(ki),
+            kd: vector(kd),
+            derivative_filter: lit(filter),
+            torque_limit: TorqueLimit(limit),
+            ..PidParams::default()
+        })
+        .map_err(|e| TestCaseError::fail(format!("{e}")))
     };
-    let controller = Pid::new(params).map_err(|e| TestCaseError::fail(format!("{e}")))?;
-    check_limit::<T, _>(controller, limit, inputs)
+    let terms = |o: &gimbalctl_core::ControlOutput<T>| o.proportional + o.integral + o.derivative;
+    check_limit(build, |o| o.proportional, terms, fraction, inputs)
 }
 
 fn pid_gains() -> impl Strategy<Value = ([f64; 3], [f64; 3], [f64; 3], f64)> {
@@ -438,8 +470,8 @@ fn pid_gains() -> impl Strategy<Value = ([f64; 3], [f64; 3], [f64; 3], f64)> {
 proptest! {
     #![proptest_config(proptest_config(256))]
 
-    /// `|T_i| ≤ limit_i` for random sliding-mode gains (with and without the network), limits and
-    /// inputs (tolerance: none, the limit is a clamp).
+    /// The limit reached and held (see `check_limit`) for random sliding-mode gains (with and
+    /// without the network), limits and inputs (tolerance: none, the limit is a clamp).
     #[test]
     fn sliding_mode_respects_the_torque_limit_f64(case in sliding_case()) {
         sliding_limit_holds::<f64>(&case)?;
@@ -450,14 +482,14 @@ proptest! {
         sliding_limit_holds::<f32>(&case)?;
     }
 
-    /// `|T_i| ≤ limit_i` for random PID gains, filter constants, limits and inputs.
+    /// The same for random PID gains, filter constants, limits and inputs.
     #[test]
-    fn pid_respects_the_torque_limit_f64(gains in pid_gains(), limit in axis(0.01..2.0), inputs in inputs()) {
-        pid_limit_holds::<f64>(gains, limit, &inputs)?;
+    fn pid_respects_the_torque_limit_f64(gains in pid_gains(), fraction in axis(0.1..0.9), inputs in inputs()) {
+        pid_limit_holds::<f64>(gains, fraction, &inputs)?;
     }
 
     #[test]
-    fn pid_respects_the_torque_limit_f32(gains in pid_gains(), limit in axis(0.01..2.0), inputs in inputs()) {
-        pid_limit_holds::<f32>(gains, limit, &inputs)?;
+    fn pid_respects_the_torque_limit_f32(gains in pid_gains(), fraction in axis(0.1..0.9), inputs in inputs()) {
+        pid_limit_holds::<f32>(gains, fraction, &inputs)?;
     }
 }

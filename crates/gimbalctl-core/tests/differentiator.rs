@@ -125,6 +125,18 @@ fn section_5_1<T: Real>(noise: f64) -> [Vec<f64>; 4] {
         let out = td
             .update(&Vector3::repeat(lit(v)), lit(h))
             .expect("TD update");
+        // The same input on every channel gives the same output on every channel, bit for bit:
+        // the channels are independent copies of one filter.
+        for (name, channel) in [
+            ("value", out.value),
+            ("rate", out.rate),
+            ("acceleration", out.acceleration),
+        ] {
+            assert!(
+                channel.x == channel.y && channel.y == channel.z,
+                "{name} differs between channels at sample {k}: {channel:?}"
+            );
+        }
         let quotient = previous.map(|p| (v - p) / h);
         previous = Some(v);
         if t >= 1.0 {
@@ -142,8 +154,8 @@ fn section_5_1<T: Real>(noise: f64) -> [Vec<f64>; 4] {
 /// π²/80 = 0.123 rad here. Measured (f32 and f64 alike): value error max 0.121 rad, rate error max
 /// 0.425 rad/s (of amplitude π), acceleration error max 2.67 rad/s² (of amplitude π²).
 /// Tolerances: value within [0.5, 1.1]·π²/(2r) (the lag law, and a TD that does not lag fails
-/// it), rate 0.5 rad/s, acceleration 3.2 rad/s² (~20 % margin), and every channel equal on the
-/// The rounding of f32 is far below these tolerances, so both precisions share them.
+/// it), rate 0.5 rad/s, acceleration 3.2 rad/s² (~20 % margin), and every channel equal (in
+/// `section_5_1`). The rounding of f32 is far below these tolerances, so both precisions share them.
 fn tracks_a_sine<T: Real>() {
     let errors = section_5_1::<T>(0.0);
     let lag = PI * PI / (2.0 * 40.0);

@@ -403,3 +403,74 @@ fn non_finite_inputs_are_errors_f64() {
 fn non_finite_inputs_are_errors_f32() {
     non_finite_inputs_are_errors::<f32>();
 }
+
+/// The full `ẋ2` of eq. (10) at one moving state against values worked out independently of the
+/// crate (NumPy, from the paper's formulas with the default readings): θ = (0.3, -0.5, 0.2) rad,
+/// θ̇ = (1.2, -0.7, 0.4) rad/s, T_M = (0.3, -0.2, 0.1) N·m, d_t = (0.05, -0.02, 0.03).
+/// - G = [[JRxx cθP, 0, JRxx sθP], [0, JPyy, 0], [-JYzz cθR sθP, JYzz sθR, JYzz cθR cθP]], H as in
+///   `readings_give_printed_formulas` (h11 list, h33 derivative); cond(G) = 4.07.
+/// - Every rate is outside the stick band, so δ is eq. (2): `kv θ̇ + (Fc + (Fm - Fc) e^(-|θ̇|)) sgn θ̇`
+///   = (0.649517913178683, -0.402448779556871, 0.255054800690535) N·m.
+/// - `ẋ2 = G⁻¹(T_M + d_t - δ - H θ̇)` (d_t a torque, the default) = (-19.331460985421355,
+///   16.40726434863949, 1.4858198739787136) rad/s², and `G⁻¹(T_M - δ - H θ̇) + d_t` (d_t an
+///   acceleration) = (-22.6774780581527, 18.18582549971863, 1.9043593586728624) rad/s²
+///   (`numpy.linalg.solve`).
+///
+/// Tolerance 64 eps·22.7 rad/s² (the largest entry; cond(G) = 4 and a few roundings per term):
+/// 3e-14 at f64, 1.7e-4 at f32. A sign flipped in any entry of G or H, or in the friction, moves
+/// some entry by more than 0.1 rad/s².
+fn acceleration_matches_hand_values<T: Real>() {
+    use gimbalctl_core::DisturbanceInput;
+    let state = PlantState {
+        angles: vector::<T>([0.3, -0.5, 0.2]),
+        rates: vector::<T>([1.2, -0.7, 0.4]),
+    };
+    let (torque, disturbance) = (
+        vector::<T>([0.3, -0.2, 0.1]),
+        vector::<T>([0.05, -0.02, 0.03]),
+    );
+    let tolerance = 64.0 * eps::<T>() * 22.7;
+    for (input, expected) in [
+        (
+            DisturbanceInput::Torque,
+            [-19.331460985421355, 16.40726434863949, 1.4858198739787136],
+        ),
+        (
+            DisturbanceInput::Acceleration,
+            [-22.6774780581527, 18.18582549971863, 1.9043593586728624],
+        ),
+    ] {
+        let mut params = PlantParams::<T>::default();
+        params.platform.disturbance_input = input;
+        let derivative = params
+            .derivative(&state, &torque, &disturbance)
+            .expect("away from gimbal lock");
+        assert_eq!(derivative.held, [false; 3], "{input:?}");
+        for i in 0..3 {
+            let got = f64_of(derivative.rates[i]);
+            assert!(
+                (got - expected[i]).abs() <= tolerance,
+                "{input:?} axis {i}: ẋ2 = {got:e}, expected {:e}",
+                expected[i]
+            );
+        }
+        let friction = [0.649517913178683, -0.40244877955687114, 0.2550548006905346];
+        for i in 0..3 {
+            let got = f64_of(derivative.friction[i]);
+            assert!(
+                (got - friction[i]).abs() <= 16.0 * eps::<T>(),
+                "δ axis {i}: {got:e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn acceleration_matches_hand_values_f64() {
+    acceleration_matches_hand_values::<f64>();
+}
+
+#[test]
+fn acceleration_matches_hand_values_f32() {
+    acceleration_matches_hand_values::<f32>();
+}

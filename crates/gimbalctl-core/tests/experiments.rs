@@ -1,18 +1,19 @@
 //! The closed-loop experiments of section 5 (5.2 sine tracking, 5.3 attitude locking) with every
-//! controller: stability and finite torque, the RBF friction estimate learning, and f32 against
-//! f64. Each 5 s run takes about 2 s in a debug build; the NNFTSMC sine runs are computed once and
+//! controller: finite torque and an error well below the open loop's, the RBF friction estimate
+//! learning, and f32 against f64. Each 5 s run takes about 2 s in a debug build; the NNFTSMC sine runs are computed once and
 //! shared by the tests that need them.
 
 mod common;
 
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 
 use common::{
     RUN_TIME, all_controllers, attitude_locking, max_abs, max_angle_error, plant_with, run,
     samples_in, sine_tracking,
 };
 use gimbalctl_core::{
-    AnyController, ClosedLoop, DisturbanceInput, LoopParams, PlantParams, PlantState, Real, Sample,
+    AnyController, ClosedLoop, ControlOutput, Controller, DisturbanceInput, Error, LoopParams,
+    Measurement, PlantParams, PlantState, Real, Reference, Sample,
 };
 
 /// The plant of the section-5 runs: `PlantParams::default()` (d_t read as a torque), or the same
@@ -56,14 +57,56 @@ cached_nnftsmc_sine! {
     nnftsmc_sine_acceleration_f32: f32, DisturbanceInput::Acceleration;
 }
 
-/// The stability bound of the section-5 runs: max |xd - x1| below π/2 rad on every axis over the
-/// 5 s, and every torque finite. This is a stability check (bounded error, away from the
-/// singularity of G at roll ±π/2), not a performance check: how well each controller tracks is
-/// what the reproduction report compares. That the loop ran to the end already says the plant
-/// never reached gimbal lock and its state stayed finite.
-const ERROR_BOUND: f64 = core::f64::consts::FRAC_PI_2;
+/// No control: the torque is zero at every sample, for the open-loop error the bounds below are
+/// set against.
+#[derive(Debug, Clone, Copy)]
+struct ZeroTorque;
 
-fn assert_stable<T: Real>(label: &str, samples: &[Sample<T>]) {
+impl<T: Real> Controller<T> for ZeroTorque {
+    fn update(
+        &mut self,
+        _: &Measurement<T>,
+        _: &Reference<T>,
+        _: T,
+    ) -> Result<ControlOutput<T>, Error> {
+        Ok(ControlOutput::zero())
+    }
+
+    fn reset(&mut self) {}
+}
+
+/// RMS over the samples and the three axes of `xd - x1`, rad.
+fn rms_error<T: Real>(samples: &[Sample<T>]) -> f64 {
+    common::rms(
+        samples
+            .iter()
+            .flat_map(|s| (0..3).map(move |i| common::f64_of(s.reference[i] - s.state.angles[i]))),
+    )
+}
+
+/// RMS error of 5 s of `experiment` with zero torque (f64), cached per experiment and reading.
+/// Measured: sine tracking 0.954 rad (d_t a torque) and 0.707 rad (d_t an acceleration: the
+/// platform never leaves rest, the error is the reference itself, 1/√2); attitude locking 0.292 rad.
+fn open_loop_rms(experiment: fn() -> LoopParams<f64>, input: DisturbanceInput) -> f64 {
+    static CACHE: Mutex<Vec<(LoopParams<f64>, DisturbanceInput, f64)>> = Mutex::new(Vec::new());
+    let key = experiment();
+    let mut cache = CACHE.lock().expect("cache");
+    if let Some((_, _, rms)) = cache.iter().find(|(k, i, _)| *k == key && *i == input) {
+        return *rms;
+    }
+    let plant = plant_with(plant_params(input), PlantState::default());
+    let mut closed_loop = ClosedLoop::new(plant, ZeroTorque, key).expect("valid loop");
+    let rms = rms_error(&run(&mut closed_loop, samples_in(RUN_TIME)));
+    cache.push((key, input, rms));
+    rms
+}
+
+/// The section-5 runs against no control: every torque finite, and the RMS error (over 5 s and
+/// the three axes) below `bound` times that of the same run with zero torque. The bounds are the
+/// measured ratios plus a quarter, so a controller that lost a term, a sign or most of its gain
+/// fails, while changes of the plant's integration at the 1e-6 level do not matter. That the loop
+/// ran to the end already says the plant never reached gimbal lock and its state stayed finite.
+fn assert_beats_open_loop<T: Real>(label: &str, samples: &[Sample<T>], open_loop: f64, bound: f64) {
     let per_second: Vec<String> = samples
         .chunks(1000)
         .map(|c| format!("{:.3}", max_angle_error(c)))
@@ -72,91 +115,118 @@ fn assert_stable<T: Real>(label: &str, samples: &[Sample<T>]) {
         .iter()
         .map(|s| max_abs(&s.output.torque))
         .fold(0.0, f64::max);
-    println!("{label}: max |e| per second {per_second:?} rad, max |T| {torque:.3} N·m");
+    let ratio = rms_error(samples) / open_loop;
+    println!(
+        "{label}: max |e| per second {per_second:?} rad, max |T| {torque:.3} N·m, RMS error \
+         {ratio:.4} of the open loop's {open_loop:.4} rad"
+    );
     assert!(
         samples
             .iter()
             .all(|s| s.output.torque.iter().all(|v| v.is_finite())),
         "{label}: non-finite torque"
     );
-    let error = max_angle_error(samples);
     assert!(
-        error < ERROR_BOUND,
-        "{label}: max |e| = {error:.4} rad >= {ERROR_BOUND} rad"
+        ratio < bound,
+        "{label}: RMS error {ratio:.4} of the open loop's, bound {bound}"
     );
 }
 
-/// One test per controller, experiment and precision on the default plant. Measured max |e| (rad;
-/// f32 and f64 agree to 3 digits): 5.2 sine tracking PID 0.165, SMC 1.415, FTSMC 1.454,
-/// GFTSMC 1.143, NNFTSMC 0.593; 5.3 attitude locking PID 0.055, SMC 0.279, FTSMC 0.238,
-/// GFTSMC 0.106, NNFTSMC 0.124. Max |T| ≤ 10.3 N·m (FTSMC sine).
+/// One test per controller, experiment and precision on the default plant, with the bound on the
+/// RMS error as a fraction of the open loop's. Measured ratios (f32 and f64 agree to 3 digits):
+/// 5.2 sine tracking PID 0.090, SMC 0.661, FTSMC 0.665, GFTSMC 0.446, NNFTSMC 0.238; 5.3 attitude
+/// locking PID 0.036, SMC 0.389, FTSMC 0.325, GFTSMC 0.171, NNFTSMC 0.124. Max |T| ≤ 10.3 N·m
+/// (FTSMC sine).
 macro_rules! stability_tests {
-    ($($test:ident: $name:literal, $experiment:ident, $t:ty;)*) => {$(
+    ($($test:ident: $name:literal, $experiment:ident, $t:ty, $bound:literal;)*) => {$(
         #[test]
         fn $test() {
             let samples = experiment::<$t>($name, $experiment(), DisturbanceInput::Torque);
-            assert_stable(concat!($name, " ", stringify!($experiment), " ", stringify!($t)), &samples);
+            let open_loop = open_loop_rms($experiment, DisturbanceInput::Torque);
+            let label = concat!($name, " ", stringify!($experiment), " ", stringify!($t));
+            assert_beats_open_loop(label, &samples, open_loop, $bound);
         }
     )*};
 }
 
 stability_tests! {
-    pid_sine_tracking_f64: "PID", sine_tracking, f64;
-    pid_sine_tracking_f32: "PID", sine_tracking, f32;
-    smc_sine_tracking_f64: "SMC", sine_tracking, f64;
-    smc_sine_tracking_f32: "SMC", sine_tracking, f32;
-    ftsmc_sine_tracking_f64: "FTSMC", sine_tracking, f64;
-    ftsmc_sine_tracking_f32: "FTSMC", sine_tracking, f32;
-    gftsmc_sine_tracking_f64: "GFTSMC", sine_tracking, f64;
-    gftsmc_sine_tracking_f32: "GFTSMC", sine_tracking, f32;
-    pid_attitude_locking_f64: "PID", attitude_locking, f64;
-    pid_attitude_locking_f32: "PID", attitude_locking, f32;
-    smc_attitude_locking_f64: "SMC", attitude_locking, f64;
-    smc_attitude_locking_f32: "SMC", attitude_locking, f32;
-    ftsmc_attitude_locking_f64: "FTSMC", attitude_locking, f64;
-    ftsmc_attitude_locking_f32: "FTSMC", attitude_locking, f32;
-    gftsmc_attitude_locking_f64: "GFTSMC", attitude_locking, f64;
-    gftsmc_attitude_locking_f32: "GFTSMC", attitude_locking, f32;
-    nnftsmc_attitude_locking_f64: "NNFTSMC", attitude_locking, f64;
-    nnftsmc_attitude_locking_f32: "NNFTSMC", attitude_locking, f32;
+    pid_sine_tracking_f64: "PID", sine_tracking, f64, 0.12;
+    pid_sine_tracking_f32: "PID", sine_tracking, f32, 0.12;
+    smc_sine_tracking_f64: "SMC", sine_tracking, f64, 0.83;
+    smc_sine_tracking_f32: "SMC", sine_tracking, f32, 0.83;
+    ftsmc_sine_tracking_f64: "FTSMC", sine_tracking, f64, 0.83;
+    ftsmc_sine_tracking_f32: "FTSMC", sine_tracking, f32, 0.83;
+    gftsmc_sine_tracking_f64: "GFTSMC", sine_tracking, f64, 0.56;
+    gftsmc_sine_tracking_f32: "GFTSMC", sine_tracking, f32, 0.56;
+    pid_attitude_locking_f64: "PID", attitude_locking, f64, 0.05;
+    pid_attitude_locking_f32: "PID", attitude_locking, f32, 0.05;
+    smc_attitude_locking_f64: "SMC", attitude_locking, f64, 0.49;
+    smc_attitude_locking_f32: "SMC", attitude_locking, f32, 0.49;
+    ftsmc_attitude_locking_f64: "FTSMC", attitude_locking, f64, 0.41;
+    ftsmc_attitude_locking_f32: "FTSMC", attitude_locking, f32, 0.41;
+    gftsmc_attitude_locking_f64: "GFTSMC", attitude_locking, f64, 0.22;
+    gftsmc_attitude_locking_f32: "GFTSMC", attitude_locking, f32, 0.22;
+    nnftsmc_attitude_locking_f64: "NNFTSMC", attitude_locking, f64, 0.16;
+    nnftsmc_attitude_locking_f32: "NNFTSMC", attitude_locking, f32, 0.16;
 }
+
+/// NNFTSMC sine tracking: measured ratio 0.238.
+const NNFTSMC_SINE_BOUND: f64 = 0.30;
 
 #[test]
 fn nnftsmc_sine_tracking_f64() {
-    assert_stable("NNFTSMC sine_tracking f64", nnftsmc_sine_f64());
+    let open_loop = open_loop_rms(sine_tracking, DisturbanceInput::Torque);
+    let samples = nnftsmc_sine_f64();
+    assert_beats_open_loop(
+        "NNFTSMC sine_tracking f64",
+        samples,
+        open_loop,
+        NNFTSMC_SINE_BOUND,
+    );
 }
 
 #[test]
 fn nnftsmc_sine_tracking_f32() {
-    assert_stable("NNFTSMC sine_tracking f32", nnftsmc_sine_f32());
+    let open_loop = open_loop_rms(sine_tracking, DisturbanceInput::Torque);
+    let samples = nnftsmc_sine_f32();
+    assert_beats_open_loop(
+        "NNFTSMC sine_tracking f32",
+        samples,
+        open_loop,
+        NNFTSMC_SINE_BOUND,
+    );
 }
 
-/// Section 5.2 with d_t read as an angular acceleration (eq. 10 as printed): every controller
-/// stays within the same bound. Measured max |e|: SMC 0.898, FTSMC 0.887,
-/// GFTSMC 0.447, NNFTSMC 0.241 rad (PID 0.174, already within the bound on the default plant, is
-/// not rerun). f64 only (the f32 runs above agree with f64 to 3 digits; each run costs ~2 s in
-/// debug).
+/// Section 5.2 with d_t read as an angular acceleration (eq. 10 as printed), where the open loop
+/// never leaves rest (RMS error 1/√2 rad). Measured ratios: SMC 0.679, FTSMC 0.658, GFTSMC 0.340,
+/// NNFTSMC 0.134 (PID, 0.119, is not rerun). f64 only (the f32 runs above agree with f64 to 3
+/// digits; each run costs ~2 s in debug).
 macro_rules! acceleration_reading_tests {
-    ($($test:ident: $name:literal;)*) => {$(
+    ($($test:ident: $name:literal, $bound:literal;)*) => {$(
         #[test]
         fn $test() {
             let samples = experiment::<f64>($name, sine_tracking(), DisturbanceInput::Acceleration);
-            assert_stable(concat!($name, " sine_tracking, d_t as acceleration"), &samples);
+            let open_loop = open_loop_rms(sine_tracking, DisturbanceInput::Acceleration);
+            let label = concat!($name, " sine_tracking, d_t as acceleration");
+            assert_beats_open_loop(label, &samples, open_loop, $bound);
         }
     )*};
 }
 
 acceleration_reading_tests! {
-    smc_sine_tracking_acceleration_reading: "SMC";
-    ftsmc_sine_tracking_acceleration_reading: "FTSMC";
-    gftsmc_sine_tracking_acceleration_reading: "GFTSMC";
+    smc_sine_tracking_acceleration_reading: "SMC", 0.85;
+    ftsmc_sine_tracking_acceleration_reading: "FTSMC", 0.83;
+    gftsmc_sine_tracking_acceleration_reading: "GFTSMC", 0.43;
 }
 
 #[test]
 fn nnftsmc_sine_tracking_acceleration_reading() {
-    assert_stable(
+    let open_loop = open_loop_rms(sine_tracking, DisturbanceInput::Acceleration);
+    assert_beats_open_loop(
         "NNFTSMC sine_tracking, d_t as acceleration",
         nnftsmc_sine_acceleration_f64(),
+        open_loop,
+        0.17,
     );
 }
 
