@@ -94,11 +94,13 @@ bench: setup
 MUTANTS_FILES ?= $(wildcard crates/gimbalctl-core/src/*.rs)
 MUTANTS_SHARD ?= 0/1
 MUTANTS_TESTS ?=
+MUTANTS_OUT = target/mutants/$(basename $(notdir $(firstword $(MUTANTS_FILES))))
 mutants:
+	mkdir -p $(MUTANTS_OUT)
 	nice -n 15 cargo mutants -p gimbalctl-core --profile mutants --jobs 1 --timeout 300 \
 	    --gitignore true $(foreach f,$(MUTANTS_FILES),--file $(f)) --shard $(MUTANTS_SHARD) \
 	    $(foreach a,$(MUTANTS_TESTS),--cargo-test-arg=$(a)) \
-	    --output target/mutants/$(basename $(notdir $(firstword $(MUTANTS_FILES))))
+	    --output $(MUTANTS_OUT)
 
 clean:
 	rm -rf $(STAMPS) report tune target $(VENV)
