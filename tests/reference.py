@@ -1,7 +1,11 @@
 """An independent NumPy implementation of the plant and the NNFTSMC law, written from the
 paper's equations (with the signs restored as documented), to check the Rust core against.
 
-Deliberately plain: loops and explicit formulas, no shared code with the package.
+Deliberately plain: loops and explicit formulas, no shared code with the package. It does share
+the readings of the garbled signs with the core (g31, g32, h11, h33; docs/readings.md), so
+agreement checks the implementation, not the readings; those are checked on their own in
+test_reference.py: g31 by the determinant the paper prints (eq. 9), g32, h11 and h33 by H being
+diag(kR, 0, kY)·dG/dt, a derivation independent of the printed list.
 """
 
 from __future__ import annotations

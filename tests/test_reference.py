@@ -40,6 +40,23 @@ def test_h_readings_match_reference(h11: str, h33: str) -> None:
         )
 
 
+def test_reference_g_reading_gives_the_published_determinant() -> None:
+    """The reading of g31 (-JYzz cos θR sin θP, the sign restored) against eq. (9), which prints
+    det G = JRxx·JPyy·JYzz·cos θR: it holds to rounding at random angles, and with g31's sign
+    flipped it is off by -2·JRxx·JPyy·JYzz·sin²θP·cos θR (the check tells the readings apart)."""
+    j = TABLE1
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        theta = rng.uniform(-3, 3, 3)
+        g = g_matrix(theta)
+        published = j["JRxx"] * j["JPyy"] * j["JYzz"] * np.cos(theta[0])
+        assert np.linalg.det(g) == pytest.approx(published, rel=1e-12, abs=1e-20)
+        flipped = g.copy()
+        flipped[2, 0] = -flipped[2, 0]
+        gap = -2 * j["JRxx"] * j["JPyy"] * j["JYzz"] * np.sin(theta[1]) ** 2 * np.cos(theta[0])
+        assert np.linalg.det(flipped) - published == pytest.approx(gap, rel=1e-9, abs=1e-20)
+
+
 def test_reference_h_is_derivative_of_g() -> None:
     """The reference's default H is diag(kR, 0, kY)·dG/dt, kR = (JRyy - JRzz)/JRxx,
     kY = (JYyy - JYxx)/JYzz, against a central difference of ``g_matrix`` along
