@@ -209,3 +209,84 @@ fn stick_slip_converges_under_step_refinement() {
         "no convergence: 20 vs 40 {fine:e} >= 10 vs 20 {coarse:e}"
     );
 }
+
+/// The friction laws off their defaults, against values worked out by hand (python3 `math`), with
+/// 16 eps relative tolerance (an exp, a tanh and a few roundings):
+/// - quotient form, α1 = 0.5 rad/s, at 1 rad/s: `0.5 + 0.045 + 0.015 e^(-1/0.5)` = 0.5470300292485493;
+/// - smooth model at 0.005 rad/s: `0.5·0.005 + (0.045 + 0.015 e^(-0.005)) tanh(0.5)`
+///   = 0.030192457151541792;
+/// - smooth and quotient at -0.3 rad/s: `-(0.15 + (0.045 + 0.015 e^(-0.6)) tanh(30))`
+///   = -0.2032321745414104;
+/// - both laws at rest: exactly 0; the stick band `|θ̇| < α` open at ±α.
+///
+/// The smooth model also through the plant: pitch (decoupled) at rest at θ = 0 with rate 0.005
+/// and 0.1 N·m on it accelerates by `(0.1 - 0.030192…)/JPyy`, with no axis held.
+fn friction_laws_off_their_defaults<T: Real>() {
+    use gimbalctl_core::{Axis, StribeckForm};
+    let close = |got: T, want: f64, what: &str| {
+        let got = f64_of(got);
+        let tolerance = 16.0 * common::eps::<T>() * want.abs();
+        assert!(
+            (got - want).abs() <= tolerance,
+            "{what}: {got:e}, expected {want:e}"
+        );
+    };
+    let quotient = FrictionParams::<T> {
+        form: StribeckForm::Quotient,
+        stribeck: lit(0.5),
+        ..FrictionParams::default()
+    };
+    close(
+        quotient.slip(Axis::Roll, lit(1.0)),
+        0.5470300292485493,
+        "quotient slip",
+    );
+    let smooth = FrictionParams::<T> {
+        model: FrictionModel::Smooth,
+        ..FrictionParams::default()
+    };
+    close(
+        smooth.smooth(Axis::Pitch, lit(0.005)),
+        0.030192457151541792,
+        "smooth",
+    );
+    close(
+        quotient.smooth(Axis::Yaw, lit(-0.3)),
+        -0.2032321745414104,
+        "smooth, quotient form",
+    );
+    let plant = PlantParams {
+        friction: smooth,
+        ..PlantParams::default()
+    };
+    let state = PlantState {
+        angles: Vector3::zeros(),
+        rates: Vector3::new(T::zero(), lit(0.005), T::zero()),
+    };
+    let torque = Vector3::new(T::zero(), lit(0.1), T::zero());
+    let derivative = plant
+        .derivative(&state, &torque, &Vector3::zeros())
+        .expect("derivative");
+    assert_eq!(derivative.held, [false; 3]);
+    close(
+        derivative.friction.y,
+        0.030192457151541792,
+        "plant friction",
+    );
+    let expected = (0.1 - 0.030192457151541792) / 1.112e-2;
+    let got = f64_of(derivative.rates.y);
+    assert!(
+        (got - expected).abs() <= 64.0 * common::eps::<T>() * expected,
+        "pitch acceleration {got:e}, expected {expected:e}"
+    );
+}
+
+#[test]
+fn friction_laws_off_their_defaults_f64() {
+    friction_laws_off_their_defaults::<f64>();
+}
+
+#[test]
+fn friction_laws_off_their_defaults_f32() {
+    friction_laws_off_their_defaults::<f32>();
+}
