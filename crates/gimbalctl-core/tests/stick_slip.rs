@@ -241,3 +241,60 @@ fn sign_change_holds_an_axis_that_jumps_the_band_f64() {
 fn sign_change_holds_an_axis_that_jumps_the_band_f32() {
     sign_change_holds_an_axis_that_jumps_the_band::<f32>();
 }
+
+/// The holding torque of eq. (1) on a coupled axis: yaw at rest while roll and pitch slip
+/// (θ = (0.3, -0.5, 0.2) rad, θ̇ = (1.2, 0.4, 0) rad/s, T_M = (0.3, -0.2, -1.0) N·m). Worked out
+/// with NumPy from eq. (10): with ẋ2_Y = 0 the unknowns are ẋ2_R, ẋ2_P and δ_Y in
+/// `G ẋ2 = T_M - H θ̇ - δ`, δ_R, δ_P from eq. (2) (0.649518, 0.255055 N·m): ẋ2_R = -25.74544154179481,
+/// ẋ2_P = -40.92219430670276 rad/s², δ_Y = 0.028065981644798548 N·m, within Fm, so yaw is held.
+/// The velocity terms matter here (H θ̇ = (0.0072, 0, -0.0017) N·m; without them, or with their
+/// sign flipped, δ_Y is 0.0041). Tolerance 64 eps of the largest term (41 rad/s², 1 N·m): the
+/// yaw row cancels a 1 N·m torque against the coupling of the other two.
+fn coupled_axis_is_held_by_its_holding_torque<T: Real>() {
+    let state = PlantState {
+        angles: Vector3::new(lit(0.3), lit(-0.5), lit(0.2)),
+        rates: Vector3::new(lit(1.2), lit(0.4), T::zero()),
+    };
+    let torque = Vector3::new(lit(0.3), lit(-0.2), lit(-1.0));
+    let derivative = PlantParams::<T>::default()
+        .derivative(&state, &torque, &Vector3::zeros())
+        .expect("derivative");
+    assert_eq!(derivative.held, [false, false, true]);
+    assert_eq!(derivative.rates.z, T::zero());
+    let eps = 64.0 * common::eps::<T>();
+    let close = |got: T, want: f64, scale: f64, what: &str| {
+        let got = f64_of(got);
+        assert!(
+            (got - want).abs() <= eps * scale,
+            "{what}: {got:e}, expected {want:e}"
+        );
+    };
+    close(
+        derivative.rates.x,
+        -25.74544154179481,
+        41.0,
+        "roll acceleration",
+    );
+    close(
+        derivative.rates.y,
+        -40.92219430670276,
+        41.0,
+        "pitch acceleration",
+    );
+    close(
+        derivative.friction.z,
+        0.028065981644798548,
+        1.0,
+        "yaw holding torque",
+    );
+}
+
+#[test]
+fn coupled_axis_is_held_by_its_holding_torque_f64() {
+    coupled_axis_is_held_by_its_holding_torque::<f64>();
+}
+
+#[test]
+fn coupled_axis_is_held_by_its_holding_torque_f32() {
+    coupled_axis_is_held_by_its_holding_torque::<f32>();
+}
