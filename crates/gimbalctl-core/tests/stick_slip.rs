@@ -298,3 +298,34 @@ fn coupled_axis_is_held_by_its_holding_torque_f64() {
 fn coupled_axis_is_held_by_its_holding_torque_f32() {
     coupled_axis_is_held_by_its_holding_torque::<f32>();
 }
+
+/// `Plant::reset` returns to the initial state: a replay of the sign-change programme above is
+/// bit for bit the first run. `Plant::params` gives back the parameters it was built with.
+#[test]
+fn reset_replays_the_plant_bit_for_bit() {
+    let params = PlantParams::<f64> {
+        substeps: 1,
+        ..PlantParams::default()
+    };
+    let initial = PlantState {
+        angles: Vector3::zeros(),
+        rates: Vector3::new(0.0, 0.011, 0.0),
+    };
+    let mut plant = plant_with(params, initial);
+    assert_eq!(*plant.params(), params);
+    let torque = Vector3::new(0.0, -0.055, 0.0);
+    let run = |plant: &mut gimbalctl_core::Plant<f64>| -> Vec<PlantState<f64>> {
+        (0..4)
+            .map(|k| {
+                plant
+                    .step(&torque, f64::from(k) * 1e-2, 1e-2, |_| Vector3::zeros())
+                    .expect("step");
+                *plant.state()
+            })
+            .collect()
+    };
+    let first = run(&mut plant);
+    plant.reset();
+    assert_eq!(*plant.state(), initial);
+    common::assert_bitwise_eq(&run(&mut plant), &first, "replay after reset");
+}
