@@ -241,6 +241,15 @@ fn friction_laws_off_their_defaults<T: Real>() {
         0.5470300292485493,
         "quotient slip",
     );
+    // Eq. (1) is for |θ̇| < α: the band is open.
+    let band = quotient.stick_band;
+    assert!(quotient.in_stick_band(band * lit(0.999)) && !quotient.in_stick_band(band));
+    assert!(!quotient.in_stick_band(-band));
+    // At rest eq. (2) gives no friction (sgn 0 = 0), in both forms and both laws.
+    for f in [quotient, FrictionParams::default()] {
+        assert_eq!(f.slip(Axis::Pitch, T::zero()), T::zero());
+        assert_eq!(f.smooth(Axis::Pitch, T::zero()), T::zero());
+    }
     let smooth = FrictionParams::<T> {
         model: FrictionModel::Smooth,
         ..FrictionParams::default()
