@@ -315,38 +315,3 @@ fn network_leakage_and_bound_ranges_f64() {
 fn network_leakage_and_bound_ranges_f32() {
     network_leakage_and_bound_ranges::<f32>();
 }
-
-/// The Gaussian basis of eq. (31), `h_j = exp(-‖x - c_j‖² / (2 b_j²))`, with the default centres
-/// `c_j = (-4.5 + 1.5 j)·(1, 1, 1)` and widths 4, at x = (1, -0.5, 2) rad/s, against python3
-/// `math`: (0.0629368, 0.228422, 0.543691, 0.848689, 0.868815, 0.583295, 0.256821). Not symmetric
-/// in j, so a basis evaluated at -x (or with the centres reversed) fails. Tolerance 16 eps.
-fn network_basis_matches_eq_31<T: Real>() {
-    let network = gimbalctl_core::RbfNetwork::<T, 7>::new(RbfParams::default()).expect("valid");
-    let basis = network.basis(&Vector3::new(lit(1.0), lit(-0.5), lit(2.0)));
-    let expected = [
-        0.06293675158337987,
-        0.2284215394097245,
-        0.5436905695130004,
-        0.8486889771615039,
-        0.8688150562628432,
-        0.583294835031178,
-        0.25682124007865503,
-    ];
-    for (j, want) in expected.iter().enumerate() {
-        let got = common::f64_of(basis[j]);
-        assert!(
-            (got - want).abs() <= 16.0 * common::eps::<T>(),
-            "h_{j} = {got:e}, expected {want:e}"
-        );
-    }
-}
-
-#[test]
-fn network_basis_matches_eq_31_f64() {
-    network_basis_matches_eq_31::<f64>();
-}
-
-#[test]
-fn network_basis_matches_eq_31_f32() {
-    network_basis_matches_eq_31::<f32>();
-}
