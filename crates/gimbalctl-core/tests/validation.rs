@@ -272,3 +272,46 @@ fn bad_updates_leave_the_state_unchanged_f64() {
 fn bad_updates_leave_the_state_unchanged_f32() {
     bad_updates_leave_the_state_unchanged::<f32>();
 }
+
+/// The network's leakage σ and weight bound: finite and ≥ 0, 0 admitted (off), and σ at most the
+/// magnitude limit, which itself is admitted (exact error values, no tolerance).
+/// `RbfNetwork::params` gives back what the network was built with.
+fn network_leakage_and_bound_ranges<T: Real>() {
+    use gimbalctl_core::RbfNetwork;
+    use gimbalctl_core::math::magnitude_limit;
+    let network = |edit: &dyn Fn(&mut RbfParams<T, 7>)| {
+        let mut params = RbfParams::default();
+        edit(&mut params);
+        RbfNetwork::new(params).map(|n| *n.params() == params)
+    };
+    for bad in [-1.0, f64::NAN, f64::INFINITY] {
+        assert_eq!(rejected_name(network(&|p| p.leakage = lit(bad))), "leakage");
+        assert_eq!(
+            rejected_name(network(&|p| p.weight_bound = lit(bad))),
+            "weight_bound"
+        );
+    }
+    let limit = magnitude_limit::<T>();
+    assert_eq!(
+        rejected_name(network(&|p| p.leakage = limit * lit(2.0))),
+        "leakage"
+    );
+    for edit in [
+        &(|p: &mut RbfParams<T, 7>| p.leakage = T::zero()) as &dyn Fn(&mut RbfParams<T, 7>),
+        &|p| p.leakage = limit,
+        &|p| p.weight_bound = T::zero(),
+        &|p| p.weight_bound = lit(5.0),
+    ] {
+        assert_eq!(network(edit), Ok(true));
+    }
+}
+
+#[test]
+fn network_leakage_and_bound_ranges_f64() {
+    network_leakage_and_bound_ranges::<f64>();
+}
+
+#[test]
+fn network_leakage_and_bound_ranges_f32() {
+    network_leakage_and_bound_ranges::<f32>();
+}
