@@ -88,7 +88,7 @@ bench: setup
 # cargo-mutants`). Long, so not part of `make test`: one build and test at a time, at low priority,
 # one or more files per run, optionally one shard of them (k/n, k from 0) and only some test
 # targets (cargo test arguments; all of the core's tests by default), e.g.
-#   make mutants MUTANTS_FILES=crates/gimbalctl-core/src/plant.rs MUTANTS_SHARD=0/2 \
+#   make mutants MUTANTS_FILES=crates/gimbalctl-core/src/plant/mod.rs MUTANTS_SHARD=0/2 \
 #       MUTANTS_TESTS="--lib --test friction --test stick_slip"
 # Results go to target/mutants/<first file's name>/mutants.out.
 MUTANTS_FILES ?= $(wildcard crates/gimbalctl-core/src/*.rs)
