@@ -251,18 +251,22 @@ impl Recording {
             let slot = time.len();
             time.push(s.time);
             let terms = output_terms(&s.output);
-            let value = |j: usize| match j {
-                0 => s.reference,
-                1 => s.reference_rate,
-                2 => s.state.angles,
-                3 => s.state.rates,
-                4 => s.measurement.angles,
-                5 => s.measurement.rates,
-                6 => error,
-                7 => s.friction,
-                8 => s.disturbance,
-                j if j < STATE_SIGNALS.len() + OUTPUT_TERMS => terms[j - STATE_SIGNALS.len()].1,
-                _ => closed.controller().weight_norms(),
+            // In the order of `STATE_SIGNALS`.
+            let state: [Vector3<f64>; STATE_SIGNALS.len()] = [
+                s.reference,
+                s.reference_rate,
+                s.state.angles,
+                s.state.rates,
+                s.measurement.angles,
+                s.measurement.rates,
+                error,
+                s.friction,
+                s.disturbance,
+            ];
+            let value = |j: usize| match j.checked_sub(state.len()) {
+                None => state[j],
+                Some(term) if term < OUTPUT_TERMS => terms[term].1,
+                Some(_) => closed.controller().weight_norms(),
             };
             for ((_, values), &j) in signals.iter_mut().zip(&selected) {
                 let v = value(j);
