@@ -76,10 +76,39 @@ pub fn clamp_symmetric<T: Real>(value: Vector3<T>, limit: &Vector3<T>) -> Vector
     value.zip_map(limit, |v, l| v.clamp(-l, l))
 }
 
-/// True when every entry is finite.
+/// True when every entry is finite. Branch-free: `v · 0` is `±0` for a finite `v` and NaN for
+/// an infinite or NaN one, so the sum of those products is zero exactly when every entry is
+/// finite (it cannot overflow, whatever the entries).
 #[inline]
 pub fn all_finite<T: Real, const R: usize, const C: usize>(m: &SMatrix<T, R, C>) -> bool {
-    m.iter().all(|v| v.is_finite())
+    m.iter().fold(T::zero(), |sum, v| sum + *v * T::zero()) == T::zero()
+}
+
+/// Largest |δ| (rad) for which [`small_sin_cos`] is exact to rounding: there its first omitted
+/// Taylor terms, δ¹¹/11! and δ¹²/12!, are below 2.6·10⁻¹⁹, far below an `f64` ulp of `sin δ`
+/// and `cos δ`.
+pub const SMALL_ANGLE: f64 = 0.1;
+
+/// `(sin δ, cos δ)` by their Taylor polynomials (through δ⁹ and δ¹⁰) for `|δ| ≤` [`SMALL_ANGLE`],
+/// where they agree with `sin_cos` to rounding; callers check the range. Used to shift known
+/// sines and cosines by the angle-addition formulas instead of calling `sin_cos` again.
+#[inline]
+pub fn small_sin_cos<T: Real>(d: T) -> (T, T) {
+    let d2 = d * d;
+    // Horner in δ²; the coefficient of each step is the ratio of consecutive Taylor terms.
+    let step = |ratio: f64, inner: T| T::one() - d2 * lit::<T>(ratio) * inner;
+    let sin = d * step(
+        1.0 / 6.0,
+        step(1.0 / 20.0, step(1.0 / 42.0, step(1.0 / 72.0, T::one()))),
+    );
+    let cos = step(
+        1.0 / 2.0,
+        step(
+            1.0 / 12.0,
+            step(1.0 / 30.0, step(1.0 / 56.0, step(1.0 / 90.0, T::one()))),
+        ),
+    );
+    (sin, cos)
 }
 
 /// `Ok(value)` when every entry is finite, otherwise [`crate::Error::NonFinite`] naming `name`.
@@ -199,6 +228,38 @@ mod tests {
         assert_eq!(sig(0.0f32, 0.5), 0.0);
         assert_eq!(sign(0.0f64), 0.0);
         assert_eq!(sign(-0.0f64), 0.0);
+    }
+
+    #[test]
+    fn small_sin_cos_agrees_with_libm_over_its_range() {
+        // Against the platform's sin and cos at 2001 points across [-0.1, 0.1]: within one ulp
+        // of the result (the polynomial's truncation, below 3e-19, is not visible).
+        for k in -1000..=1000 {
+            let d = SMALL_ANGLE * f64::from(k) / 1000.0;
+            let (s, c) = small_sin_cos(d);
+            assert!(
+                (s - d.sin()).abs() <= f64::EPSILON * d.abs().max(1e-300),
+                "sin {d}"
+            );
+            assert!((c - d.cos()).abs() <= f64::EPSILON, "cos {d}");
+            let (s32, c32) = small_sin_cos(d as f32);
+            assert!((f64::from(s32) - d.sin()).abs() <= 2.0 * f64::from(f32::EPSILON) * d.abs());
+            assert!((f64::from(c32) - d.cos()).abs() <= 2.0 * f64::from(f32::EPSILON));
+        }
+    }
+
+    #[test]
+    fn all_finite_is_false_for_any_non_finite_entry_and_never_overflows() {
+        let big = Vector3::new(f64::MAX, f64::MAX, -f64::MAX);
+        assert!(all_finite(&big));
+        assert!(all_finite(&Vector3::new(-0.0, 0.0, f64::MIN_POSITIVE)));
+        for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            for i in 0..3 {
+                let mut v = big;
+                v[i] = bad;
+                assert!(!all_finite(&v), "{v:?}");
+            }
+        }
     }
 
     #[test]

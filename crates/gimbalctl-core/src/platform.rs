@@ -50,7 +50,8 @@
 
 use crate::Error;
 use crate::math::{
-    Matrix3, Real, Vector3, ensure_finite, ensure_positive, has_finite_reciprocal, lit,
+    Matrix3, Real, SMALL_ANGLE, Vector3, ensure_finite, ensure_positive, has_finite_reciprocal,
+    lit, small_sin_cos,
 };
 
 /// The open reading of `g32` (docs/readings.md: printed `JYzz cos θR` in the list, `JYzz sin θR` in eq. 5).
@@ -299,10 +300,6 @@ pub(crate) struct Trig<T> {
     c_p: T,
 }
 
-/// Largest angle increment (rad) for which [`Trig::shifted`] uses its polynomials: below it the
-/// first omitted Taylor terms (δ⁶/720, δ⁷/5040) are under 1e-20, far below f64 rounding.
-const SMALL_SHIFT: f64 = 1e-3;
-
 impl<T: Real> Trig<T> {
     pub(crate) fn new(angles: &Vector3<T>) -> Self {
         let (s_r, c_r) = angles.x.sin_cos();
@@ -315,21 +312,16 @@ impl<T: Real> Trig<T> {
     }
 
     /// The trig of `angles + delta`, where `self` is that of `angles`: by the angle-addition
-    /// formulas with Taylor polynomials of `sin δ`, `cos δ` when every increment is small (the
-    /// RK4 stages of one plant sub-step), which saves two `sin_cos` per stage.
+    /// formulas with [`small_sin_cos`] of the increments when both are within [`SMALL_ANGLE`]
+    /// (the RK4 stages of a plant step: 0.1 rad is 100 rad/s over 1 ms), which saves two
+    /// `sin_cos` per stage; `sin_cos` of the sum otherwise.
     pub(crate) fn shifted(&self, angles: &Vector3<T>, delta: &Vector3<T>) -> Self {
-        let limit: T = lit(SMALL_SHIFT);
+        let limit: T = lit(SMALL_ANGLE);
         if !(delta.x.abs() <= limit && delta.y.abs() <= limit) {
             return Self::new(&(angles + delta));
         }
-        let small = |d: T| {
-            let d2 = d * d;
-            let sin = d * (T::one() - d2 / lit(6.0) * (T::one() - d2 / lit(20.0)));
-            let cos = T::one() - d2 / lit(2.0) * (T::one() - d2 / lit(12.0));
-            (sin, cos)
-        };
-        let (sd_r, cd_r) = small(delta.x);
-        let (sd_p, cd_p) = small(delta.y);
+        let (sd_r, cd_r) = small_sin_cos(delta.x);
+        let (sd_p, cd_p) = small_sin_cos(delta.y);
         Self {
             s_r: self.s_r * cd_r + self.c_r * sd_r,
             c_r: self.c_r * cd_r - self.s_r * sd_r,
@@ -458,9 +450,10 @@ mod tests {
 
     #[test]
     fn shifted_trig_matches_sin_cos() {
-        // Increments up to the polynomial limit and one past it (exact fallback); 2e-16 is one
-        // ulp at 1: the polynomial's own error is below 1e-20, what is left is rounding.
-        for (k, delta) in [1e-3, -7.5e-4, 3e-5, 0.0, 2e-3].into_iter().enumerate() {
+        // Increments up to the polynomial limit (0.1 rad) and past it (exact fallback). The
+        // polynomial's own error is below 3e-19; what is left is the rounding of the two
+        // products and the sum, a few ulps at 1 (2.2e-16 each).
+        for (k, delta) in [0.1, -0.075, 1e-3, 3e-5, 0.0, 0.2].into_iter().enumerate() {
             let angles = Vector3::new(0.3 + k as f64, -1.1 + 0.4 * k as f64, 0.0);
             let step = Vector3::new(delta, -delta / 2.0, 0.0);
             let shifted = Trig::new(&angles).shifted(&angles, &step);
@@ -471,7 +464,7 @@ mod tests {
                 (shifted.s_p, exact.s_p),
                 (shifted.c_p, exact.c_p),
             ] {
-                assert!((a - b).abs() < 4e-16, "{a} vs {b} at delta {delta}");
+                assert!((a - b).abs() < 6e-16, "{a} vs {b} at delta {delta}");
             }
         }
     }
