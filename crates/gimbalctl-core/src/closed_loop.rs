@@ -181,14 +181,16 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             angles: state.angles + noise.sample3(p.noise.angle_amplitude),
             rates: state.rates + noise.sample3(p.noise.rate_amplitude),
         };
-        let reference_angles = self.reference.value(t);
-        let reference_rate = self.reference.derivative(t, 1);
+        // One `sin_cos` per sine term and sample; the plant's stages shift from these.
+        let reference_at = self.reference.anchored(t);
+        let reference_angles = reference_at.value();
+        let reference_rate = reference_at.derivative(1);
         let reference = match p.reference_derivatives {
             ReferenceDerivatives::Controller => Reference::angles(reference_angles),
             ReferenceDerivatives::Exact => Reference::with_derivatives(
                 reference_angles,
                 reference_rate,
-                self.reference.derivative(t, 2),
+                reference_at.derivative(2),
             ),
         };
         // The controller steps in place and is restored from a copy if the sample fails; a
@@ -201,15 +203,15 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
                 return Err(e);
             }
         };
-        let disturbance = self.disturbance;
-        let smooth = !(self.fast_disturbance || disturbance.has_edge_in(t, t + dt));
+        let smooth = !(self.fast_disturbance || self.disturbance.has_edge_in(t, t + dt));
+        let disturbance = self.disturbance.anchored(t);
         let friction = self
             .plant
             .step_with(
                 &output.torque,
                 t,
                 dt,
-                |time| disturbance.value(time),
+                |time| disturbance.value_at(time),
                 smooth,
             )
             .inspect_err(|_| self.controller = before)?;
@@ -223,7 +225,7 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             measurement,
             output,
             friction,
-            disturbance: disturbance.value(t),
+            disturbance: disturbance.value(),
         })
     }
 }

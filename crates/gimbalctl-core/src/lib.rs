@@ -33,7 +33,8 @@ pub use platform::{
 };
 pub use rbf::{RbfNetwork, RbfParams};
 pub use signal::{
-    AxisSignal, NoiseKind, NoiseParams, NoiseSource, PreparedSignal, Signal3, SineTerm, Waveform,
+    AnchoredSignal, AxisSignal, NoiseKind, NoiseParams, NoiseSource, PreparedSignal, Signal3,
+    SineTerm, Waveform,
 };
 pub use sliding::{ErrorReference, ReachingParams, SlidingMode, SlidingModeParams, SurfaceParams};
 pub use td::{

@@ -1,6 +1,10 @@
 //! Reference and disturbance signals of section 5, and seeded measurement noise, so that whole
 //! runs stay in Rust without allocation.
 
+mod anchor;
+
+pub use anchor::AnchoredSignal;
+
 use crate::Error;
 use crate::math::{Real, Vector3, lit};
 

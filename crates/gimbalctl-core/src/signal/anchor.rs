@@ -1,0 +1,220 @@
+//! A prepared signal anchored at one time: the sines and cosines of its terms there, from which
+//! its value and derivatives at that time and its values close to it follow without further
+//! calls to `sin`. The closed loop anchors the reference and the disturbance once per sample;
+//! the plant's integrator stages then read the disturbance a fraction of a sample later.
+
+use super::{AxisSignal, MAX_TERMS, PreparedSignal, SineTerm, Waveform};
+use crate::math::{Real, SMALL_ANGLE, Vector3, lit, small_sin_cos};
+
+/// One axis at the anchor time: whether its window holds it, and the sine and cosine of each
+/// term's argument `2π f t + φ` of the waveform in force there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct AxisAnchor<T> {
+    inside: bool,
+    phases: [(T, T); MAX_TERMS],
+}
+
+/// A [`PreparedSignal`] anchored at time `t` ([`PreparedSignal::anchored`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnchoredSignal<'a, T> {
+    signal: &'a PreparedSignal<T>,
+    time: T,
+    /// Roll, pitch and yaw; only the first is filled in for a uniform signal.
+    axes: [AxisAnchor<T>; 3],
+}
+
+fn angular_frequency<T: Real>(term: &SineTerm<T>) -> T {
+    T::two_pi() * term.frequency
+}
+
+fn in_window<T: Real>(axis: &AxisSignal<T>, t: T) -> bool {
+    t >= axis.start && t <= axis.end
+}
+
+fn waveform<T: Real>(axis: &AxisSignal<T>, inside: bool) -> &Waveform<T> {
+    if inside { &axis.inside } else { &axis.outside }
+}
+
+impl<T: Real> AxisAnchor<T> {
+    fn new(axis: &AxisSignal<T>, t: T) -> Self {
+        let inside = in_window(axis, t);
+        let phases = waveform(axis, inside).terms.map(|term| {
+            if term.amplitude == T::zero() {
+                (T::zero(), T::one())
+            } else {
+                (angular_frequency(&term) * t + term.phase).sin_cos()
+            }
+        });
+        Self { inside, phases }
+    }
+
+    /// The `order`-th derivative at the anchor time: `A ω^n sin(arg + nπ/2)`, where the shift
+    /// by a quarter period cycles through `sin`, `cos`, `-sin`, `-cos`.
+    fn derivative(&self, axis: &AxisSignal<T>, order: u32) -> T {
+        let waveform = waveform(axis, self.inside);
+        let base = if order == 0 {
+            waveform.offset
+        } else {
+            T::zero()
+        };
+        waveform
+            .terms
+            .iter()
+            .zip(&self.phases)
+            .fold(base, |sum, (term, &(sin, cos))| {
+                let w = angular_frequency(term);
+                let scale = (0..order).fold(term.amplitude, |s, _| s * w);
+                let shifted = match order % 4 {
+                    0 => sin,
+                    1 => cos,
+                    2 => -sin,
+                    _ => -cos,
+                };
+                sum + scale * shifted
+            })
+    }
+
+    /// The value at `anchor + offset`, `time` (the caller checks that the window state is the
+    /// anchor's): each term's argument advanced by `ω·offset` with the angle-addition formulas,
+    /// exactly by `sin` where the advance exceeds [`SMALL_ANGLE`].
+    fn value_after(&self, axis: &AxisSignal<T>, offset: T, time: T) -> T {
+        let limit: T = lit(SMALL_ANGLE);
+        let waveform = waveform(axis, self.inside);
+        let mut sum = waveform.offset;
+        for (term, &(sin, cos)) in waveform.terms.iter().zip(&self.phases) {
+            if term.amplitude == T::zero() {
+                continue;
+            }
+            let advance = angular_frequency(term) * offset;
+            let value = if advance.abs() <= limit {
+                let (sin_a, cos_a) = small_sin_cos(advance);
+                sin * cos_a + cos * sin_a
+            } else {
+                (angular_frequency(term) * time + term.phase).sin()
+            };
+            sum += term.amplitude * value;
+        }
+        sum
+    }
+}
+
+impl<T: Real> PreparedSignal<T> {
+    /// The signal anchored at `t`: one `sin_cos` per sine term (per axis, or once for a uniform
+    /// signal).
+    pub fn anchored(&self, t: T) -> AnchoredSignal<'_, T> {
+        let axes = &self.signal.axes;
+        let first = AxisAnchor::new(&axes[0], t);
+        let (pitch, yaw) = if self.uniform {
+            (first, first)
+        } else {
+            (AxisAnchor::new(&axes[1], t), AxisAnchor::new(&axes[2], t))
+        };
+        AnchoredSignal {
+            signal: self,
+            time: t,
+            axes: [first, pitch, yaw],
+        }
+    }
+}
+
+impl<T: Real> AnchoredSignal<'_, T> {
+    /// The anchor time, s.
+    pub fn time(&self) -> T {
+        self.time
+    }
+
+    /// Per axis (once for a uniform signal), `f(axis signal, its anchor)`.
+    fn per_axis(&self, f: impl Fn(&AxisSignal<T>, &AxisAnchor<T>) -> T) -> Vector3<T> {
+        let axes = &self.signal.signal.axes;
+        if self.signal.uniform {
+            Vector3::repeat(f(&axes[0], &self.axes[0]))
+        } else {
+            Vector3::from_fn(|i, _| f(&axes[i], &self.axes[i]))
+        }
+    }
+
+    /// The `order`-th time derivative at the anchor time (order 0 is the value); the same as
+    /// [`PreparedSignal::derivative`] there, to rounding.
+    pub fn derivative(&self, order: u32) -> Vector3<T> {
+        self.per_axis(|axis, anchor| anchor.derivative(axis, order))
+    }
+
+    /// The value at the anchor time.
+    pub fn value(&self) -> Vector3<T> {
+        self.derivative(0)
+    }
+
+    /// The value at `time`, for times near the anchor (a plant step's stages): the same as
+    /// [`PreparedSignal::value`] to rounding, at any time. Terms whose phase has advanced by at
+    /// most [`SMALL_ANGLE`] since the anchor are shifted from it without `sin`; the others, and
+    /// an axis whose window state differs from the anchor's, are evaluated directly.
+    pub fn value_at(&self, time: T) -> Vector3<T> {
+        // Exact when `time` and the anchor are within a factor of two (Sterbenz), as the stage
+        // times of a sample are, except at t = 0 where the offset is `time` itself.
+        let offset = time - self.time;
+        self.per_axis(|axis, anchor| {
+            if in_window(axis, time) == anchor.inside {
+                anchor.value_after(axis, offset, time)
+            } else {
+                axis.derivative(time, 0)
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::signal::Signal3;
+
+    /// Three axes with different waveforms (an offset, phases, a 50 Hz term, a window) so every
+    /// branch is taken: uniform or not, shifted or direct, inside or outside the window.
+    fn signals() -> [PreparedSignal<f64>; 2] {
+        let slow = Waveform::sine(1.0, 0.5).with_term(
+            1,
+            SineTerm {
+                amplitude: 0.1,
+                frequency: 10.0,
+                phase: 0.3,
+            },
+        );
+        let fast = Waveform {
+            offset: -0.25,
+            ..Waveform::sine(0.7, 50.0).with_term(2, SineTerm::new(0.2, 3.0))
+        };
+        let windowed = AxisSignal::windowed(slow, fast, 0.4, 0.6);
+        [
+            PreparedSignal::new(Signal3::uniform(AxisSignal::always(slow))),
+            PreparedSignal::new(Signal3 {
+                axes: [windowed, AxisSignal::always(fast), AxisSignal::always(slow)],
+            }),
+        ]
+    }
+
+    #[test]
+    fn anchored_values_match_direct_evaluation() {
+        // Anchors on a 1 ms grid over 5 s and offsets across a sample (the RK4 stage times of
+        // 1 and 10 steps) and past it; against the direct evaluation of each term's sin. The
+        // tolerance is rounding of arguments up to 2π·50·5 ≈ 1.6e3 rad (2.3e-13 for an ulp of
+        // the argument) on amplitudes up to 1.
+        for signal in signals() {
+            for k in (0..5000).step_by(7) {
+                let t = f64::from(k) * 1e-3;
+                let anchor = signal.anchored(t);
+                for order in 0..4 {
+                    let (got, want) = (anchor.derivative(order), signal.derivative(t, order));
+                    let scale = (2.0 * core::f64::consts::PI * 50.0).powi(order as i32);
+                    assert!((got - want).amax() <= 1e-12 * scale, "order {order} at {t}");
+                }
+                for j in 0..=22 {
+                    let time = t + f64::from(j) * 0.5e-4;
+                    let (got, want) = (anchor.value_at(time), signal.value(time));
+                    assert!(
+                        (got - want).amax() <= 1e-12,
+                        "{time} from {t}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+}
