@@ -90,6 +90,26 @@ impl<T: Real> ControlOutput<T> {
     /// `Ok(self)` when every term is finite, otherwise [`Error::NonFinite`] naming the first
     /// non-finite term (the torque last: a term overflows before the sum does).
     pub(crate) fn check(self) -> Result<Self, Error> {
+        let terms = [
+            &self.surface,
+            &self.equivalent,
+            &self.reaching,
+            &self.compensation,
+            &self.proportional,
+            &self.integral,
+            &self.derivative,
+            &self.reference_rate,
+            &self.reference_acceleration,
+            &self.torque,
+        ];
+        // One branch-free pass for the common case; the names only when something is wrong.
+        if all_finite(
+            &terms
+                .iter()
+                .fold(Vector3::zeros(), |sum, t| sum + *t * T::zero()),
+        ) {
+            return Ok(self);
+        }
         for (term, name) in [
             (&self.surface, "surface"),
             (&self.equivalent, "equivalent"),
