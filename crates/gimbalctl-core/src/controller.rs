@@ -268,3 +268,23 @@ impl<T: Real, const N: usize> Controller<T> for AnyController<T, N> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn check_passes_finite_outputs_and_names_the_first_bad_term() {
+        let mut output = ControlOutput::<f64>::zero();
+        output.torque = Vector3::new(f64::MAX, -f64::MAX, 1.0);
+        output.reaching = Vector3::repeat(f64::MAX);
+        assert_eq!(output.check(), Ok(output));
+        let mut bad = output;
+        bad.torque.y = f64::NAN;
+        assert_eq!(bad.check(), Err(Error::NonFinite { name: "torque" }));
+        bad.reaching.z = f64::NEG_INFINITY;
+        assert_eq!(bad.check(), Err(Error::NonFinite { name: "reaching" }));
+        bad.surface.x = f64::INFINITY;
+        assert_eq!(bad.check(), Err(Error::NonFinite { name: "surface" }));
+    }
+}
