@@ -2,9 +2,58 @@
 
 use nalgebra::{RealField, SMatrix, SVector};
 
-/// The scalar bound of the whole crate: `f32` and `f64` both satisfy it.
-pub trait Real: RealField + Copy {}
-impl<T: RealField + Copy> Real for T {}
+/// The scalar bound of the whole crate, implemented for `f32` and `f64`.
+pub trait Real: RealField + Copy {
+    /// `(sin x, cos x)`, computed in this type's own precision. For `f64` that is the usual
+    /// `sin_cos`. For `f32` it is [`sin_cos_f32`]: the `libm` crate that a `no_std` build uses
+    /// evaluates `sincosf` in double precision, which a single-precision FPU such as the
+    /// Cortex-M4F's emulates in software, at about 2000 instructions a call.
+    fn sin_cos_native(self) -> (Self, Self);
+}
+
+impl Real for f64 {
+    #[inline]
+    fn sin_cos_native(self) -> (f64, f64) {
+        nalgebra::ComplexField::sin_cos(self)
+    }
+}
+
+impl Real for f32 {
+    #[inline]
+    fn sin_cos_native(self) -> (f32, f32) {
+        sin_cos_f32(self)
+    }
+}
+
+/// Largest |x| for which [`sin_cos_f32`] reduces the argument itself: up to 64 quarter turns,
+/// where the three-part reduction below stays exact to rounding.
+const F32_REDUCTION_LIMIT: f32 = 100.0;
+
+/// `(sin x, cos x)` in `f32` arithmetic only, within 2 ulps for `|x| ≤ 100` (and by
+/// `libm` beyond): `x` is reduced by the nearest multiple `k` of π/2, `r = x − k·π/2` with π/2
+/// split in three parts (Cody-Waite; the first has 8 significant bits, so `k·P1` is exact for
+/// `|k| < 2¹⁶`), and [`small_sin_cos`]'s Taylor polynomials, whose truncation on `|r| ≤ π/4`
+/// (below 2.4·10⁻⁹ relative) is far under an `f32` ulp, give the quadrant's sine and cosine.
+pub fn sin_cos_f32(x: f32) -> (f32, f32) {
+    if !(x.abs() <= F32_REDUCTION_LIMIT) {
+        return nalgebra::ComplexField::sin_cos(x);
+    }
+    const P1: f32 = 1.570_312_5;
+    const P2: f32 = 4.837_513e-4;
+    const P3: f32 = 7.549_79e-8;
+    // Rounding to the nearest integer by adding and removing 1.5·2²³ (exact for |k| < 2²²).
+    const ROUND: f32 = 12_582_912.0;
+    let k = (x * core::f32::consts::FRAC_2_PI + ROUND) - ROUND;
+    let r = ((x - k * P1) - k * P2) - k * P3;
+    let (sin, cos) = small_sin_cos(r);
+    // |k| ≤ 64 here, so the conversion is exact.
+    match (k as i32) & 3 {
+        0 => (sin, cos),
+        1 => (cos, -sin),
+        2 => (-sin, -cos),
+        _ => (-cos, sin),
+    }
+}
 
 /// A 3-vector (one entry per axis: roll, pitch, yaw).
 pub type Vector3<T> = SVector<T, 3>;
@@ -246,6 +295,29 @@ mod tests {
             assert!((f64::from(s32) - d.sin()).abs() <= 2.0 * f64::from(f32::EPSILON) * d.abs());
             assert!((f64::from(c32) - d.cos()).abs() <= 2.0 * f64::from(f32::EPSILON));
         }
+    }
+
+    #[test]
+    fn f32_sin_cos_is_within_two_ulps_of_the_double_precision_values() {
+        // Every 1e-3 rad across the reduced range and past it (libm there), against f64's
+        // sin and cos of the same f32 argument; 2 ulps of the result, and 2 ulps of 1 (2.4e-7)
+        // where the result is near zero, for the reduction's rounding.
+        let mut worst = 0.0_f64;
+        for k in -110_000..=110_000 {
+            let x = k as f32 * 1e-3;
+            let (s, c) = sin_cos_f32(x);
+            let (es, ec) = f64::from(x).sin_cos();
+            for (got, want) in [(s, es), (c, ec)] {
+                let ulp = f64::from(f32::EPSILON) * want.abs().max(1.0 / 16.0);
+                let error = (f64::from(got) - want).abs() / ulp;
+                assert!(error <= 2.0, "{x}: {got} vs {want}, {error} ulps");
+                worst = worst.max(error);
+            }
+        }
+        assert!(worst > 0.1, "the comparison is not vacuous: {worst}");
+        let (s, c) = sin_cos_f32(f32::NAN);
+        assert!(s.is_nan() && c.is_nan());
+        assert_eq!(0.5_f64.sin_cos_native(), 0.5_f64.sin_cos());
     }
 
     #[test]

@@ -302,8 +302,8 @@ pub(crate) struct Trig<T> {
 
 impl<T: Real> Trig<T> {
     pub(crate) fn new(angles: &Vector3<T>) -> Self {
-        let (s_r, c_r) = angles.x.sin_cos();
-        let (s_p, c_p) = angles.y.sin_cos();
+        let (s_r, c_r) = angles.x.sin_cos_native();
+        let (s_p, c_p) = angles.y.sin_cos_native();
         Self { s_r, c_r, s_p, c_p }
     }
 

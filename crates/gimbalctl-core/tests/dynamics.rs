@@ -60,12 +60,19 @@ fn check_state<T: Real>(angles: [f64; 3], rates: [f64; 3]) -> Result<(), TestCas
             residual <= 8.0 * eps::<T>() * cond * scale,
             "{reading:?}: ‖GA + H‖ = {residual:e}"
         );
-        // The g32 reading selects sin or cos of the roll angle (exact: one multiplication).
+        // The g32 reading selects sin or cos of the roll angle: JYzz times it, against the
+        // double-precision value of the same argument, within the core's sine (2 ulps at f32,
+        // the platform's at f64) and the product's rounding: 4 eps·JYzz.
+        let (roll, j_yzz) = (f64_of(angles.x), f64_of(p.yaw_inertia.z));
         let g32 = match reading {
-            G32Reading::SinRoll => p.yaw_inertia.z * angles.x.sin(),
-            G32Reading::CosRoll => p.yaw_inertia.z * angles.x.cos(),
+            G32Reading::SinRoll => j_yzz * roll.sin(),
+            G32Reading::CosRoll => j_yzz * roll.cos(),
         };
-        prop_assert_eq!(d.g[(2, 1)], g32);
+        prop_assert!(
+            (f64_of(d.g[(2, 1)]) - g32).abs() <= 4.0 * eps::<T>() * j_yzz,
+            "{reading:?}: g32 = {:e}, expected {g32:e}",
+            f64_of(d.g[(2, 1)])
+        );
     }
     Ok(())
 }

@@ -42,7 +42,7 @@ impl<T: Real> AxisAnchor<T> {
             if term.amplitude == T::zero() {
                 (T::zero(), T::one())
             } else {
-                (angular_frequency(&term) * t + term.phase).sin_cos()
+                (angular_frequency(&term) * t + term.phase).sin_cos_native()
             }
         });
         Self { inside, phases }
