@@ -305,8 +305,8 @@ impl<T: Real, const N: usize> SlidingMode<T, N> {
 impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
     /// One sample. The network is evaluated with the current weights, then adapted by one
     /// forward-Euler step of eq. (33) (from `Ŵ(0)` = `initial_weights`); the columns of
-    /// saturated axes are frozen. Differentiator and weights are stepped on copies and committed
-    /// only when every term and the new state are finite.
+    /// saturated axes are frozen. The differentiator is stepped on a copy and the weights adapted
+    /// last (an adaptation that fails leaves them unchanged), so a failed update changes nothing.
     fn update(
         &mut self,
         measurement: &Measurement<T>,
@@ -380,11 +380,10 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
             ..ControlOutput::zero()
         }
         .check()?;
-        let mut network = self.network;
-        if let (Some(net), Some(h)) = (&mut network, &basis) {
+        // `adapt` leaves the weights as they were when it fails, and is the last step that can.
+        if let (Some(net), Some(h)) = (&mut self.network, &basis) {
             net.adapt(h, &frame.solve_transposed(&surface), dt, saturated)?;
         }
-        self.network = network;
         self.differentiator = differentiator;
         Ok(output)
     }
