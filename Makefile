@@ -11,7 +11,7 @@ STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
 PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1" "control>=0.10" "pandas>=2"
 
-.PHONY: all setup test test-rust test-python test-wheel lint reproduce tune bench soak mutants clean
+.PHONY: all setup test test-rust test-python test-wheel lint reproduce tune bench firmware soak mutants clean
 
 all: test
 
@@ -35,6 +35,7 @@ setup: $(STAMPS)/extension
 
 lint: setup
 	cargo fmt --all --check
+	cargo fmt --manifest-path benches/firmware/Cargo.toml --check
 	cargo clippy --workspace --all-targets -- -D warnings
 	RUSTDOCFLAGS="-D warnings" cargo doc -p gimbalctl-core --no-deps --quiet
 	$(BIN)/ruff check python tests benches
@@ -83,6 +84,15 @@ bench: setup
 	cargo bench -p gimbalctl-benches
 	MPLBACKEND=Agg $(BIN)/python benches/python_vs_numpy.py
 	$(BIN)/python benches/callback_cost.py
+	$(MAKE) firmware
+
+# The f32 NNFTSMC update built for a Cortex-M4F and counted under QEMU (benches/firmware). Needs
+# the Rust target (`rustup target add thumbv7em-none-eabihf`) and QEMU (Debian's qemu-system-arm).
+firmware:
+	@command -v qemu-system-arm >/dev/null || { echo "make firmware: qemu-system-arm not found (Debian: apt-get install qemu-system-arm)" >&2; exit 1; }
+	@rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf || { echo "make firmware: the Rust target is missing: rustup target add thumbv7em-none-eabihf" >&2; exit 1; }
+	cd benches/firmware && cargo build --release --quiet
+	python3 benches/firmware/count.py --json benches/results/firmware.json
 
 # Mutation testing of the core with cargo-mutants (docs/testing.md; `cargo install --locked
 # cargo-mutants`). Long, so not part of `make test`: one build and test at a time, at low priority,

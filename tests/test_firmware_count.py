@@ -1,0 +1,50 @@
+"""The cycle model of benches/firmware/count.py against the Cortex-M4 TRM's timings, by hand."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+_PATH = Path(__file__).resolve().parents[1] / "benches" / "firmware" / "count.py"
+_SPEC = importlib.util.spec_from_file_location("firmware_count", _PATH)
+assert _SPEC is not None and _SPEC.loader is not None
+count = importlib.util.module_from_spec(_SPEC)
+_SPEC.loader.exec_module(count)
+
+
+@pytest.mark.parametrize(
+    ("mnemonic", "base"),
+    [("vmla.f32", "vmla"), ("bne.w", "b"), ("bls", "b"), ("ldr.w", "ldr"), ("bic", "bic"),
+     ("bl", "bl"), ("movs", "movs")],
+)
+def test_mnemonics_lose_width_type_and_condition_suffixes(mnemonic: str, base: str) -> None:
+    assert count.base_mnemonic(mnemonic) == base
+
+
+def test_register_lists_count_words() -> None:
+    assert count.register_count("{r4, r5, r6, r7, lr}") == 5
+    assert count.register_count("{d8, d9}") == 4  # a double register is two words
+    assert count.register_count("{s16-s19}") == 4
+    assert count.register_count("r0, {r1}") == 1
+
+
+@pytest.mark.parametrize(
+    ("name", "operands", "taken", "after_memory", "expected"),
+    [
+        ("add", "r0, r1", False, False, (1, 1)),
+        ("b", "#0x10", True, False, (2, 4)),  # 1 + refill of 1 to 3
+        ("b", "#0x10", False, False, (1, 1)),  # a condition that fails costs 1
+        ("vdiv", "s0, s1, s2", False, False, (14, 14)),
+        ("vmla", "s0, s1, s2", False, False, (3, 3)),
+        ("ldr", "r0, [r1]", False, True, (1, 2)),  # pipelined behind another access
+        ("ldr", "r0, [r1]", False, False, (2, 2)),
+        ("pop", "{r4, r5, pc}", True, False, (5, 7)),  # 1 + 3 words + refill
+        ("vpush", "{d8, d9}", False, False, (5, 5)),
+        ("itt", "eq", False, False, (0, 1)),
+        ("udiv", "r0, r1, r2", False, False, (2, 12)),
+    ],
+)
+def test_cycles_follow_the_trm(
+    name: str, operands: str, taken: bool, after_memory: bool, expected: tuple[int, int]
+) -> None:
+    assert count.cycles(name, operands, taken, after_memory) == expected
