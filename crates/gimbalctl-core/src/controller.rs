@@ -87,9 +87,9 @@ pub struct ControlOutput<T> {
 }
 
 impl<T: Real> ControlOutput<T> {
-    /// `Ok(self)` when every term is finite, otherwise [`Error::NonFinite`] naming the first
+    /// `Ok(())` when every term is finite, otherwise [`Error::NonFinite`] naming the first
     /// non-finite term (the torque last: a term overflows before the sum does).
-    pub(crate) fn check(self) -> Result<Self, Error> {
+    pub(crate) fn check(&self) -> Result<(), Error> {
         let terms = [
             &self.surface,
             &self.equivalent,
@@ -108,7 +108,7 @@ impl<T: Real> ControlOutput<T> {
                 .iter()
                 .fold(Vector3::zeros(), |sum, t| sum + *t * T::zero()),
         ) {
-            return Ok(self);
+            return Ok(());
         }
         for (term, name) in [
             (&self.surface, "surface"),
@@ -126,7 +126,7 @@ impl<T: Real> ControlOutput<T> {
                 return Err(Error::NonFinite { name });
             }
         }
-        Ok(self)
+        Ok(())
     }
 
     /// All terms zero.
@@ -278,7 +278,7 @@ mod tests {
         let mut output = ControlOutput::<f64>::zero();
         output.torque = Vector3::new(f64::MAX, -f64::MAX, 1.0);
         output.reaching = Vector3::repeat(f64::MAX);
-        assert_eq!(output.check(), Ok(output));
+        assert_eq!(output.check(), Ok(()));
         let mut bad = output;
         bad.torque.y = f64::NAN;
         assert_eq!(bad.check(), Err(Error::NonFinite { name: "torque" }));

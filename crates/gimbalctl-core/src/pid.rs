@@ -151,8 +151,8 @@ impl<T: Real> Controller<T> for Pid<T> {
             derivative,
             saturated,
             ..ControlOutput::zero()
-        }
-        .check()?;
+        };
+        output.check()?;
         // `signal` is an input or the difference of two, within twice the magnitude limit.
         self.integral = integral;
         self.derivative = derivative;

@@ -378,8 +378,8 @@ impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
             reference_acceleration: accel_d,
             saturated,
             ..ControlOutput::zero()
-        }
-        .check()?;
+        };
+        output.check()?;
         // `adapt` leaves the weights as they were when it fails, and is the last step that can.
         if let (Some(net), Some(h)) = (&mut self.network, &basis) {
             net.adapt(h, &frame.solve_transposed(&surface), dt, saturated)?;
