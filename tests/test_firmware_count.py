@@ -1,6 +1,7 @@
 """The cycle model of benches/firmware/count.py against the Cortex-M4 TRM's timings, by hand."""
 
 import importlib.util
+import json
 from pathlib import Path
 
 import pytest
@@ -48,3 +49,19 @@ def test_cycles_follow_the_trm(
     name: str, operands: str, taken: bool, after_memory: bool, expected: tuple[int, int]
 ) -> None:
     assert count.cycles(name, operands, taken, after_memory) == expected
+
+
+def test_readme_states_the_measured_firmware_cost() -> None:
+    """The README's figures are those of the committed measurement (benches/results)."""
+    root = Path(__file__).resolve().parents[1]
+    measured = json.loads((root / "benches" / "results" / "firmware.json").read_text())
+    low, high = measured["cycles_per_update"]
+    us_low, us_high = measured["microseconds_per_update"]
+    thousands = f"{measured['instructions_per_update'] / 1000:.1f} k instructions"
+    cycles = f"{low / 1000:.1f}-{high / 1000:.1f} k cycles"
+    micros = f"{us_low:.0f}-{us_high:.0f} µs at {measured['clock_mhz']:g} MHz"
+    readme = (root / "README.md").read_text(encoding="utf-8")
+    for figure in (thousands, cycles, micros):
+        assert figure in readme, figure
+    core_readme = (root / "crates" / "gimbalctl-core" / "README.md").read_text(encoding="utf-8")
+    assert thousands in core_readme

@@ -64,6 +64,21 @@ def register_count(operands: str) -> int:
     return words
 
 
+def readable(symbol: str) -> str:
+    """A mangled Rust symbol's last path segments: `_ZN4libm4math4powf4powf17h…E` -> `powf::powf`,
+    `…2td31TrackingDifferentiator$LT$T$GT$6update17h…E` -> `TrackingDifferentiator<T>::update`."""
+    if not symbol.startswith("_ZN"):
+        return symbol
+    parts, rest = [], symbol[3:]
+    while rest and rest[0].isdigit():
+        digits = len(rest) - len(rest.lstrip("0123456789"))
+        length = int(rest[:digits])
+        parts.append(rest[digits : digits + length])
+        rest = rest[digits + length :]
+    names = [p for p in parts if not re.fullmatch(r"h[0-9a-f]{16}", p)]
+    return "::".join(names[-2:]).replace("$LT$", "<").replace("$GT$", ">")
+
+
 def cycles(name: str, operands: str, taken: bool, after_memory: bool) -> tuple[int, int]:
     """(fewest, most) cycles of one instruction by the Cortex-M4 TRM timings."""
     refill = (1, 3) if taken else (0, 0)
@@ -115,7 +130,7 @@ def trace(elf: Path) -> Path:
 
 def count(log: Path) -> dict[str, object]:
     translated: dict[int, tuple[str, str, int]] = {}
-    executed: list[tuple[int, bool]] = []  # (pc, inside an update)
+    executed: list[tuple[int, bool, str]] = []  # (pc, inside an update, function)
     inside = False
     updates = 0
     with log.open() as lines:
@@ -132,13 +147,15 @@ def count(log: Path) -> dict[str, object]:
                     inside, updates = True, updates + 1
                 elif "cortex_m_rt_main" in symbol:
                     inside = False
-                executed.append((pc, inside))
+                executed.append((pc, inside, readable(symbol)))
     kinds: collections.Counter[str] = collections.Counter()
+    functions: collections.Counter[str] = collections.Counter()
     low = high = 0
     previous_memory = False
-    for (pc, inside), (next_pc, _) in itertools.pairwise(executed):
+    for (pc, inside, function), (next_pc, _, _) in itertools.pairwise(executed):
         if not inside:
             continue
+        functions[function] += 1
         mnemonic, operands, size = translated[pc]
         name = base_mnemonic(mnemonic)
         taken = next_pc != pc + size
@@ -153,6 +170,7 @@ def count(log: Path) -> dict[str, object]:
         "instructions_per_update": total / updates,
         "cycles_per_update": [low / updates, high / updates],
         "kinds_per_update": {k: v / updates for k, v in kinds.most_common()},
+        "functions_per_update": {k: v / updates for k, v in functions.most_common()},
     }
 
 
@@ -181,6 +199,8 @@ def main() -> None:
     )
     top = list(result["kinds_per_update"].items())[:12]  # type: ignore[attr-defined]
     print("most executed: " + ", ".join(f"{k} {v:.0f}" for k, v in top))
+    functions = result["functions_per_update"].items()  # type: ignore[attr-defined]
+    print("by function: " + ", ".join(f"{k} {v:.0f}" for k, v in functions))
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n")
 
