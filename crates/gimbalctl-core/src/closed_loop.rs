@@ -5,15 +5,8 @@ use crate::controller::{ControlOutput, Controller, Measurement, Reference};
 use crate::math::{Real, Vector3, ensure_control_step, lit};
 use crate::plant::{Plant, PlantState};
 use crate::signal::{
-    AxisSignal, NoiseParams, NoiseSource, PreparedSignal, Signal3, SignalPhases, SineTerm, Waveform,
+    AxisSignal, NoiseParams, NoiseSource, PreparedSignal, Signal3, SineTerm, Waveform,
 };
-
-/// Samples between exact anchorings of the reference and the disturbance: in between, each
-/// sample's sines and cosines are the previous sample's rotated by one sample's phase advance
-/// ([`crate::AnchoredSignal::advanced`]), which costs a rounding or two per sample. Over 64
-/// samples that stays below 64 ulps of the phase's sine, under the rounding of the argument
-/// `2π f t` itself once `2π f t` exceeds 64 rad.
-pub const REANCHOR_PERIOD: u64 = 64;
 
 /// Where the controller's reference derivatives come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -118,9 +111,6 @@ pub struct ClosedLoop<T: Real, C> {
     params: LoopParams<T>,
     reference: PreparedSignal<T>,
     disturbance: PreparedSignal<T>,
-    /// The reference and the disturbance anchored at the last sample, to advance from.
-    reference_phases: SignalPhases<T>,
-    disturbance_phases: SignalPhases<T>,
     noise: NoiseSource,
     index: u64,
     /// The disturbance has a term too fast for a coarse plant step
@@ -136,18 +126,12 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         let fast_disturbance = !plant
             .params()
             .coarse_steps_resolve(params.disturbance.highest_frequency());
-        let (reference, disturbance) = (
-            PreparedSignal::new(params.reference),
-            PreparedSignal::new(params.disturbance),
-        );
         Ok(Self {
             fast_disturbance,
             plant,
             controller,
-            reference_phases: reference.anchored(T::zero()).phases(),
-            disturbance_phases: disturbance.anchored(T::zero()).phases(),
-            reference,
-            disturbance,
+            reference: PreparedSignal::new(params.reference),
+            disturbance: PreparedSignal::new(params.disturbance),
             params,
             noise,
             index: 0,
@@ -197,16 +181,8 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             angles: state.angles + noise.sample3(p.noise.angle_amplitude),
             rates: state.rates + noise.sample3(p.noise.rate_amplitude),
         };
-        // The signals' phases at t, advanced from the last sample's (exactly every
-        // REANCHOR_PERIOD samples); the plant's stages shift from the disturbance's.
-        let (reference_at, disturbance) = if self.index.is_multiple_of(REANCHOR_PERIOD) {
-            (self.reference.anchored(t), self.disturbance.anchored(t))
-        } else {
-            (
-                self.reference.resume(self.reference_phases).advanced(t),
-                self.disturbance.resume(self.disturbance_phases).advanced(t),
-            )
-        };
+        // One `sin_cos` per sine term and sample; the plant's stages shift from these.
+        let reference_at = self.reference.anchored(t);
         let reference_angles = reference_at.value();
         let reference_rate = reference_at.derivative(1);
         let reference = match p.reference_derivatives {
@@ -228,6 +204,7 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             }
         };
         let smooth = !(self.fast_disturbance || self.disturbance.has_edge_in(t, t + dt));
+        let disturbance = self.disturbance.anchored(t);
         let friction = self
             .plant
             .step_with(
@@ -239,8 +216,6 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             )
             .inspect_err(|_| self.controller = before)?;
         self.noise = noise;
-        self.reference_phases = reference_at.phases();
-        self.disturbance_phases = disturbance.phases();
         self.index += 1;
         Ok(Sample {
             time: t,

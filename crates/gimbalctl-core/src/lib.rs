@@ -18,7 +18,7 @@ pub mod signal;
 pub mod sliding;
 pub mod td;
 
-pub use closed_loop::{ClosedLoop, LoopParams, REANCHOR_PERIOD, ReferenceDerivatives, Sample};
+pub use closed_loop::{ClosedLoop, LoopParams, ReferenceDerivatives, Sample};
 pub use controller::{
     AnyController, ControlOutput, Controller, MAX_STEP, Measurement, Reference, TorqueLimit,
 };

@@ -1,9 +1,7 @@
 //! A prepared signal anchored at one time: the sines and cosines of its terms there, from which
 //! its value and derivatives at that time and its values close to it follow without further
-//! calls to `sin`. The closed loop anchors the reference and the disturbance at each sample by
-//! advancing the previous sample's anchor (a rotation of each term's phase), exactly every
-//! [`crate::closed_loop::REANCHOR_PERIOD`] samples; the plant's integrator stages then read the
-//! disturbance a fraction of a sample later.
+//! calls to `sin`. The closed loop anchors the reference and the disturbance once per sample;
+//! the plant's integrator stages then read the disturbance a fraction of a sample later.
 
 use super::{AxisSignal, MAX_TERMS, PreparedSignal, SineTerm, Waveform};
 use crate::math::{Real, SMALL_ANGLE, Vector3, lit, small_sin_cos};
@@ -16,20 +14,13 @@ struct AxisAnchor<T> {
     phases: [(T, T); MAX_TERMS],
 }
 
-/// The phases of a signal's terms at one time, without the signal: what a loop keeps from one
-/// sample to the next ([`AnchoredSignal::phases`], [`PreparedSignal::resume`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct SignalPhases<T> {
-    time: T,
-    /// Roll, pitch and yaw; only the first is filled in for a uniform signal.
-    axes: [AxisAnchor<T>; 3],
-}
-
 /// A [`PreparedSignal`] anchored at time `t` ([`PreparedSignal::anchored`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AnchoredSignal<'a, T> {
     signal: &'a PreparedSignal<T>,
-    phases: SignalPhases<T>,
+    time: T,
+    /// Roll, pitch and yaw; only the first is filled in for a uniform signal.
+    axes: [AxisAnchor<T>; 3],
 }
 
 fn angular_frequency<T: Real>(term: &SineTerm<T>) -> T {
@@ -83,30 +74,27 @@ impl<T: Real> AxisAnchor<T> {
             })
     }
 
-    /// This anchor moved to `time`, `offset` after it, in the same window state: each term's
-    /// sine and cosine rotated by its phase advance `ω·offset` with [`small_sin_cos`], or taken
-    /// by `sin_cos` at `time` where the advance exceeds [`SMALL_ANGLE`].
-    fn shifted(&self, axis: &AxisSignal<T>, offset: T, time: T) -> Self {
+    /// The value at `anchor + offset`, `time` (the caller checks that the window state is the
+    /// anchor's): each term's argument advanced by `ω·offset` with the angle-addition formulas,
+    /// exactly by `sin` where the advance exceeds [`SMALL_ANGLE`].
+    fn value_after(&self, axis: &AxisSignal<T>, offset: T, time: T) -> T {
         let limit: T = lit(SMALL_ANGLE);
-        let mut phases = self.phases;
-        for (term, phase) in waveform(axis, self.inside).terms.iter().zip(&mut phases) {
+        let waveform = waveform(axis, self.inside);
+        let mut sum = waveform.offset;
+        for (term, &(sin, cos)) in waveform.terms.iter().zip(&self.phases) {
             if term.amplitude == T::zero() {
                 continue;
             }
-            let w = angular_frequency(term);
-            let advance = w * offset;
-            *phase = if advance.abs() <= limit {
+            let advance = angular_frequency(term) * offset;
+            let value = if advance.abs() <= limit {
                 let (sin_a, cos_a) = small_sin_cos(advance);
-                let (sin, cos) = *phase;
-                (sin * cos_a + cos * sin_a, cos * cos_a - sin * sin_a)
+                sin * cos_a + cos * sin_a
             } else {
-                (w * time + term.phase).sin_cos_native()
+                (angular_frequency(term) * time + term.phase).sin()
             };
+            sum += term.amplitude * value;
         }
-        Self {
-            inside: self.inside,
-            phases,
-        }
+        sum
     }
 }
 
@@ -121,47 +109,34 @@ impl<T: Real> PreparedSignal<T> {
         } else {
             (AxisAnchor::new(&axes[1], t), AxisAnchor::new(&axes[2], t))
         };
-        self.resume(SignalPhases {
-            time: t,
-            axes: [first, pitch, yaw],
-        })
-    }
-
-    /// The signal anchored where `phases`, taken from an anchor of this signal, were.
-    pub(crate) fn resume(&self, phases: SignalPhases<T>) -> AnchoredSignal<'_, T> {
         AnchoredSignal {
             signal: self,
-            phases,
+            time: t,
+            axes: [first, pitch, yaw],
         }
     }
 }
 
-impl<'a, T: Real> AnchoredSignal<'a, T> {
+impl<T: Real> AnchoredSignal<'_, T> {
     /// The anchor time, s.
     pub fn time(&self) -> T {
-        self.phases.time
-    }
-
-    /// The phases, to resume from with [`PreparedSignal::resume`].
-    pub(crate) fn phases(&self) -> SignalPhases<T> {
-        self.phases
+        self.time
     }
 
     /// Per axis (once for a uniform signal), `f(axis signal, its anchor)`.
-    fn per_axis<R: Copy>(&self, f: impl Fn(&AxisSignal<T>, &AxisAnchor<T>) -> R) -> [R; 3] {
-        let (axes, anchors) = (&self.signal.signal.axes, &self.phases.axes);
-        let first = f(&axes[0], &anchors[0]);
+    fn per_axis(&self, f: impl Fn(&AxisSignal<T>, &AxisAnchor<T>) -> T) -> Vector3<T> {
+        let axes = &self.signal.signal.axes;
         if self.signal.uniform {
-            [first; 3]
+            Vector3::repeat(f(&axes[0], &self.axes[0]))
         } else {
-            [first, f(&axes[1], &anchors[1]), f(&axes[2], &anchors[2])]
+            Vector3::from_fn(|i, _| f(&axes[i], &self.axes[i]))
         }
     }
 
     /// The `order`-th time derivative at the anchor time (order 0 is the value); the same as
     /// [`PreparedSignal::derivative`] there, to rounding.
     pub fn derivative(&self, order: u32) -> Vector3<T> {
-        Vector3::from(self.per_axis(|axis, anchor| anchor.derivative(axis, order)))
+        self.per_axis(|axis, anchor| anchor.derivative(axis, order))
     }
 
     /// The value at the anchor time.
@@ -176,34 +151,14 @@ impl<'a, T: Real> AnchoredSignal<'a, T> {
     pub fn value_at(&self, time: T) -> Vector3<T> {
         // Exact when `time` and the anchor are within a factor of two (Sterbenz), as the stage
         // times of a sample are, except at t = 0 where the offset is `time` itself.
-        let offset = time - self.phases.time;
-        if offset == T::zero() {
-            return self.value();
-        }
-        Vector3::from(self.per_axis(|axis, anchor| {
+        let offset = time - self.time;
+        self.per_axis(|axis, anchor| {
             if in_window(axis, time) == anchor.inside {
-                anchor.shifted(axis, offset, time).derivative(axis, 0)
+                anchor.value_after(axis, offset, time)
             } else {
                 axis.derivative(time, 0)
             }
-        }))
-    }
-
-    /// The signal anchored at `time` by rotating this anchor's phases, without `sin` where each
-    /// term's phase advance is within [`SMALL_ANGLE`] (the next sample of a loop); an axis whose
-    /// window state changes is anchored afresh. Each rotation adds a rounding or two to the
-    /// phases, so a chain of them drifts: re-anchor exactly every so often (the closed loop does
-    /// every [`crate::closed_loop::REANCHOR_PERIOD`] samples).
-    pub fn advanced(&self, time: T) -> AnchoredSignal<'a, T> {
-        let offset = time - self.phases.time;
-        let axes = self.per_axis(|axis, anchor| {
-            if in_window(axis, time) == anchor.inside {
-                anchor.shifted(axis, offset, time)
-            } else {
-                AxisAnchor::new(axis, time)
-            }
-        });
-        self.signal.resume(SignalPhases { time, axes })
+        })
     }
 }
 
@@ -237,34 +192,6 @@ mod tests {
     }
 
     #[test]
-    fn advanced_anchors_stay_within_rounding_of_direct_evaluation() {
-        // The closed loop's policy over 5 s at 1 kHz: advance by one sample, anchor exactly
-        // every REANCHOR_PERIOD samples. Value, rate and acceleration (scaled by ω^order of the
-        // fastest term, 2π·50) against the direct evaluation, whose own argument 2π·50·t carries
-        // up to 1.1e-13 of rounding at 5 s: the tolerance 2.5e-13 is two of those.
-        use crate::REANCHOR_PERIOD;
-        for signal in signals() {
-            let mut anchor = signal.anchored(0.0);
-            let mut worst = 0.0_f64;
-            for k in 1..5000_u64 {
-                let t = k as f64 * 1e-3;
-                anchor = if k.is_multiple_of(REANCHOR_PERIOD) {
-                    signal.anchored(t)
-                } else {
-                    anchor.advanced(t)
-                };
-                assert_eq!(anchor.time(), t);
-                for order in 0..3 {
-                    let scale = (2.0 * core::f64::consts::PI * 50.0).powi(order as i32);
-                    let error = (anchor.derivative(order) - signal.derivative(t, order)).amax();
-                    worst = worst.max(error / scale);
-                }
-            }
-            assert!(worst <= 2.5e-13, "worst {worst:e}");
-        }
-    }
-
-    #[test]
     fn anchored_values_match_direct_evaluation() {
         // Anchors on a 1 ms grid over 5 s and offsets across a sample (the RK4 stage times of
         // 1 and 10 steps) and past it; against the direct evaluation of each term's sin. The
@@ -274,7 +201,6 @@ mod tests {
             for k in (0..5000).step_by(7) {
                 let t = f64::from(k) * 1e-3;
                 let anchor = signal.anchored(t);
-                assert_eq!(anchor.time(), t);
                 for order in 0..4 {
                     let (got, want) = (anchor.derivative(order), signal.derivative(t, order));
                     let scale = (2.0 * core::f64::consts::PI * 50.0).powi(order as i32);

@@ -4,7 +4,6 @@
 mod anchor;
 
 pub use anchor::AnchoredSignal;
-pub(crate) use anchor::SignalPhases;
 
 use crate::Error;
 use crate::math::{Real, Vector3, lit};
