@@ -48,6 +48,19 @@ def test_result_shapes_unpacking_and_files(tmp_path: Path) -> None:
     assert fig.axes[0].get_xlabel() == "" and axes[-1, 0].get_xlabel() == "time [s]"
 
 
+def test_open_loop_replay_of_a_closed_loop_run_is_bit_identical() -> None:
+    """The torques of a disturbed closed-loop run, replayed open loop on the same plant with the
+    same disturbance, give the same trajectory to the last bit: both read the disturbance at the
+    integrator's stages the same way."""
+    dt, n = 1e-3, 1500
+    loop = {**SINE, "sample_time": dt, "duration": n * dt}
+    whole = _core.simulate({"kind": "nnftsmc"}, loop)
+    replay = _core.simulate_open_loop(whole["torque"].T, dt, disturbance=SINE["disturbance"])
+    assert np.abs(whole["angles"]).max() > 0.5
+    np.testing.assert_array_equal(replay["angles"][:, :n], whole["angles"])
+    np.testing.assert_array_equal(replay["friction"], whole["friction"])
+
+
 def test_step_by_step_equals_one_call() -> None:
     """Hardware-in-the-loop style stepping gives the same samples as the one-call run."""
     dt, n = 1e-3, 150

@@ -120,6 +120,7 @@ mod _core {
         let slow = config
             .params
             .coarse_steps_resolve(signal.highest_frequency());
+        let prepared = gc::PreparedSignal::new(signal);
         let result = py.detach(move || {
             let mut angles = vec![model.state().angles];
             let mut rates = vec![model.state().rates];
@@ -128,7 +129,10 @@ mod _core {
                 let t = sample_time * k as f64;
                 // Coarse plant steps only where the disturbance is smooth (see `Stepping`).
                 let smooth = slow && !signal.has_edge_in(t, t + sample_time);
-                let disturbance = |time| signal.value(time);
+                // Anchored at each sample as the closed loop anchors it, so a closed-loop run's
+                // torques replayed here give its trajectory bit for bit.
+                let anchored = prepared.anchored(t);
+                let disturbance = |time| anchored.value_at(time);
                 friction.push(model.step_with(torque, t, sample_time, disturbance, smooth)?);
                 angles.push(model.state().angles);
                 rates.push(model.state().rates);

@@ -2,6 +2,12 @@
 //! its value and derivatives at that time and its values close to it follow without further
 //! calls to `sin`. The closed loop anchors the reference and the disturbance once per sample;
 //! the plant's integrator stages then read the disturbance a fraction of a sample later.
+//!
+//! Each sample is anchored exactly (`sin_cos` of the term's argument), not by rotating the last
+//! sample's phases: then a loop's reference is bit for bit the `sin` a caller stepping the
+//! controller by hand computes, and the open-loop plant run (`Plant` with the same anchoring)
+//! sees the same disturbance as the closed loop. Rotation would save one `sin_cos` per term and
+//! sample, about 1 % of a closed-loop step.
 
 use super::{AxisSignal, MAX_TERMS, PreparedSignal, SineTerm, Waveform};
 use crate::math::{Real, SMALL_ANGLE, Vector3, lit, small_sin_cos};
@@ -152,6 +158,9 @@ impl<T: Real> AnchoredSignal<'_, T> {
         // Exact when `time` and the anchor are within a factor of two (Sterbenz), as the stage
         // times of a sample are, except at t = 0 where the offset is `time` itself.
         let offset = time - self.time;
+        if offset == T::zero() {
+            return self.value();
+        }
         self.per_axis(|axis, anchor| {
             if in_window(axis, time) == anchor.inside {
                 anchor.value_after(axis, offset, time)
