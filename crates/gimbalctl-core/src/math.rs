@@ -35,7 +35,7 @@ const F32_REDUCTION_LIMIT: f32 = 100.0;
 /// `|k| < 2¹⁶`), and [`small_sin_cos`]'s Taylor polynomials, whose truncation on `|r| ≤ π/4`
 /// (below 2.4·10⁻⁹ relative) is far under an `f32` ulp, give the quadrant's sine and cosine.
 pub fn sin_cos_f32(x: f32) -> (f32, f32) {
-    if !(x.abs() <= F32_REDUCTION_LIMIT) {
+    if x.is_nan() || x.abs() > F32_REDUCTION_LIMIT {
         return nalgebra::ComplexField::sin_cos(x);
     }
     const P1: f32 = 1.570_312_5;
