@@ -2,7 +2,8 @@
 
 use nalgebra::{RealField, SMatrix, SVector};
 
-/// The scalar bound of the whole crate, implemented for `f32` and `f64`.
+/// The scalar bound of the whole crate, implemented for `f32` and `f64` only (each takes its
+/// sines from its own routine, so it is not implemented for every `RealField`).
 pub trait Real: RealField + Copy {
     /// `(sin x, cos x)`, computed in this type's own precision. For `f64` that is the usual
     /// `sin_cos`. For `f32` it is [`sin_cos_f32`]: the `libm` crate that a `no_std` build uses
@@ -26,25 +27,29 @@ impl Real for f32 {
 }
 
 /// Largest |x| for which [`sin_cos_f32`] reduces the argument itself: up to 64 quarter turns,
-/// where the three-part reduction below stays exact to rounding.
+/// where the four-part reduction below is exact but for its last product.
 const F32_REDUCTION_LIMIT: f32 = 100.0;
 
-/// `(sin x, cos x)` in `f32` arithmetic only, within 2 ulps for `|x| ≤ 100` (and by
-/// `libm` beyond): `x` is reduced by the nearest multiple `k` of π/2, `r = x − k·π/2` with π/2
-/// split in three parts (Cody-Waite; the first has 8 significant bits, so `k·P1` is exact for
-/// `|k| < 2¹⁶`), and [`small_sin_cos`]'s Taylor polynomials, whose truncation on `|r| ≤ π/4`
-/// (below 2.4·10⁻⁹ relative) is far under an `f32` ulp, give the quadrant's sine and cosine.
+/// `(sin x, cos x)` in `f32` arithmetic only, within 2 ulps of the correctly rounded values for
+/// every `f32` with `|x| ≤ 100` (1.92 at worst, checked over all of them), and by `libm` beyond.
+/// `x` is reduced by the nearest multiple `k` of π/2 with π/2 split in four parts (Cody-Waite):
+/// P1, P2 and P3 have 8, 11 and 16 significant bits, so for `|k| ≤ 64` their products with `k`
+/// are exact, each subtraction is exact where the reduced argument is small, and only `k·P4`
+/// rounds, by under 2·10⁻¹⁸. [`small_sin_cos`]'s Taylor polynomials, whose truncation on
+/// `|r| ≤ π/4` is below 2.5·10⁻⁹ relative (far under an `f32` ulp), give the quadrant's sine and
+/// cosine.
 pub fn sin_cos_f32(x: f32) -> (f32, f32) {
     if x.is_nan() || x.abs() > F32_REDUCTION_LIMIT {
         return nalgebra::ComplexField::sin_cos(x);
     }
-    const P1: f32 = 1.570_312_5;
-    const P2: f32 = 4.837_513e-4;
-    const P3: f32 = 7.549_79e-8;
+    const P1: f32 = 201.0 / 128.0;
+    const P2: f32 = 2029.0 / 4_194_304.0; // 2029 / 2²²
+    const P3: f32 = 41_505.0 / 549_755_813_888.0; // 41505 / 2³⁹
+    const P4: f32 = 7.443_548e-13; // π/2 − P1 − P2 − P3, rounded
     // Rounding to the nearest integer by adding and removing 1.5·2²³ (exact for |k| < 2²²).
     const ROUND: f32 = 12_582_912.0;
     let k = (x * core::f32::consts::FRAC_2_PI + ROUND) - ROUND;
-    let r = ((x - k * P1) - k * P2) - k * P3;
+    let r = (((x - k * P1) - k * P2) - k * P3) - k * P4;
     let (sin, cos) = small_sin_cos(r);
     // |k| ≤ 64 here, so the conversion is exact.
     match (k as i32) & 3 {
@@ -297,27 +302,43 @@ mod tests {
         }
     }
 
+    /// One ulp of `f32` at `value` (the spacing above |value|).
+    fn f32_ulp(value: f64) -> f64 {
+        let magnitude = value.abs() as f32;
+        f64::from(f32::from_bits(magnitude.to_bits() + 1)) - f64::from(magnitude)
+    }
+
     #[test]
     fn f32_sin_cos_is_within_two_ulps_of_the_double_precision_values() {
-        // Every 1e-3 rad across the reduced range and past it (libm there), against f64's
-        // sin and cos of the same f32 argument; 2 ulps of the result, and 2 ulps of 1 (2.4e-7)
-        // where the result is near zero, for the reduction's rounding.
+        // Against f64's sin and cos of the same f32 argument, in ulps of the f32 result: every
+        // 1e-3 rad across the reduced range and past it (libm there), and every f32 within 2000
+        // ulps of each multiple of π/2 up to 64, where the result is near zero and the
+        // reduction must be exact (a three-part split of π/2 was 14 ulps off there). The whole
+        // range was checked once, every f32 with |x| <= 100: 1.92 ulps at worst.
+        let grid = (-110_000..=110_000).map(|k| k as f32 * 1e-3);
+        let near_quarters = (-64_i32..=64).flat_map(|k| {
+            let centre = (f64::from(k) * core::f64::consts::FRAC_PI_2) as f32;
+            (-2000_i32..=2000).map(move |step| {
+                let bits =
+                    centre.to_bits() as i64 + i64::from(step) * i64::from(centre.signum() as i32);
+                f32::from_bits(bits.max(0) as u32)
+            })
+        });
         let mut worst = 0.0_f64;
-        for k in -110_000..=110_000 {
-            let x = k as f32 * 1e-3;
+        for x in grid.chain(near_quarters) {
             let (s, c) = sin_cos_f32(x);
             let (es, ec) = f64::from(x).sin_cos();
             for (got, want) in [(s, es), (c, ec)] {
-                let ulp = f64::from(f32::EPSILON) * want.abs().max(1.0 / 16.0);
-                let error = (f64::from(got) - want).abs() / ulp;
-                assert!(error <= 2.0, "{x}: {got} vs {want}, {error} ulps");
+                let error = (f64::from(got) - want).abs() / f32_ulp(want);
+                assert!(error <= 2.0, "{x:e}: {got:e} vs {want:e}, {error} ulps");
                 worst = worst.max(error);
             }
         }
-        assert!(worst > 0.1, "the comparison is not vacuous: {worst}");
+        assert!(worst > 0.5, "the comparison is not vacuous: {worst}");
         let (s, c) = sin_cos_f32(f32::NAN);
         assert!(s.is_nan() && c.is_nan());
-        assert_eq!(0.5_f64.sin_cos_native(), 0.5_f64.sin_cos());
+        let (s, c) = sin_cos_f32(-0.0);
+        assert!(s == 0.0 && s.is_sign_negative() && c == 1.0);
     }
 
     #[test]

@@ -4,10 +4,10 @@
 //! the plant's integrator stages then read the disturbance a fraction of a sample later.
 //!
 //! Each sample is anchored exactly (`sin_cos` of the term's argument), not by rotating the last
-//! sample's phases: then a loop's reference is bit for bit the `sin` a caller stepping the
-//! controller by hand computes, and the open-loop plant run (`Plant` with the same anchoring)
-//! sees the same disturbance as the closed loop. Rotation would save one `sin_cos` per term and
-//! sample, about 1 % of a closed-loop step.
+//! sample's phases: then, at `f64`, a loop's reference is bit for bit the `sin` a caller stepping
+//! the controller by hand computes, and an open-loop plant run anchored the same way sees the
+//! same disturbance as the closed loop. Rotation would save one `sin_cos` per term and sample,
+//! about 1 % of a closed-loop step.
 
 use super::{AxisSignal, MAX_TERMS, PreparedSignal, SineTerm, Waveform};
 use crate::math::{Real, SMALL_ANGLE, Vector3, lit, small_sin_cos};
@@ -96,7 +96,9 @@ impl<T: Real> AxisAnchor<T> {
                 let (sin_a, cos_a) = small_sin_cos(advance);
                 sin * cos_a + cos * sin_a
             } else {
-                (angular_frequency(term) * time + term.phase).sin()
+                (angular_frequency(term) * time + term.phase)
+                    .sin_cos_native()
+                    .0
             };
             sum += term.amplitude * value;
         }
@@ -156,7 +158,7 @@ impl<T: Real> AnchoredSignal<'_, T> {
     /// an axis whose window state differs from the anchor's, are evaluated directly.
     pub fn value_at(&self, time: T) -> Vector3<T> {
         // Exact when `time` and the anchor are within a factor of two (Sterbenz), as the stage
-        // times of a sample are, except at t = 0 where the offset is `time` itself.
+        // times of a sample are (and at an anchor at 0).
         let offset = time - self.time;
         if offset == T::zero() {
             return self.value();
@@ -198,6 +200,41 @@ mod tests {
                 axes: [windowed, AxisSignal::always(fast), AxisSignal::always(slow)],
             }),
         ]
+    }
+
+    #[test]
+    fn f32_anchors_match_the_f64_signal_to_f32_rounding() {
+        // The slow signal at f32 (the core's own f32 sines), anchored on a 1 ms grid over 5 s,
+        // its stages a tenth of a sample apart, against the f64 evaluation at the same f32
+        // times. The f32 arguments round twice (product and phase) by half an ulp: of 314 rad
+        // (1.5e-5) for the 10 Hz term of amplitude 0.1, of 15.7 rad (4.8e-7) for the other, so
+        // 0.1·3.1e-5 + 9.5e-7 = 4e-6 (measured 2.2e-6).
+        let slow = Waveform::sine(1.0_f32, 0.5).with_term(
+            1,
+            SineTerm {
+                amplitude: 0.1,
+                frequency: 10.0,
+                phase: 0.3,
+            },
+        );
+        let signal = PreparedSignal::new(Signal3::uniform(AxisSignal::always(slow)));
+        let exact = |t: f64| {
+            (core::f64::consts::PI * t).sin()
+                + 0.1 * (2.0 * core::f64::consts::PI * 10.0 * t + 0.3).sin()
+        };
+        let mut worst = 0.0_f64;
+        for k in (0..5000).step_by(11) {
+            let t = k as f32 * 1e-3;
+            let anchor = signal.anchored(t);
+            for j in 0..=10 {
+                let time = t + j as f32 * 1e-4;
+                let got = anchor.value_at(time).x;
+                let error = (f64::from(got) - exact(f64::from(time))).abs();
+                assert!(error <= 4e-6, "{time}: {got} ({error:e})");
+                worst = worst.max(error);
+            }
+        }
+        assert!(worst > 1e-7, "f32 rounding is visible: {worst:e}");
     }
 
     #[test]
