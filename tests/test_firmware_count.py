@@ -39,6 +39,10 @@ def test_register_lists_count_words() -> None:
         ("vmla", "s0, s1, s2", False, False, (3, 3)),
         ("ldr", "r0, [r1]", False, True, (1, 2)),  # pipelined behind another access
         ("ldr", "r0, [r1]", False, False, (2, 2)),
+        ("vldr", "s0, [r1, #4]", False, True, (1, 2)),
+        ("str", "r0, [r1, #4]", False, False, (1, 1)),  # immediate offset: always 1
+        ("str", "r0, [r1, r2, lsl #2]", False, False, (2, 2)),  # register offset
+        ("ldr", "pc, [sp], #4", True, False, (3, 5)),  # a write to pc refills
         ("pop", "{r4, r5, pc}", True, False, (5, 7)),  # 1 + 3 words + refill
         ("vpush", "{d8, d9}", False, False, (5, 5)),
         ("itt", "eq", False, False, (0, 1)),
@@ -51,17 +55,51 @@ def test_cycles_follow_the_trm(
     assert count.cycles(name, operands, taken, after_memory) == expected
 
 
+def test_a_dependent_fpu_instruction_stalls_at_the_high_end_only() -> None:
+    assert count.cycles("vadd", "s0, s1, s2", False, False, stalled=True) == (1, 2)
+    assert count.cycles("vmla", "s0, s1, s2", False, False, stalled=True) == (3, 4)
+
+
+@pytest.mark.parametrize(
+    ("name", "operands", "written", "read"),
+    [
+        ("vadd", "s0, s1, s2", "s0", {"s1", "s2"}),
+        ("vmla", "s0, s1, s2", "s0", {"s0", "s1", "s2"}),  # accumulates into s0
+        ("vmov", "r0, s1", None, {"s1"}),  # to a core register
+        ("vmov", "s3, r2", "s3", set()),
+        ("vcmp", "s4, s5", None, {"s4", "s5"}),
+        ("vstr", "s6, [r0, #8]", None, {"s6"}),
+        ("vldr", "s7, [r0]", "s7", set()),
+        ("add", "r0, r1", None, set()),
+    ],
+)
+def test_fpu_registers_written_and_read(
+    name: str, operands: str, written: str | None, read: set[str]
+) -> None:
+    assert count.fpu_registers(name, operands) == (written, read)
+
+
 def test_readme_states_the_measured_firmware_cost() -> None:
     """The README's figures are those of the committed measurement (benches/results)."""
     root = Path(__file__).resolve().parents[1]
     measured = json.loads((root / "benches" / "results" / "firmware.json").read_text())
     low, high = measured["cycles_per_update"]
-    us_low, us_high = measured["microseconds_per_update"]
     thousands = f"{measured['instructions_per_update'] / 1000:.1f} k instructions"
     cycles = f"{low / 1000:.1f}-{high / 1000:.1f} k cycles"
-    micros = f"{us_low:.0f}-{us_high:.0f} µs at {measured['clock_mhz']:g} MHz"
+    most = measured["most_cycles_of_one_update"]
+    dearest = f"{most / 1000:.1f} k"
+    clock = measured["clock_mhz"]
+    micros = f"{measured['microseconds_of_the_dearest_update']:.0f} µs at {clock:g} MHz"
     readme = (root / "README.md").read_text(encoding="utf-8")
-    for figure in (thousands, cycles, micros):
+    for figure in (thousands, cycles, dearest, micros):
         assert figure in readme, figure
     core_readme = (root / "crates" / "gimbalctl-core" / "README.md").read_text(encoding="utf-8")
     assert thousands in core_readme
+    benches = (root / "benches" / "README.md").read_text(encoding="utf-8")
+    for figure in (
+        f"| instructions executed, mean (fewest-most) | {measured['instructions_per_update']:.0f} "
+        f"({measured['instructions_range'][0]}-{measured['instructions_range'][1]}) |",
+        f"| estimated cycles, mean | {low:.0f}-{high:.0f} |",
+        f"| estimated cycles, the dearest update, at most | {most} |",
+    ):
+        assert figure in benches, figure

@@ -4,13 +4,16 @@ Runs the firmware program (`src/main.rs`, built for thumbv7em-none-eabihf) under
 mps2-an386 machine one instruction per translation block, with QEMU logging every instruction
 it translates (`in_asm`) and every block it executes (`exec`). Every instruction executed from
 the entry of `control` until execution is back in `main` belongs to an update; they are counted
-by kind and priced with the instruction timings of the Cortex-M4 Technical Reference Manual
-(ARM DDI 0439B, tables 3-1 and 7-1), as a range: a lower bound with the cheapest case of each
-timing (branch refill of 1 cycle, loads after another load or store pipelined, IT folded,
-divisions in 2 cycles) and an upper bound with the dearest (refill of 3, every load 2 cycles,
-divisions 12). QEMU executes the code exactly; it does not model time, so the cycles are an
-estimate from the counted instructions, with no wait states (code and data in zero-wait SRAM,
-or flash behind an accelerator that keeps up).
+by kind and by function, and priced with the instruction timings of the Cortex-M4 Technical
+Reference Manual (ARM DDI 0439B, tables 3-1 and 7-1). QEMU executes the code exactly but does
+not model time, so the cycles are a model's range, not a measurement: the low end takes the
+cheapest case of each timing (a branch refill of 1 cycle, a load or store next to another
+memory access pipelined, IT folded, integer divisions in 2 cycles), the high end the dearest
+(a refill of 3, every load 2 cycles, IT 1 cycle, divisions 12, and one stall cycle wherever an
+FPU instruction reads the register the FPU instruction before it wrote). Immediate-offset
+stores take 1 cycle in both. Memory has no wait states (code and data in zero-wait SRAM, or
+flash behind an accelerator that keeps up). The mean over the updates is reported beside the
+dearest single update, which is what a control period must budget for.
 
     python3 benches/firmware/count.py [--elf PATH] [--clock-mhz 168] [--json OUT]
 """
@@ -79,38 +82,111 @@ def readable(symbol: str) -> str:
     return "::".join(names[-2:]).replace("$LT$", "<").replace("$GT$", ">")
 
 
-def cycles(name: str, operands: str, taken: bool, after_memory: bool) -> tuple[int, int]:
-    """(fewest, most) cycles of one instruction by the Cortex-M4 TRM timings."""
+#: FPU instructions that wait for their source registers (the high end adds a stall cycle when
+#: one reads what the FPU instruction just before it wrote).
+FPU_ARITHMETIC = {
+    "vadd",
+    "vsub",
+    "vmul",
+    "vnmul",
+    "vneg",
+    "vabs",
+    "vcvt",
+    "vmla",
+    "vmls",
+    "vnmla",
+    "vnmls",
+    "vfma",
+    "vfms",
+    "vfnma",
+    "vfnms",
+    "vdiv",
+    "vsqrt",
+    "vcmp",
+    "vcmpe",
+    "vmov",
+    "vstr",
+}
+#: FPU instructions whose first operand is read as well as written (accumulators, compares,
+#: stores).
+READS_FIRST = {
+    "vmla",
+    "vmls",
+    "vnmla",
+    "vnmls",
+    "vfma",
+    "vfms",
+    "vfnma",
+    "vfnms",
+    "vcmp",
+    "vcmpe",
+    "vstr",
+}
+FPU_REGISTER = re.compile(r"\b[sd]\d+\b")
+
+
+def fpu_registers(name: str, operands: str) -> tuple[str | None, set[str]]:
+    """(the FPU register written, the FPU registers read) by an instruction: the first operand
+    is written when it is an FPU register (`vmov r0, s1` writes a core register)."""
+    if not name.startswith("v"):
+        return None, set()
+    fields = [f.strip() for f in operands.split("[")[0].split(",") if f.strip()]
+    registers = [f for f in fields if FPU_REGISTER.fullmatch(f)]
+    first_is_fpu = bool(fields) and FPU_REGISTER.fullmatch(fields[0]) is not None
+    if name in READS_FIRST:
+        return None if name in ("vcmp", "vcmpe", "vstr") else fields[0], set(registers)
+    written = fields[0] if first_is_fpu else None
+    return written, set(registers[1:] if first_is_fpu else registers)
+
+
+def immediate_store(name: str, operands: str) -> bool:
+    """`str`, `strb`, `strh` with an immediate offset (or none): 1 cycle by the TRM."""
+    if not name.startswith("str") or name == "strd":
+        return False
+    address = operands[operands.find("[") :]
+    return not re.search(r"\[\s*\w+\s*,\s*r\d+", address)
+
+
+def cycles(
+    name: str, operands: str, taken: bool, after_memory: bool, stalled: bool = False
+) -> tuple[int, int]:
+    """(fewest, most) cycles of one instruction by the Cortex-M4 TRM timings; `taken`: the next
+    instruction executed is not the next in memory; `after_memory`: the one before was a load
+    or store; `stalled`: it reads an FPU register the FPU instruction before it wrote."""
     refill = (1, 3) if taken else (0, 0)
+    stall = 1 if stalled else 0
     if name in BRANCHES:
         base = 2 if name in ("tbb", "tbh") else 1
         return base + refill[0], base + refill[1]
-    if name == "it" or re.fullmatch(r"it[te]{1,3}", name):
-        return 0, 1
-    if name in ("vdiv", "vsqrt"):
-        return 14, 14
-    if name in ("vmla", "vmls", "vnmla", "vnmls", "vfma", "vfms", "vfnma", "vfnms"):
-        return 3, 3
-    if name in ("vldr", "vstr"):
-        return 2, 2
-    if name in ("vpush", "vpop", "vldm", "vstm", "vldmia", "vstmia", "vstmdb"):
-        n = 1 + register_count(operands)
-        return n, n
     if name in ("push", "pop", "ldm", "stm", "ldmia", "stmia", "stmdb", "ldmdb"):
         n = 1 + register_count(operands)
         pc = 1 if "pc" in operands else 0
         return n + pc * 1, n + pc * 3
-    if name in ("ldrd", "strd"):
-        return 3, 3
-    if name.startswith(("ldr", "str")):
-        return (1 if after_memory else 2), 2
-    if name in ("sdiv", "udiv"):
-        return 2, 12
-    if name in ("mla", "mls"):
-        return 2, 2
-    if name in ("isb", "dsb", "dmb"):
-        return 1, 4
-    return 1, 1
+    if name == "it" or re.fullmatch(r"it[te]{1,3}", name):
+        return 0, 1
+    if name in ("vdiv", "vsqrt"):
+        base = (14, 14)
+    elif name in ("vmla", "vmls", "vnmla", "vnmls", "vfma", "vfms", "vfnma", "vfnms"):
+        base = (3, 3)
+    elif name in ("vpush", "vpop", "vldm", "vstm", "vldmia", "vstmia", "vstmdb"):
+        n = 1 + register_count(operands)
+        base = (n, n)
+    elif name in ("ldrd", "strd"):
+        base = (3, 3)
+    elif immediate_store(name, operands):
+        base = (1, 1)
+    elif name.startswith(("ldr", "str", "vldr", "vstr")):
+        base = (1 if after_memory else 2, 2)
+    elif name in ("sdiv", "udiv"):
+        base = (2, 12)
+    elif name in ("mla", "mls"):
+        base = (2, 2)
+    elif name in ("isb", "dsb", "dmb"):
+        base = (1, 4)
+    else:
+        base = (1, 1)
+    # A write to pc (`ldr pc`, `mov pc`, `add pc`) refills the pipeline like a branch.
+    return base[0] + refill[0], base[1] + refill[1] + stall
 
 
 def trace(elf: Path) -> Path:
@@ -132,7 +208,6 @@ def count(log: Path) -> dict[str, object]:
     translated: dict[int, tuple[str, str, int]] = {}
     executed: list[tuple[int, bool, str]] = []  # (pc, inside an update, function)
     inside = False
-    updates = 0
     with log.open() as lines:
         for line in lines:
             match = TRANSLATED.match(line)
@@ -143,32 +218,46 @@ def count(log: Path) -> dict[str, object]:
                 fields = line.split()
                 pc = int(fields[3].strip("[").split("/")[1], 16)
                 symbol = fields[-1]
-                if "firmware_bench7control" in symbol and not inside:
-                    inside, updates = True, updates + 1
+                if "firmware_bench7control" in symbol:
+                    inside = True
                 elif "cortex_m_rt_main" in symbol:
                     inside = False
                 executed.append((pc, inside, readable(symbol)))
     kinds: collections.Counter[str] = collections.Counter()
     functions: collections.Counter[str] = collections.Counter()
-    low = high = 0
-    previous_memory = False
+    # Per update: instructions, fewest and most cycles.
+    per_update: list[list[int]] = []
+    previous_memory, previous_written = False, None
+    was_inside = False
     for (pc, inside, function), (next_pc, _, _) in itertools.pairwise(executed):
         if not inside:
+            was_inside = False
             continue
+        if not was_inside:
+            per_update.append([0, 0, 0])
+            was_inside = True
         functions[function] += 1
         mnemonic, operands, size = translated[pc]
         name = base_mnemonic(mnemonic)
-        taken = next_pc != pc + size
-        fewest, most = cycles(name, operands, taken, previous_memory)
-        previous_memory = name.startswith(("ldr", "str"))
+        written, read = fpu_registers(name, operands)
+        stalled = name in FPU_ARITHMETIC and previous_written in read
+        fewest, most = cycles(name, operands, next_pc != pc + size, previous_memory, stalled)
+        previous_memory = name.startswith(("ldr", "str", "vldr", "vstr"))
+        if name.startswith("v"):
+            previous_written = written
         kinds[name] += 1
-        low += fewest
-        high += most
-    total = sum(kinds.values())
+        totals = per_update[-1]
+        totals[0] += 1
+        totals[1] += fewest
+        totals[2] += most
+    updates = len(per_update)
+    columns = list(zip(*per_update, strict=True))
     return {
         "updates": updates,
-        "instructions_per_update": total / updates,
-        "cycles_per_update": [low / updates, high / updates],
+        "instructions_per_update": sum(columns[0]) / updates,
+        "cycles_per_update": [sum(columns[1]) / updates, sum(columns[2]) / updates],
+        "instructions_range": [min(columns[0]), max(columns[0])],
+        "most_cycles_of_one_update": max(columns[2]),
         "kinds_per_update": {k: v / updates for k, v in kinds.most_common()},
         "functions_per_update": {k: v / updates for k, v in functions.most_common()},
     }
@@ -189,13 +278,17 @@ def main() -> None:
     result = count(log)
     log.unlink()
     low, high = result["cycles_per_update"]  # type: ignore[misc]
+    dearest = result["most_cycles_of_one_update"]
     per_us = args.clock_mhz
     result["clock_mhz"] = args.clock_mhz
     result["microseconds_per_update"] = [low / per_us, high / per_us]
+    result["microseconds_of_the_dearest_update"] = dearest / per_us  # type: ignore[operator]
+    fewest, most = result["instructions_range"]  # type: ignore[misc]
     print(
-        f"{result['updates']} updates: {result['instructions_per_update']:.0f} instructions, "
-        f"{low:.0f}-{high:.0f} cycles each, {low / per_us:.1f}-{high / per_us:.1f} µs at "
-        f"{args.clock_mhz:g} MHz ({100 * high / per_us / 1000:.1f} % of a 1 kHz tick at most)"
+        f"{result['updates']} updates: {result['instructions_per_update']:.0f} instructions "
+        f"({fewest}-{most}), {low:.0f}-{high:.0f} cycles on average, {low / per_us:.1f}-"
+        f"{high / per_us:.1f} µs at {args.clock_mhz:g} MHz; the dearest update {dearest} cycles "
+        f"at most, {dearest / per_us:.1f} µs ({dearest / per_us / 10:.1f} % of a 1 kHz tick)"
     )
     top = list(result["kinds_per_update"].items())[:12]  # type: ignore[attr-defined]
     print("most executed: " + ", ".join(f"{k} {v:.0f}" for k, v in top))
