@@ -82,6 +82,8 @@ soak: setup
 
 bench: setup
 	cargo bench -p gimbalctl-benches
+	cargo build --release --quiet -p gimbalctl-benches --example profile_run
+	$(BIN)/python benches/instructions.py
 	MPLBACKEND=Agg $(BIN)/python benches/python_vs_numpy.py
 	$(BIN)/python benches/callback_cost.py
 	$(MAKE) firmware
