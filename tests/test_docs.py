@@ -1,6 +1,6 @@
-"""The docs say what the code and the committed measurements say: docs/readings.md, the project's
-account of the paper's readings, covers every reading the
-report states and every alternative it runs."""
+"""The docs say what the code and the committed measurements say: docs/readings.md, the
+project's account of the paper's readings, covers every reading the report states and every
+alternative it runs; benches/README.md quotes the committed instruction counts."""
 
 from __future__ import annotations
 
