@@ -11,7 +11,7 @@ STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
 PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1" "control>=0.10" "pandas>=2"
 
-.PHONY: all setup test test-rust test-python test-wheel lint reproduce tune bench firmware soak mutants clean
+.PHONY: all setup test test-rust test-firmware test-python test-wheel lint reproduce tune bench firmware soak mutants clean
 
 all: test
 
@@ -63,7 +63,21 @@ test-wheel: setup
 	$(BIN)/maturin build --release --quiet --out target/wheel-test/dist
 	bash .ci/test-wheel target/wheel-test
 
-test: lint test-rust test-wheel test-python
+# The core on a firmware target: benches/firmware built for thumbv7em-none-eabihf, linted, and
+# run on QEMU's Cortex-M4F, whose exit status says whether every update succeeded within the
+# torque limit. Needs the Rust target and qemu-system-arm: skipped with a message without them,
+# unless GIMBALCTL_REQUIRE_FIRMWARE is set (.ci/run installs both and sets it).
+FIRMWARE_TOOLS := command -v qemu-system-arm >/dev/null && rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf
+test-firmware:
+	@if $(FIRMWARE_TOOLS); then \
+	    cd benches/firmware && cargo clippy --release --quiet -- -D warnings && cargo run --release --quiet; \
+	elif [ -n "$${GIMBALCTL_REQUIRE_FIRMWARE:-}" ]; then \
+	    echo "test-firmware: needs qemu-system-arm and the Rust target thumbv7em-none-eabihf" >&2; exit 1; \
+	else \
+	    echo "test-firmware: skipped (install qemu-system-arm and run rustup target add thumbv7em-none-eabihf)"; \
+	fi
+
+test: lint test-rust test-firmware test-wheel test-python
 
 reproduce: setup
 	MPLBACKEND=Agg $(BIN)/gimbalctl reproduce --out report
@@ -91,8 +105,7 @@ bench: setup
 # The f32 NNFTSMC update built for a Cortex-M4F and counted under QEMU (benches/firmware). Needs
 # the Rust target (`rustup target add thumbv7em-none-eabihf`) and QEMU (Debian's qemu-system-arm).
 firmware:
-	@command -v qemu-system-arm >/dev/null || { echo "make firmware: qemu-system-arm not found (Debian: apt-get install qemu-system-arm)" >&2; exit 1; }
-	@rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf || { echo "make firmware: the Rust target is missing: rustup target add thumbv7em-none-eabihf" >&2; exit 1; }
+	@$(FIRMWARE_TOOLS) || { echo "make firmware: needs qemu-system-arm (Debian: apt-get install qemu-system-arm) and rustup target add thumbv7em-none-eabihf" >&2; exit 1; }
 	cd benches/firmware && cargo build --release --quiet
 	python3 benches/firmware/count.py --json benches/results/firmware.json
 

@@ -34,10 +34,17 @@ fn control(
     controller.update(measured, hold, DT)
 }
 
+/// Ends the program: QEMU exits with the semihosting status.
+fn exit(status: debug::ExitStatus) -> ! {
+    debug::exit(status);
+    loop {
+        core::hint::spin_loop();
+    }
+}
+
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo) -> ! {
-    debug::exit(debug::EXIT_FAILURE);
-    loop {}
+    exit(debug::EXIT_FAILURE)
 }
 
 #[entry]
@@ -46,13 +53,16 @@ fn main() -> ! {
     params.torque_limit = TorqueLimit::uniform(LIMIT);
     let Ok(mut controller) = SlidingMode::new(params) else {
         hprintln!("the NNFTSMC preset did not validate");
-        debug::exit(debug::EXIT_FAILURE);
-        loop {}
+        exit(debug::EXIT_FAILURE)
     };
     let hold = Reference::angles(Vector3::zeros());
     // A 2 Hz oscillation decaying with a 0.5 s time constant, rotated one tick at a time
     // (cos and sin of 2π·2·1 ms by their series), so the inputs cost a few instructions.
-    let (step_cos, step_sin) = (0.999_921_05_f32, 0.012_566_04_f32);
+    let angle = 4.0 * core::f32::consts::PI * DT;
+    let (step_cos, step_sin) = (
+        1.0 - angle * angle / 2.0,
+        angle - angle * angle * angle / 6.0,
+    );
     let decay = 0.998_001_f32;
     let (mut c, mut s) = (1.0_f32, 0.0_f32);
     let amplitude = Vector3::new(0.05_f32, -0.03, 0.02);
@@ -77,10 +87,9 @@ fn main() -> ! {
         );
     }
     hprintln!("{} updates, torques summed: {:e}", TICKS, checksum);
-    debug::exit(if ok {
+    exit(if ok {
         debug::EXIT_SUCCESS
     } else {
         debug::EXIT_FAILURE
-    });
-    loop {}
+    })
 }
