@@ -1,0 +1,210 @@
+"""Independent NumPy references of the baseline laws: PID, SMC, FTSMC and GFTSMC.
+
+Each is written from the equations, as plain loops over the axes, to check the Rust core's
+closed-loop runs against (``test_reference_laws.py``); the plant, G, H and Han's fhan come from
+``reference.py``, which has its own checks.
+
+The sliding-mode laws come from section 3 of the paper. With e = x1 - xd, ė = x2 - ẋd (eq. 17)
+and the surface s = ė + α e + β sig^(q/p)(e) (eq. 18), eq. (19) gives on the nominal model
+ẋ2 = A x2 + B T (eq. 10, friction and disturbance left to the reaching law)
+
+    ṡ = A x2 + B T - ẍd + α ė + β d/dt sig^(q/p)(e).
+
+Asking for the reaching law ṡ = -Ψ s - Φ sig^(n/m)(s) (eq. 21) and solving for T gives
+
+    B T = ẍd - A x2 - α ė - β d/dt sig^(q/p)(e) - Ψ s - Φ sig^(n/m)(s),
+
+eq. (20) with its lost minus signs restored (the paper's print has every term with the same
+sign, which makes ṡ = +Ψ s + ...). Here T is found by solving that linear system with B = G⁻¹
+and A = -B H formed explicitly, as eq. (10) writes them. The three baselines are special cases:
+
+- GFTSMC: the paper's surface and reaching law with the gains of section 5, no network (NNFTSMC
+  without eqs. 30-34).
+- FTSMC: the fast terminal surface of eq. (11), s = ė + β sig^(q/p)(e) (α = 0).
+- SMC: the linear surface s = ė + c e (β = 0).
+
+The paper states neither the reaching law of SMC and FTSMC nor their gains. This follows the
+repository's reading (``crates/gimbalctl-core/src/sliding.rs``): the classical switching law
+ṡ = -K sat(s/φ) with a boundary layer φ, and the presets of the bindings (c or β = 10, K = 10,
+φ = 0.05). Also the repository's readings, not the paper's text: the C¹ quadratic that replaces
+sig^(q/p) inside |e| < ε = 1e-3 rad (``sliding.rs``), the differentiator of eqs. (26)-(29) in
+Han's canonical order fhan(x1 - v, x2, r, h0) with h0 = h, started at the first sample with zero
+rate and updated before use (``docs/readings.md``), and the torque limit as a plain clamp.
+
+The paper gives no PID law. The reference is the textbook parallel PID on e = xd - x1 with the
+derivative of -x1 through a first-order filter, discretised as the repository documents it
+(``crates/gimbalctl-core/src/pid.rs``): the integral by the rectangle rule including the
+current error, the filter tf·Ḋ + D = Kd·ẏ by backward Euler with ẏ the difference quotient
+(zero at the first sample), and conditional integration under a torque limit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reference import TABLE1, fhan, g_matrix, h_matrix, spow
+
+
+class TwoStageDifferentiator:
+    """Eqs. (26)-(27): stage I tracks xd and gives ẋd, stage II tracks stage I's rate and gives ẍd.
+    Each stage is x1 ← x1 + h x2, x2 ← x2 + h fhan(x1 - v, x2, r, h) with the old x1, x2; stage
+    II's input v is stage I's new x2 (eq. 27's xd2(t + Δt))."""
+
+    def __init__(self, speeds: tuple[float, float] = (40.0, 100.0)) -> None:
+        self.speeds = speeds
+        self.state: list[list[float]] | None = None  # per axis [x1, x2, x3, x4]
+
+    def update(self, xd: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        first = self.state is None
+        if self.state is None:
+            self.state = [[float(v), 0.0, 0.0, 0.0] for v in xd]
+        rate = np.zeros(3)
+        accel = np.zeros(3)
+        r1, r2 = self.speeds
+        for i, axis in enumerate(self.state):
+            x1, x2, x3, x4 = axis
+            new_x2 = x2 + h * fhan(x1 - xd[i], x2, r1, h)
+            if first:  # each stage starts at its first input, at rest
+                x3 = new_x2
+            new_x4 = x4 + h * fhan(x3 - new_x2, x4, r2, h)
+            axis[:] = [x1 + h * x2, new_x2, x3 + h * x4, new_x4]
+            rate[i], accel[i] = new_x2, new_x4
+        return rate, accel
+
+
+def terminal(e: float, ratio: float, band: float) -> tuple[float, float]:
+    """sig^ratio(e) and its derivative d/de, with the quadratic l1 e + l2 e|e| inside |e| < band
+    whose value and slope match the power at |e| = band:
+    l1 ε + l2 ε² = ε^r and l1 + 2 l2 ε = r ε^(r-1) give l1 = (2 - r) ε^(r-1), l2 = (r - 1) ε^(r-2).
+    """
+    if abs(e) >= band:
+        return float(spow(e, ratio)), ratio * abs(e) ** (ratio - 1.0)
+    l1 = (2.0 - ratio) * band ** (ratio - 1.0)
+    l2 = (ratio - 1.0) * band ** (ratio - 2.0)
+    return l1 * e + l2 * e * abs(e), l1 + 2.0 * l2 * abs(e)
+
+
+class SlidingModeLaw:
+    """Eq. (20) with the switching term: B T = ẍd - A x2 - α ė - β d/dt sig^(q/p)(e) - Ψ s
+    - Φ sig^(n/m)(s) - K sat(s/φ), each gain a 3-vector (diagonal matrices)."""
+
+    def __init__(
+        self,
+        alpha,
+        beta,
+        psi=(0.0, 0.0, 0.0),
+        phi=(0.0, 0.0, 0.0),
+        switching=(0.0, 0.0, 0.0),
+        layer: float = 0.0,
+        q_over_p: float = 5 / 9,
+        n_over_m: float = 1 / 5,
+        band: float = 1e-3,
+        torque_limit: float | None = None,
+    ) -> None:
+        self.alpha = np.asarray(alpha, float)
+        self.beta = np.asarray(beta, float)
+        self.psi = np.asarray(psi, float)
+        self.phi = np.asarray(phi, float)
+        self.switching = np.asarray(switching, float)
+        self.layer = layer
+        self.q_over_p = q_over_p
+        self.n_over_m = n_over_m
+        self.band = band
+        self.torque_limit = torque_limit
+        self.differentiator = TwoStageDifferentiator()
+
+    @classmethod
+    def gftsmc(cls, torque_limit: float | None = None) -> SlidingModeLaw:
+        """Section 5's gains: α, β, Ψ, Φ, p = 9, q = 5, m = 5, n = 1."""
+        return cls(
+            alpha=(1.43, 3.20, 5.48),
+            beta=(1.95, 1.90, 2.02),
+            psi=(45.65, 33.78, 11.81),
+            phi=(1.34, 1.36, 2.23),
+            torque_limit=torque_limit,
+        )
+
+    @classmethod
+    def smc(cls, c: float = 10.0, k: float = 10.0, layer: float = 0.05) -> SlidingModeLaw:
+        return cls(alpha=(c,) * 3, beta=(0.0,) * 3, switching=(k,) * 3, layer=layer)
+
+    @classmethod
+    def ftsmc(cls, beta: float = 10.0, k: float = 10.0, layer: float = 0.05) -> SlidingModeLaw:
+        return cls(alpha=(0.0,) * 3, beta=(beta,) * 3, switching=(k,) * 3, layer=layer)
+
+    def update(self, theta, omega, xd, dt):
+        rate_d, accel_d = self.differentiator.update(np.asarray(xd, float), dt)
+        b = np.linalg.inv(g_matrix(theta))
+        a = -b @ h_matrix(theta, omega)
+        e = theta - xd
+        de = omega - rate_d
+        s = np.zeros(3)
+        wanted = np.zeros(3)  # the right-hand side B T
+        a_x2 = a @ omega
+        for i in range(3):
+            power, slope = terminal(e[i], self.q_over_p, self.band)
+            s[i] = de[i] + self.alpha[i] * e[i] + self.beta[i] * power
+            if self.layer > 0.0:
+                switch = min(1.0, max(-1.0, s[i] / self.layer))
+            else:
+                switch = float(np.sign(s[i]))
+            wanted[i] = (
+                accel_d[i]
+                - a_x2[i]
+                - self.alpha[i] * de[i]
+                - self.beta[i] * slope * de[i]
+                - self.psi[i] * s[i]
+                - self.phi[i] * spow(s[i], self.n_over_m)
+                - self.switching[i] * switch
+            )
+        torque = np.linalg.solve(b, wanted)
+        if self.torque_limit is not None:
+            torque = np.clip(torque, -self.torque_limit, self.torque_limit)
+        return torque, s
+
+
+class PidLaw:
+    """u = Kp e + Ki ∫e dt + D, e = xd - x1, tf Ḋ + D = Kd ẏ with y = -x1 (or y = e)."""
+
+    def __init__(
+        self,
+        bandwidth: float = 20.0,
+        derivative_on: str = "measurement",
+        torque_limit: float | None = None,
+    ) -> None:
+        # Pole placement on J θ̈ = u: J s³ + Kd s² + Kp s + Ki = J (s + ω)³.
+        w = bandwidth
+        inertia = np.array([TABLE1["JRxx"], TABLE1["JPyy"], TABLE1["JYzz"]])
+        self.kp = 3 * inertia * w**2
+        self.ki = inertia * w**3
+        self.kd = 3 * inertia * w
+        self.tf = 1 / (10 * w)
+        self.derivative_on = derivative_on
+        self.torque_limit = torque_limit
+        self.integral = np.zeros(3)
+        self.filtered = np.zeros(3)
+        self.last: np.ndarray | None = None
+
+    def update(self, theta, _omega, xd, dt):
+        e = np.asarray(xd, float) - theta
+        y = -theta if self.derivative_on == "measurement" else e
+        quotient = np.zeros(3) if self.last is None else (y - self.last) / dt
+        # Backward Euler: tf (D_k - D_{k-1}) / dt + D_k = Kd ẏ_k.
+        self.filtered = (self.tf * self.filtered + dt * self.kd * quotient) / (self.tf + dt)
+        self.last = y
+        proportional = self.kp * e
+        integral = self.integral + self.ki * e * dt
+        limit = self.torque_limit
+        if limit is not None:
+            for i in range(3):
+                total = proportional[i] + integral[i] + self.filtered[i]
+                # Conditional integration: hold the integral where the torque is past the limit
+                # and the error pushes it further out.
+                if abs(total) > limit and np.sign(total) == np.sign(e[i]):
+                    integral[i] = self.integral[i]
+            integral = np.clip(integral, -limit, limit)
+        self.integral = integral
+        torque = proportional + integral + self.filtered
+        if limit is not None:
+            torque = np.clip(torque, -limit, limit)
+        return torque, e

@@ -1,0 +1,128 @@
+"""PID, SMC, FTSMC and GFTSMC in the Rust core against the NumPy laws of ``reference_laws.py``.
+
+Whole closed-loop runs of sine tracking (section 5.2: xd = sin(πt), d_t = sin(πt) + 0.1
+sin(20πt) as a torque) on the RK4 plant of ``reference.py`` with smooth friction and four fixed
+sub-steps per 1 ms sample, so that core and reference integrate the same equations the same way
+and only rounding differs. Tolerances: angles 1e-9 rad, sliding variables 1e-9 rad/s, torques
+1e-7 N·m; measured at most 2e-14 rad and 1.4e-12 N·m over these runs.
+
+The presets of SMC and FTSMC and the paper's gains without the network track this experiment
+poorly (RMS error 0.4-1.1 rad after the first second, against 1.7-1.8 rad with no torque: the
+viscous friction goes uncompensated); the runs check the laws, not their tuning.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from gimbalctl import _core
+from reference import rk4_sample
+from reference_laws import PidLaw, SlidingModeLaw
+
+SMOOTH_PLANT = {"friction": {"model": "smooth"}, "substeps": 4, "stepping": "fixed"}
+DT = 1e-3
+
+
+def sine_loop(duration: float) -> dict[str, Any]:
+    return {
+        "reference": {"terms": [[1.0, 0.5]]},
+        "disturbance": {"terms": [[1.0, 0.5], [0.1, 10.0]]},
+        "sample_time": DT,
+        "duration": duration,
+    }
+
+
+def reference_run(law: Any, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Angles at the sample starts, the torques held over the samples and the law's surface (s,
+    or e for PID), each 3 × steps."""
+
+    def disturbance(t: float) -> np.ndarray:
+        return np.full(3, np.sin(np.pi * t) + 0.1 * np.sin(20 * np.pi * t))
+
+    x = np.zeros(6)
+    angles, torques, surfaces = [], [], []
+    for k in range(steps):
+        t = k * DT
+        angles.append(x[:3].copy())
+        torque, surface = law.update(x[:3], x[3:], np.full(3, np.sin(np.pi * t)), DT)
+        torques.append(torque)
+        surfaces.append(surface)
+        x = rk4_sample(x, torque, t, DT, 4, disturbance)
+    return np.array(angles).T, np.array(torques).T, np.array(surfaces).T
+
+
+def compare(table: dict[str, Any], law: Any, duration: float) -> dict[str, Any]:
+    steps = round(duration / DT)
+    rust = _core.simulate(table, sine_loop(duration), plant=SMOOTH_PLANT)
+    assert rust["stopped"] is None
+    angles, torques, surfaces = reference_run(law, steps)
+    np.testing.assert_allclose(rust["angles"], angles, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(rust["surface"], surfaces, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(rust["torque"], torques, rtol=0, atol=1e-7)
+    return rust
+
+
+def tracking_rms(rust: dict[str, Any], after: float) -> np.ndarray:
+    """RMS of x1 - xd on t ≥ after, per axis."""
+    time = np.arange(rust["angles"].shape[1]) * DT
+    error = rust["angles"] - np.sin(np.pi * time)
+    return np.sqrt(np.mean(error[:, time >= after] ** 2, axis=1))
+
+
+@pytest.mark.parametrize("derivative_on", ["measurement", "error"])
+def test_pid_matches_numpy_reference(derivative_on: str) -> None:
+    """The pole-placement PID (ω = 20 rad/s) for 2 s, with the derivative of -x1 and of e; it
+    tracks (RMS 0.01-0.1 rad after the first second, 1.7 rad with no torque)."""
+    table = {"kind": "pid", "derivative_on": derivative_on}
+    rust = compare(table, PidLaw(derivative_on=derivative_on), 2.0)
+    assert np.all(tracking_rms(rust, 1.0) < 0.15)
+
+
+def test_pid_with_torque_limit_matches_numpy_reference() -> None:
+    """A 2 N·m limit, below the 2.9 N·m the unlimited run peaks at: the loop saturates on 8 %
+    of the samples and the conditional integration decides the integral there."""
+    table = {"kind": "pid", "torque_limit": 2.0}
+    rust = compare(table, PidLaw(torque_limit=2.0), 3.0)
+    saturated = np.abs(rust["torque"]) == 2.0
+    assert 0.02 < saturated.mean() < 0.5, f"saturated share {saturated.mean():.3f}"
+
+
+def test_smc_matches_numpy_reference() -> None:
+    """The smc preset: s = ė + 10 e, ṡ = -10 sat(s/0.05), 2 s."""
+    compare({"kind": "smc"}, SlidingModeLaw.smc(), 2.0)
+
+
+def test_ftsmc_matches_numpy_reference() -> None:
+    """The ftsmc preset: s = ė + 10 sig^(5/9)(e) (eq. 11), ṡ = -10 sat(s/0.05), 2 s; the error
+    passes through the regularised band |e| < 1e-3 rad on every axis."""
+    rust = compare({"kind": "ftsmc"}, SlidingModeLaw.ftsmc(), 2.0)
+    time = np.arange(2000) * DT
+    inside = np.abs(rust["angles"] - np.sin(np.pi * time)) < 1e-3
+    assert np.all(inside.sum(axis=1) >= 2)
+
+
+def test_smc_without_boundary_layer_matches_numpy_reference() -> None:
+    """sign(s) (φ = 0), K = 50: s chatters across zero (60-800 sign changes per axis in 2 s).
+    The torque jumps there, so a rounding difference at a sign change could part the runs; they
+    agree to 5e-15 rad."""
+    table = {"kind": "smc", "boundary_layer": 0.0, "alpha": 10.0, "switching": 50.0}
+    law = SlidingModeLaw(alpha=(10.0,) * 3, beta=(0.0,) * 3, switching=(50.0,) * 3, layer=0.0)
+    rust = compare(table, law, 2.0)
+    changes = (np.diff(np.sign(rust["surface"]), axis=1) != 0).sum(axis=1)
+    assert np.all(changes > 30), changes
+
+
+@pytest.mark.parametrize("limit", [None, 1.0])
+def test_gftsmc_matches_numpy_reference(limit: float | None) -> None:
+    """The paper's surface and reaching law with the section-5 gains, no network, 5 s; with a
+    1 N·m limit as well (saturated on 57 % of the samples)."""
+    table: dict[str, Any] = {"kind": "gftsmc"}
+    if limit is not None:
+        table["torque_limit"] = limit
+    rust = compare(table, SlidingModeLaw.gftsmc(torque_limit=limit), 5.0)
+    if limit is not None:
+        saturated = np.abs(rust["torque"]) == limit
+        assert 0.1 < saturated.mean() < 0.9, f"saturated share {saturated.mean():.3f}"
