@@ -40,6 +40,8 @@ current error, the filter tf·Ḋ + D = Kd·ẏ by backward Euler with ẏ the d
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from reference import TABLE1, fhan, g_matrix, h_matrix, spow
@@ -54,10 +56,12 @@ class TwoStageDifferentiator:
         self.speeds = speeds
         self.state: list[list[float]] | None = None  # per axis [x1, x2, x3, x4]
 
-    def update(self, xd: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    def update(self, xd: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The new xd1, xd2 (ẋd) and xd4 (ẍd)."""
         first = self.state is None
         if self.state is None:
             self.state = [[float(v), 0.0, 0.0, 0.0] for v in xd]
+        value = np.zeros(3)
         rate = np.zeros(3)
         accel = np.zeros(3)
         r1, r2 = self.speeds
@@ -68,8 +72,8 @@ class TwoStageDifferentiator:
                 x3 = new_x2
             new_x4 = x4 + h * fhan(x3 - new_x2, x4, r2, h)
             axis[:] = [x1 + h * x2, new_x2, x3 + h * x4, new_x4]
-            rate[i], accel[i] = new_x2, new_x4
-        return rate, accel
+            value[i], rate[i], accel[i] = axis[0], new_x2, new_x4
+        return value, rate, accel
 
 
 def terminal(e: float, ratio: float, band: float) -> tuple[float, float]:
@@ -100,6 +104,7 @@ class SlidingModeLaw:
         n_over_m: float = 1 / 5,
         band: float = 1e-3,
         torque_limit: float | None = None,
+        error_from_differentiator: bool = False,
     ) -> None:
         self.alpha = np.asarray(alpha, float)
         self.beta = np.asarray(beta, float)
@@ -111,10 +116,11 @@ class SlidingModeLaw:
         self.n_over_m = n_over_m
         self.band = band
         self.torque_limit = torque_limit
+        self.error_from_differentiator = error_from_differentiator
         self.differentiator = TwoStageDifferentiator()
 
     @classmethod
-    def gftsmc(cls, torque_limit: float | None = None) -> SlidingModeLaw:
+    def gftsmc(cls, torque_limit: float | None = None, **options: Any) -> SlidingModeLaw:
         """Section 5's gains: α, β, Ψ, Φ, p = 9, q = 5, m = 5, n = 1."""
         return cls(
             alpha=(1.43, 3.20, 5.48),
@@ -122,6 +128,7 @@ class SlidingModeLaw:
             psi=(45.65, 33.78, 11.81),
             phi=(1.34, 1.36, 2.23),
             torque_limit=torque_limit,
+            **options,
         )
 
     @classmethod
@@ -133,10 +140,11 @@ class SlidingModeLaw:
         return cls(alpha=(0.0,) * 3, beta=(beta,) * 3, switching=(k,) * 3, layer=layer)
 
     def update(self, theta, omega, xd, dt):
-        rate_d, accel_d = self.differentiator.update(np.asarray(xd, float), dt)
+        tracked, rate_d, accel_d = self.differentiator.update(np.asarray(xd, float), dt)
         b = np.linalg.inv(g_matrix(theta))
         a = -b @ h_matrix(theta, omega)
-        e = theta - xd
+        # e = x1 - xd (eq. 17), or the reading e = x1 - xd1 with the differentiator's angle.
+        e = theta - (tracked if self.error_from_differentiator else xd)
         de = omega - rate_d
         s = np.zeros(3)
         wanted = np.zeros(3)  # the right-hand side B T

@@ -126,3 +126,13 @@ def test_gftsmc_matches_numpy_reference(limit: float | None) -> None:
     if limit is not None:
         saturated = np.abs(rust["torque"]) == limit
         assert 0.1 < saturated.mean() < 0.9, f"saturated share {saturated.mean():.3f}"
+
+
+def test_gftsmc_with_error_from_the_differentiator_matches_numpy_reference() -> None:
+    """The reading e = x1 - xd1 (``error_reference = "differentiator"``), 2 s. Started at rest,
+    xd1 lags the sine by up to 0.12 rad while it catches up, and the run departs from the
+    default reading's by up to 0.15 rad."""
+    table = {"kind": "gftsmc", "error_reference": "differentiator"}
+    rust = compare(table, SlidingModeLaw.gftsmc(error_from_differentiator=True), 2.0)
+    default = _core.simulate({"kind": "gftsmc"}, sine_loop(2.0), plant=SMOOTH_PLANT)
+    assert np.abs(rust["angles"] - default["angles"]).max() > 0.05
