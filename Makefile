@@ -11,7 +11,7 @@ STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
 PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1" "control>=0.10" "pandas>=2"
 
-.PHONY: all setup test test-rust test-firmware test-python test-wheel lint reproduce tune bench firmware soak mutants clean
+.PHONY: all setup test test-rust test-firmware test-python test-wheel lint reproduce tune bench firmware soak mutants coverage clean
 
 all: test
 
@@ -126,6 +126,30 @@ mutants:
 	    --gitignore true $(foreach f,$(MUTANTS_FILES),--file $(f)) --shard $(MUTANTS_SHARD) \
 	    $(foreach a,$(MUTANTS_TESTS),--cargo-test-arg=$(a)) \
 	    --output $(MUTANTS_OUT)
+
+# Coverage (docs/testing.md), not part of `make test`. The core: line coverage from its own tests
+# only (cargo-tarpaulin, `cargo install --locked cargo-tarpaulin`; metrics.rs is exercised from
+# Python, so it counts as uncovered here). The Python package: lines and branches under pytest,
+# the CLI's subprocesses included (coverage.py, installed into the venv by this target;
+# .coveragerc). Reports in target/coverage/{core,python}.
+COVERAGE_OUT := target/coverage
+$(STAMPS)/coverage-py: $(STAMPS)/python-deps
+	$(BIN)/python -m pip install --quiet "coverage>=7.10"
+	@touch $@
+
+coverage: setup $(STAMPS)/coverage-py
+	mkdir -p $(COVERAGE_OUT)/core $(COVERAGE_OUT)/python
+	nice -n 10 cargo tarpaulin -p gimbalctl-core --engine ptrace --target-dir target/tarpaulin \
+	    --skip-clean --timeout 900 --include-files 'crates/gimbalctl-core/src/*' \
+	    --include-files 'crates/gimbalctl-core/src/*/*' --out Html --out Json \
+	    --output-dir $(COVERAGE_OUT)/core
+	rm -f $(COVERAGE_OUT)/python/.coverage*
+	COVERAGE_FILE=$(abspath $(COVERAGE_OUT)/python/.coverage) GIMBALCTL_REQUIRE_DASK=1 \
+	    MPLBACKEND=Agg nice -n 10 $(BIN)/python -m coverage run -m pytest -q
+	COVERAGE_FILE=$(abspath $(COVERAGE_OUT)/python/.coverage) $(BIN)/python -m coverage combine -q
+	COVERAGE_FILE=$(abspath $(COVERAGE_OUT)/python/.coverage) $(BIN)/python -m coverage report
+	COVERAGE_FILE=$(abspath $(COVERAGE_OUT)/python/.coverage) $(BIN)/python -m coverage html \
+	    -q -d $(COVERAGE_OUT)/python
 
 clean:
 	rm -rf $(STAMPS) report tune target $(VENV)
