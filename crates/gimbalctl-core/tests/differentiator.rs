@@ -220,3 +220,30 @@ fn filters_noise_better_than_the_difference_quotient_f64() {
 fn filters_noise_better_than_the_difference_quotient_f32() {
     filters_noise_better_than_the_difference_quotient::<f32>();
 }
+
+/// One value in the zone where `y` is far (`|y| > d0`) but `a` is linear (`|a| ≤ d`): r = 40,
+/// h0 = 0.002, so d = r h0 = 0.08, d0 = h0 d = 1.6e-4; x1 = 0.01, x2 = -0.85: y = x1 + h0 x2 =
+/// 0.0083 > d0, a0 = √(d² + 8 r |y|) = √2.6624 = 1.6316862, a = x2 + (a0 - d)/2 = -0.0741569,
+/// |a| ≤ d, fhan = -r a/d = 37.078439.
+#[test]
+fn fhan_far_zone_with_linear_output() {
+    let f = fhan(0.01f64, -0.85, 40.0, 0.002);
+    assert!((f - 37.07843891257717).abs() < 1e-10, "fhan = {f}");
+}
+
+/// A speed so large that `r·a` overflows although `|a| ≤ d` (r = 1e200, h0 = 1e-3, d = 1e197,
+/// which [`TdParams::validate`] admits): x1 = 0, x2 = 1e150 gives y = h0 x2 = 1e147 ≤ d0 = 1e194,
+/// a = x2 + y/h0 = 2e150 ≤ d, and fhan = -r a/d = -a/h0 = -2e153, finite; `r·a` = 2e350 is not.
+#[test]
+fn fhan_linear_zone_without_overflow_at_huge_speed() {
+    let f = fhan(0.0f64, 1e150, 1e200, 1e-3);
+    assert!((f / -2e153 - 1.0).abs() < 1e-12, "fhan = {f:e}");
+    assert!(
+        gimbalctl_core::TdParams {
+            speed: 1e200,
+            filter_factor: 1.0
+        }
+        .validate()
+        .is_ok()
+    );
+}
