@@ -247,3 +247,29 @@ fn fhan_linear_zone_without_overflow_at_huge_speed() {
         .is_ok()
     );
 }
+
+/// A stage starts at its first input, at rest: after one update the value is the input and the
+/// rate zero (fhan(0, 0) = 0), whatever the input. `start_at` sets both instead: one update then
+/// moves the value by h·rate, and the rate by h·fhan(x1 - v, x2, r, h): with v = x1 = 1, x2 = 2,
+/// r = 40, h = h0 = 0.01: y = 0.02 > d0 = 0.004, a0 = √(0.16 + 6.4) = 2.561250, a = 2 + 1.080625,
+/// |a| > d = 0.4, fhan = -40: rate 2 - 0.4 = 1.6, value 1 + 0.02 = 1.02.
+#[test]
+fn stage_starts_at_its_first_input_or_where_told() {
+    let input = Vector3::new(1.0, -2.0, 0.5);
+    let mut stage =
+        gimbalctl_core::TrackingDifferentiator::new(gimbalctl_core::TdParams::new(40.0f64))
+            .expect("valid");
+    let (value, rate) = stage.update(&input, 1e-3).expect("update");
+    assert_eq!(value, input);
+    assert_eq!(rate, Vector3::zeros());
+    stage.start_at(Vector3::repeat(1.0), Vector3::repeat(2.0));
+    let (value, rate) = stage.update(&Vector3::repeat(1.0), 0.01).expect("update");
+    assert!((value - Vector3::repeat(1.02)).amax() < 1e-15, "{value:?}");
+    assert!((rate - Vector3::repeat(1.6)).amax() < 1e-12, "{rate:?}");
+    // The cascade likewise: its second stage starts at the first stage's first rate, zero.
+    let mut cascade = TwoStageDifferentiator::new(TwoStageParams::default()).expect("valid");
+    let out = cascade.update(&input, 1e-3).expect("update");
+    assert_eq!(out.value, input);
+    assert_eq!(out.rate, Vector3::zeros());
+    assert_eq!(out.acceleration, Vector3::zeros());
+}
