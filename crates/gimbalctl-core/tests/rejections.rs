@@ -10,7 +10,7 @@ use core::f64::consts::PI;
 use gimbalctl_core::{
     AnyController, AxisSignal, ClosedLoop, Error, LoopParams, MetricsAccumulator, NoiseParams, Pid,
     PidParams, PlatformParams, RbfParams, Signal3, SlidingMode, SlidingModeParams, TdParams,
-    Vector3, Waveform,
+    TwoStageParams, Vector3, Waveform,
 };
 
 fn invalid(result: Result<(), Error>) -> &'static str {
@@ -121,6 +121,24 @@ fn differentiator_validation_names_each_parameter() {
         filter_factor: 1e10,
     };
     assert_eq!(invalid(p.validate()), "speed, filter_factor");
+    // The cascade checks both stages, and a sliding-mode law its cascade.
+    let bad = TdParams::new(0.0);
+    let good = TwoStageParams::<f64>::default();
+    for cascade in [
+        TwoStageParams { first: bad, ..good },
+        TwoStageParams {
+            second: bad,
+            ..good
+        },
+    ] {
+        assert_eq!(invalid(cascade.validate()), "speed");
+        let law = SlidingModeParams::<f64, 7> {
+            differentiator: cascade,
+            ..SlidingModeParams::nnftsmc()
+        };
+        assert_eq!(invalid(law.validate()), "speed");
+    }
+    assert!(good.validate().is_ok());
 }
 
 #[test]
@@ -272,4 +290,17 @@ fn metrics_by_name_and_variation() {
     assert_eq!(get("max_error_settled"), Vector3::repeat(0.5));
     assert_eq!(named.len(), 11);
     assert!(LoopParams::<f64>::sine_tracking().validate().is_ok());
+}
+
+/// A finite torque whose acceleration overflows (1e308 N·m on pitch: 1e308 / JPyy = 9e309):
+/// the step fails as non-finite and the plant stays where it was.
+#[test]
+fn overflowing_plant_step_leaves_the_state() {
+    let mut plant = default_plant::<f64>();
+    let before = *plant.state();
+    let result = plant.step(&Vector3::new(0.0, 1e308, 0.0), 0.0, 1e-3, |_| {
+        Vector3::zeros()
+    });
+    assert!(matches!(result, Err(Error::NonFinite { .. })), "{result:?}");
+    assert_eq!(plant.state(), &before);
 }
