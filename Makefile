@@ -139,7 +139,7 @@ $(STAMPS)/coverage-py: $(STAMPS)/python-deps
 
 coverage: setup $(STAMPS)/coverage-py
 	mkdir -p $(COVERAGE_OUT)/core $(COVERAGE_OUT)/python
-	nice -n 10 cargo tarpaulin -p gimbalctl-core --engine ptrace --target-dir target/tarpaulin \
+	nice -n 10 cargo tarpaulin -p gimbalctl-core --engine llvm --target-dir target/tarpaulin \
 	    --skip-clean --timeout 900 --include-files 'crates/gimbalctl-core/src/*' \
 	    --include-files 'crates/gimbalctl-core/src/*/*' --out Html --out Json \
 	    --output-dir $(COVERAGE_OUT)/core

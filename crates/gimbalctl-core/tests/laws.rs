@@ -170,6 +170,7 @@ fn pid_validation_bounds() {
         ..base
     };
     assert!(zero.validate().is_ok());
+    assert_eq!(Pid::new(zero).expect("valid").params(), &zero);
     for bad in [
         PidParams {
             kd: Vector3::new(1.0, -1e-9, 1.0),

@@ -8,9 +8,10 @@ mod common;
 use common::{default_plant, loop_params};
 use core::f64::consts::PI;
 use gimbalctl_core::{
-    AnyController, AxisSignal, ClosedLoop, Error, LoopParams, MetricsAccumulator, NoiseParams, Pid,
-    PidParams, PlatformParams, RbfParams, Signal3, SlidingMode, SlidingModeParams, TdParams,
-    TwoStageParams, Vector3, Waveform,
+    AnyController, AxisSignal, ClosedLoop, Error, FrictionModel, FrictionParams, LoopParams,
+    MetricsAccumulator, NoiseParams, Pid, PidParams, Plant, PlantParams, PlantState,
+    PlatformParams, RbfParams, Signal3, SlidingMode, SlidingModeParams, Stepping, TdParams,
+    TwoStageDifferentiator, TwoStageParams, Vector3, Waveform,
 };
 
 fn invalid(result: Result<(), Error>) -> &'static str {
@@ -139,6 +140,14 @@ fn differentiator_validation_names_each_parameter() {
         assert_eq!(invalid(law.validate()), "speed");
     }
     assert!(good.validate().is_ok());
+    // Built directly, the cascade rejects a bad second stage after a good first one.
+    assert!(
+        TwoStageDifferentiator::new(TwoStageParams {
+            second: bad,
+            ..good
+        })
+        .is_err()
+    );
 }
 
 #[test]
@@ -303,4 +312,29 @@ fn overflowing_plant_step_leaves_the_state() {
     });
     assert!(matches!(result, Err(Error::NonFinite { .. })), "{result:?}");
     assert_eq!(plant.state(), &before);
+}
+
+/// Fixed sub-steps with smooth friction, roll 5e-3 rad short of 90° turning at 10 rad/s: the
+/// first stage of the 1 ms RK4 step is fine (|cos θR| = 5e-3), the second sits at θR + h/2·10 =
+/// 90°, where |cos θR| is below the margin 1e-4: the stage's dynamics fail with gimbal lock and
+/// the plant stays where it was.
+#[test]
+fn gimbal_lock_inside_a_sub_step_leaves_the_state() {
+    let params = PlantParams {
+        friction: FrictionParams {
+            model: FrictionModel::Smooth,
+            ..FrictionParams::default()
+        },
+        stepping: Stepping::Fixed,
+        substeps: 1,
+        ..PlantParams::default()
+    };
+    let initial = PlantState {
+        angles: Vector3::new(PI / 2.0 - 5e-3, 0.0, 0.0),
+        rates: Vector3::new(10.0, 0.0, 0.0),
+    };
+    let mut plant = Plant::new(params, initial).expect("valid plant");
+    let result = plant.step(&Vector3::zeros(), 0.0, 1e-3, |_| Vector3::zeros());
+    assert_eq!(result, Err(Error::GimbalLock));
+    assert_eq!(plant.state(), &initial);
 }
