@@ -140,7 +140,8 @@ fn differentiator_validation_names_each_parameter() {
         assert_eq!(invalid(law.validate()), "speed");
     }
     assert!(good.validate().is_ok());
-    // Built directly, the cascade rejects a bad second stage after a good first one.
+    // Built directly, the cascade rejects a bad stage, first or second.
+    assert!(TwoStageDifferentiator::new(TwoStageParams { first: bad, ..good }).is_err());
     assert!(
         TwoStageDifferentiator::new(TwoStageParams {
             second: bad,
