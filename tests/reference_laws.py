@@ -14,9 +14,10 @@ Asking for the reaching law ṡ = -Ψ s - Φ sig^(n/m)(s) (eq. 21) and solving f
 
     B T = ẍd - A x2 - α ė - β d/dt sig^(q/p)(e) - Ψ s - Φ sig^(n/m)(s),
 
-eq. (20) with its lost minus signs restored (the paper's print has every term with the same
-sign, which makes ṡ = +Ψ s + ...). Here T is found by solving that linear system with B = G⁻¹
-and A = -B H formed explicitly, as eq. (10) writes them. The three baselines are special cases:
+eq. (20) with the signs this derivation gives: the extracted text prints every term of the
+bracket with a plus, and the repository reads it the same way as here (``sliding.rs``). Here T is
+found by solving that linear system with B = G⁻¹ and A = -B H formed explicitly, as eq. (10)
+writes them. The three baselines are special cases:
 
 - GFTSMC: the paper's surface and reaching law with the gains of section 5, no network (NNFTSMC
   without eqs. 30-34).
