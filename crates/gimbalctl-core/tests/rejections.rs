@@ -339,3 +339,22 @@ fn gimbal_lock_inside_a_sub_step_leaves_the_state() {
     assert_eq!(result, Err(Error::GimbalLock));
     assert_eq!(plant.state(), &initial);
 }
+
+/// A signal anchored at t = 0.3 s (2 sin(πt) on every axis): its time, value, first derivative
+/// and a value 0.2 ms later against the closed forms, to rounding.
+#[test]
+fn anchored_signal_reads_the_closed_form() {
+    let prepared = gimbalctl_core::PreparedSignal::new(Signal3::uniform(AxisSignal::always(
+        Waveform::sine(2.0, 0.5),
+    )));
+    let t = 0.3;
+    let anchored = prepared.anchored(t);
+    assert_eq!(anchored.time(), t);
+    let close = |got: Vector3<f64>, want: f64| (got - Vector3::repeat(want)).amax() < 1e-13;
+    assert!(close(anchored.value(), 2.0 * (PI * t).sin()));
+    assert!(close(anchored.derivative(1), 2.0 * PI * (PI * t).cos()));
+    assert!(close(
+        anchored.value_at(t + 2e-4),
+        2.0 * (PI * (t + 2e-4)).sin()
+    ));
+}
