@@ -303,3 +303,30 @@ fn smc_switching_term_matches_hand_values() {
         Vector3::from(INERTIA)
     );
 }
+
+/// FTSMC is the fast terminal surface of eq. (11), s = ė + β sig^(5/9)(e) (α = 0), with the
+/// switching reaching law only. At the state above with β = (1, 1, 1): s = ė + sig^(5/9)(e) =
+/// (-0.5 - 0.408962, -0.3 + 0.278256, 0.6 - 0.0131660), the powers as in the GFTSMC check.
+#[test]
+fn ftsmc_is_the_fast_terminal_surface() {
+    let (beta, k) = (Vector3::repeat(1.0), Vector3::new(5.0, 6.0, 7.0));
+    let p = SlidingModeParams::<f64, 7>::ftsmc(beta, k, 0.25);
+    assert_eq!(p.surface.linear, Vector3::zeros());
+    assert_eq!(p.surface.terminal, beta);
+    assert_eq!((p.surface.q, p.surface.p), (5, 9));
+    assert_eq!(p.reaching.proportional, Vector3::zeros());
+    assert_eq!(p.reaching.power, Vector3::zeros());
+    assert_eq!(p.reaching.switching, k);
+    assert_eq!(p.reaching.boundary_layer, 0.25);
+    assert!(p.network.is_none());
+    let (measured, reference) = sliding_case();
+    let out = SlidingMode::new(p)
+        .expect("valid")
+        .update(&measured, &reference, 1e-3)
+        .expect("update");
+    assert_close(
+        out.surface,
+        [-0.9089623530229582, -0.0217440597792876, 0.586834010227583],
+        "s",
+    );
+}
