@@ -105,6 +105,32 @@ fn sliding_mode_validation_names_each_parameter() {
     assert!(SlidingMode::new(band).is_err());
     let law = SlidingMode::<f64, 7>::new(base).expect("valid");
     assert_eq!(law.params(), &base);
+    // p > q strictly: q/p = 1 would make the terminal term linear.
+    let mut equal = base;
+    (equal.surface.q, equal.surface.p) = (5, 5);
+    assert_eq!(invalid(equal.validate()), "p, q");
+    // Any one reaching gain suffices on an axis.
+    for (psi, phi, k) in [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)] {
+        let mut one = base;
+        one.reaching.proportional.x = psi;
+        one.reaching.power.x = phi;
+        one.reaching.switching.x = k;
+        assert!(
+            one.validate().is_ok(),
+            "psi {psi}, phi {phi}, switching {k}"
+        );
+    }
+    // The band must be finite and positive: at +inf both band constants would be 0 (finite),
+    // at 0 they overflow; each is refused by the first check, with its own message.
+    for band in [f64::INFINITY, 0.0, -1e-3] {
+        let mut p = base;
+        p.surface.singularity_band = band;
+        assert_eq!(
+            p.validate(),
+            Err(Error::invalid("singularity_band", "finite and > 0")),
+            "band {band}"
+        );
+    }
 }
 
 #[test]
