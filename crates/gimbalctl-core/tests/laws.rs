@@ -4,8 +4,8 @@
 //! checked against NumPy in `tests/test_reference_laws.py`.)
 
 use gimbalctl_core::{
-    ControlOutput, Controller, DerivativeOn, Measurement, Pid, PidParams, Reference, SlidingMode,
-    SlidingModeParams, TorqueLimit, Vector3,
+    ControlOutput, Controller, DerivativeOn, ErrorReference, Measurement, Pid, PidParams,
+    Reference, SlidingMode, SlidingModeParams, TorqueLimit, Vector3,
 };
 
 const DT: f64 = 0.01;
@@ -328,5 +328,95 @@ fn ftsmc_is_the_fast_terminal_surface() {
         out.surface,
         [-0.9089623530229582, -0.0217440597792876, 0.586834010227583],
         "s",
+    );
+}
+
+/// GFTSMC at rest at 0, xd = 0 then 0.1, derivatives from the differentiator. Stage I starts at
+/// its first input (0) at rest, so at the second sample its angle xd1 = 0 + h·0 is still 0: with
+/// `error_reference = Differentiator` the error is exactly 0 and s = ė = -ẋd; with the signal,
+/// e = -0.1 and s is lower by α·0.1 + β·0.1^(5/9) (0.1^(5/9) = 0.278256), the same ẋd in both.
+#[test]
+fn error_from_the_differentiator_lags_the_signal() {
+    let at_rest = Measurement {
+        angles: Vector3::zeros(),
+        rates: Vector3::zeros(),
+    };
+    let second = |reading| {
+        let params = SlidingModeParams::<f64, 7> {
+            error_reference: reading,
+            ..SlidingModeParams::gftsmc()
+        };
+        let mut law = SlidingMode::new(params).expect("valid");
+        for xd in [0.0, 0.1] {
+            let out = law
+                .update(&at_rest, &Reference::angles(Vector3::repeat(xd)), 1e-3)
+                .expect("update");
+            if xd > 0.0 {
+                return out;
+            }
+        }
+        unreachable!()
+    };
+    let from_td = second(ErrorReference::Differentiator);
+    let from_signal = second(ErrorReference::Signal);
+    assert_eq!(from_td.reference_rate, from_signal.reference_rate);
+    assert_eq!(from_td.surface, -from_td.reference_rate);
+    assert_close(
+        from_td.surface - from_signal.surface,
+        [0.6855990834303892, 0.8486862864193536, 1.1100769992458392],
+        "s difference",
+    );
+}
+
+/// With the derivatives given there is no tracked angle: the differentiator does not run and
+/// the reading `Differentiator` forms e with xd, as `Signal` does, bit for bit.
+#[test]
+fn given_derivatives_bypass_the_differentiator() {
+    let run = |reading| {
+        let params = SlidingModeParams::<f64, 7> {
+            error_reference: reading,
+            ..SlidingModeParams::gftsmc()
+        };
+        let mut law = SlidingMode::new(params).expect("valid");
+        [0.0, 0.1, 0.3].map(|xd| {
+            let (measured, mut reference) = sliding_case();
+            reference.angles = Vector3::repeat(xd);
+            law.update(&measured, &reference, 1e-3).expect("update")
+        })
+    };
+    let (from_td, from_signal) = (
+        run(ErrorReference::Differentiator),
+        run(ErrorReference::Signal),
+    );
+    assert_eq!(from_td, from_signal);
+    // e = x1 - xd at the third sample: s = ė + α e + β sig(e) with e = -0.3 on roll.
+    let roll = -0.5 + 1.43 * -0.3 - 1.95 * 0.3f64.powf(5.0 / 9.0);
+    assert!((from_td[2].surface.x - roll).abs() < 1e-12);
+}
+
+/// NNFTSMC with Ŵ(0) = 0.1 everywhere, at zero rates: h_j = exp(-|0 - c_j|²/(2·4²)) with
+/// |c_j|² = 3 c_j², c_j = -4.5 … 4.5 step 1.5, so h = (0.149803, 0.430095, 0.809825, 1, …
+/// symmetric) and Ŵᵀh = 0.1 Σ h_j = 0.377944 N·m on every axis, added to the torque.
+#[test]
+fn network_compensation_adds_its_estimate() {
+    let mut params = SlidingModeParams::<f64, 7>::nnftsmc();
+    let network = params.network.as_mut().expect("NNFTSMC has a network");
+    network.initial_weights = gimbalctl_core::nalgebra::SMatrix::repeat(0.1);
+    let (_, reference) = sliding_case();
+    let at_rest = Measurement {
+        angles: Vector3::zeros(),
+        rates: Vector3::zeros(),
+    };
+    let out = SlidingMode::new(params)
+        .expect("valid")
+        .update(&at_rest, &reference, 1e-3)
+        .expect("update");
+    assert_close(out.compensation, [0.37794436456926467; 3], "compensation");
+    assert_close(
+        out.torque,
+        (out.equivalent + out.reaching)
+            .add_scalar(0.37794436456926467)
+            .into(),
+        "torque",
     );
 }
