@@ -109,7 +109,9 @@ def update_cost(calls: int) -> float:
     controller = _core.Controller(CONTROLLER)
     zeros, reference = np.zeros(3), np.full(3, 0.1)
     best = float("inf")
-    for _ in range(3):
+    # Ten rounds: a short slowdown of the machine (seen right after the two-thread batches)
+    # must not decide the figure.
+    for _ in range(10):
         start = time.perf_counter()
         for _ in range(calls):
             _ = controller.update(zeros, zeros, reference, DT).torque
