@@ -1,7 +1,8 @@
 """What a controller written in Python costs per sample in the Rust loop.
 
 The sine-tracking loop of section 5.2 (5000 samples at 1 kHz, the Table 1 plant with stick-slip
-friction, RK4 with 10 sub-steps, every signal recorded) run in pairs that differ only in where
+friction, RK4 with the default adaptive stepping, every signal recorded) run in pairs that
+differ only in where
 the controller runs, side by side in one process:
 
 - ``zero PID`` (a built-in PID with zero gains, in Rust) against ``zeros object`` (a Python
