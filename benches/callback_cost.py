@@ -2,8 +2,7 @@
 
 The sine-tracking loop of section 5.2 (5000 samples at 1 kHz, the Table 1 plant with stick-slip
 friction, RK4 with the default adaptive stepping, every signal recorded) run in pairs that
-differ only in where
-the controller runs, side by side in one process:
+differ only in where the controller runs, side by side in one process:
 
 - ``zero PID`` (a built-in PID with zero gains, in Rust) against ``zeros object`` (a Python
   object whose ``update`` returns a fixed zero array): the same torque, so the same plant work;
