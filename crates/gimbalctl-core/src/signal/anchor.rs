@@ -238,6 +238,57 @@ mod tests {
     }
 
     #[test]
+    fn shifted_and_direct_terms_are_each_exact_where_they_are_used() {
+        // Early anchors (t ≤ 10 ms, arguments below 4 rad: the direct evaluation is exact to
+        // an ulp or two there) and offsets across a sample and past it. A 50 Hz term with a
+        // phase advances past SMALL_ANGLE after 0.32 ms, a 10 Hz one never within 1.1 ms.
+        // Within the limit the shift is exact to rounding (1e-15 for amplitudes summing to
+        // 1.7); past it the term is evaluated directly, so a signal of fast terms alone is
+        // bit for bit the direct value (a polynomial there, at 0.35 rad, would be 2e-13 off).
+        let terms = |fast_only: bool| {
+            let fast = SineTerm {
+                amplitude: 0.7,
+                frequency: 50.0,
+                phase: 0.7,
+            };
+            let waveform = Waveform::zero().with_term(0, fast);
+            if fast_only {
+                waveform
+            } else {
+                waveform.with_term(
+                    1,
+                    SineTerm {
+                        amplitude: 1.0,
+                        frequency: 10.0,
+                        phase: 0.3,
+                    },
+                )
+            }
+        };
+        for fast_only in [false, true] {
+            let signal =
+                PreparedSignal::new(Signal3::uniform(AxisSignal::always(terms(fast_only))));
+            for k in 0..=10 {
+                let t = f64::from(k) * 1e-3;
+                let anchor = signal.anchored(t);
+                for j in 0..=22 {
+                    let time = t + f64::from(j) * 0.5e-4;
+                    let (got, want) = (anchor.value_at(time).x, signal.value(time).x);
+                    let past = 2.0 * core::f64::consts::PI * 50.0 * (time - t) > SMALL_ANGLE;
+                    if fast_only && past {
+                        assert_eq!(got, want, "{time} from {t}");
+                    } else {
+                        assert!(
+                            (got - want).abs() <= 1e-15,
+                            "{time} from {t}: {got} vs {want}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn anchored_values_match_direct_evaluation() {
         // Anchors on a 1 ms grid over 5 s and offsets across a sample (the RK4 stage times of
         // 1 and 10 steps) and past it; against the direct evaluation of each term's sin. The
