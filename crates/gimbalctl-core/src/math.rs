@@ -335,6 +335,16 @@ mod tests {
             }
         }
         assert!(worst > 0.5, "the comparison is not vacuous: {worst}");
+        // Past the reduction's range libm takes over: still within 2 ulps far out, where the
+        // four-part reduction itself would no longer be exact (|k| ≥ 2¹⁶ at 1e5).
+        for x in [150.0_f32, -2.5e3, 7.0e4, 1.0e5, -3.3e6, 1.0e7] {
+            let (s, c) = sin_cos_f32(x);
+            let (es, ec) = f64::from(x).sin_cos();
+            for (got, want) in [(s, es), (c, ec)] {
+                let error = (f64::from(got) - want).abs() / f32_ulp(want);
+                assert!(error <= 2.0, "{x:e}: {got:e} vs {want:e}, {error} ulps");
+            }
+        }
         let (s, c) = sin_cos_f32(f32::NAN);
         assert!(s.is_nan() && c.is_nan());
         let (s, c) = sin_cos_f32(-0.0);
