@@ -235,6 +235,44 @@ mod tests {
     use super::*;
 
     #[test]
+    fn measurements_are_the_state_plus_the_seeded_noise() {
+        // The noise of each sample is the next draw of a generator with the loop's seed: three
+        // for the angles, then three for the rates, scaled by their amplitudes and added.
+        use crate::pid::{Pid, PidParams};
+        use crate::plant::PlantParams;
+        use crate::signal::NoiseKind;
+        let mut params = LoopParams::<f64>::sine_tracking();
+        params.noise = NoiseParams {
+            angle_amplitude: 1e-3,
+            rate_amplitude: 1e-2,
+            kind: NoiseKind::Uniform,
+            seed: 3,
+        };
+        let plant = Plant::new(PlantParams::default(), PlantState::default()).unwrap();
+        let controller = Pid::new(PidParams::default()).unwrap();
+        let mut closed = ClosedLoop::new(plant, controller, params).unwrap();
+        let mut expected = NoiseSource::new(NoiseKind::Uniform, 3);
+        for _ in 0..3 {
+            let sample = closed.step().unwrap();
+            let angles = expected.sample3(1e-3);
+            let rates = expected.sample3(1e-2);
+            let m = &sample.measurement;
+            assert!(
+                (m.angles - sample.state.angles - angles).amax() < 1e-17,
+                "{m:?}"
+            );
+            assert!(
+                (m.rates - sample.state.rates - rates).amax() < 1e-16,
+                "{m:?}"
+            );
+            assert!(
+                angles.amax() > 1e-5 && rates.amax() > 1e-4,
+                "the noise is not vacuous"
+            );
+        }
+    }
+
+    #[test]
     fn section_5_signals_match_the_paper() {
         use core::f64::consts::PI;
         let sine = LoopParams::<f64>::sine_tracking();
