@@ -82,46 +82,19 @@ def readable(symbol: str) -> str:
     return "::".join(names[-2:]).replace("$LT$", "<").replace("$GT$", ">")
 
 
+#: Multiply-accumulates: 3 cycles, and their first operand is read as well as written.
+MULTIPLY_ACCUMULATE = {"vmla", "vmls", "vnmla", "vnmls", "vfma", "vfms", "vfnma", "vfnms"}
+#: FPU instructions that only read their first operand (compares, stores).
+READS_ONLY = {"vcmp", "vcmpe", "vstr"}
+#: FPU instructions whose first operand is read.
+READS_FIRST = MULTIPLY_ACCUMULATE | READS_ONLY
 #: FPU instructions that wait for their source registers (the high end adds a stall cycle when
 #: one reads what the FPU instruction just before it wrote).
-FPU_ARITHMETIC = {
-    "vadd",
-    "vsub",
-    "vmul",
-    "vnmul",
-    "vneg",
-    "vabs",
-    "vcvt",
-    "vmla",
-    "vmls",
-    "vnmla",
-    "vnmls",
-    "vfma",
-    "vfms",
-    "vfnma",
-    "vfnms",
-    "vdiv",
-    "vsqrt",
-    "vcmp",
-    "vcmpe",
-    "vmov",
-    "vstr",
-}
-#: FPU instructions whose first operand is read as well as written (accumulators, compares,
-#: stores).
-READS_FIRST = {
-    "vmla",
-    "vmls",
-    "vnmla",
-    "vnmls",
-    "vfma",
-    "vfms",
-    "vfnma",
-    "vfnms",
-    "vcmp",
-    "vcmpe",
-    "vstr",
-}
+FPU_ARITHMETIC = READS_FIRST | {
+    "vadd", "vsub", "vmul", "vnmul", "vneg", "vabs", "vcvt", "vdiv", "vsqrt", "vmov",
+}  # fmt: skip
+#: Loads and stores, which pipeline with a neighbouring one.
+MEMORY_ACCESSES = ("ldr", "str", "vldr", "vstr")
 FPU_REGISTER = re.compile(r"\b[sd]\d+\b")
 
 
@@ -134,7 +107,7 @@ def fpu_registers(name: str, operands: str) -> tuple[str | None, set[str]]:
     registers = [f for f in fields if FPU_REGISTER.fullmatch(f)]
     first_is_fpu = bool(fields) and FPU_REGISTER.fullmatch(fields[0]) is not None
     if name in READS_FIRST:
-        return None if name in ("vcmp", "vcmpe", "vstr") else fields[0], set(registers)
+        return None if name in READS_ONLY else fields[0], set(registers)
     written = fields[0] if first_is_fpu else None
     return written, set(registers[1:] if first_is_fpu else registers)
 
@@ -166,7 +139,7 @@ def cycles(
         return 0, 1
     if name in ("vdiv", "vsqrt"):
         base = (14, 14)
-    elif name in ("vmla", "vmls", "vnmla", "vnmls", "vfma", "vfms", "vfnma", "vfnms"):
+    elif name in MULTIPLY_ACCUMULATE:
         base = (3, 3)
     elif name in ("vpush", "vpop", "vldm", "vstm", "vldmia", "vstmia", "vstmdb"):
         n = 1 + register_count(operands)
@@ -175,7 +148,7 @@ def cycles(
         base = (3, 3)
     elif immediate_store(name, operands):
         base = (1, 1)
-    elif name.startswith(("ldr", "str", "vldr", "vstr")):
+    elif name.startswith(MEMORY_ACCESSES):
         base = (1 if after_memory else 2, 2)
     elif name in ("sdiv", "udiv"):
         base = (2, 12)
@@ -242,7 +215,7 @@ def count(log: Path) -> dict[str, object]:
         written, read = fpu_registers(name, operands)
         stalled = name in FPU_ARITHMETIC and previous_written in read
         fewest, most = cycles(name, operands, next_pc != pc + size, previous_memory, stalled)
-        previous_memory = name.startswith(("ldr", "str", "vldr", "vstr"))
+        previous_memory = name.startswith(MEMORY_ACCESSES)
         if name.startswith("v"):
             previous_written = written
         kinds[name] += 1
