@@ -9,7 +9,7 @@
 //! same disturbance as the closed loop. Rotation would save one `sin_cos` per term and sample,
 //! about 1 % of a closed-loop step.
 
-use super::{AxisSignal, MAX_TERMS, PreparedSignal, SineTerm, Waveform};
+use super::{AxisSignal, MAX_TERMS, PreparedSignal};
 use crate::math::{Real, SMALL_ANGLE, Vector3, lit, small_sin_cos};
 
 /// One axis at the anchor time: whether its window holds it, and the sine and cosine of each
@@ -29,26 +29,14 @@ pub struct AnchoredSignal<'a, T> {
     axes: [AxisAnchor<T>; 3],
 }
 
-fn angular_frequency<T: Real>(term: &SineTerm<T>) -> T {
-    T::two_pi() * term.frequency
-}
-
-fn in_window<T: Real>(axis: &AxisSignal<T>, t: T) -> bool {
-    t >= axis.start && t <= axis.end
-}
-
-fn waveform<T: Real>(axis: &AxisSignal<T>, inside: bool) -> &Waveform<T> {
-    if inside { &axis.inside } else { &axis.outside }
-}
-
 impl<T: Real> AxisAnchor<T> {
     fn new(axis: &AxisSignal<T>, t: T) -> Self {
-        let inside = in_window(axis, t);
-        let phases = waveform(axis, inside).terms.map(|term| {
+        let inside = axis.contains(t);
+        let phases = axis.waveform(inside).terms.map(|term| {
             if term.amplitude == T::zero() {
                 (T::zero(), T::one())
             } else {
-                (angular_frequency(&term) * t + term.phase).sin_cos_native()
+                (term.angular_frequency() * t + term.phase).sin_cos_native()
             }
         });
         Self { inside, phases }
@@ -57,7 +45,7 @@ impl<T: Real> AxisAnchor<T> {
     /// The `order`-th derivative at the anchor time: `A ω^n sin(arg + nπ/2)`, where the shift
     /// by a quarter period cycles through `sin`, `cos`, `-sin`, `-cos`.
     fn derivative(&self, axis: &AxisSignal<T>, order: u32) -> T {
-        let waveform = waveform(axis, self.inside);
+        let waveform = axis.waveform(self.inside);
         let base = if order == 0 {
             waveform.offset
         } else {
@@ -68,15 +56,13 @@ impl<T: Real> AxisAnchor<T> {
             .iter()
             .zip(&self.phases)
             .fold(base, |sum, (term, &(sin, cos))| {
-                let w = angular_frequency(term);
-                let scale = (0..order).fold(term.amplitude, |s, _| s * w);
                 let shifted = match order % 4 {
                     0 => sin,
                     1 => cos,
                     2 => -sin,
                     _ => -cos,
                 };
-                sum + scale * shifted
+                sum + term.amplitude * term.order_scale(order) * shifted
             })
     }
 
@@ -85,20 +71,19 @@ impl<T: Real> AxisAnchor<T> {
     /// exactly by `sin` where the advance exceeds [`SMALL_ANGLE`].
     fn value_after(&self, axis: &AxisSignal<T>, offset: T, time: T) -> T {
         let limit: T = lit(SMALL_ANGLE);
-        let waveform = waveform(axis, self.inside);
+        let waveform = axis.waveform(self.inside);
         let mut sum = waveform.offset;
         for (term, &(sin, cos)) in waveform.terms.iter().zip(&self.phases) {
             if term.amplitude == T::zero() {
                 continue;
             }
-            let advance = angular_frequency(term) * offset;
+            let w = term.angular_frequency();
+            let advance = w * offset;
             let value = if advance.abs() <= limit {
                 let (sin_a, cos_a) = small_sin_cos(advance);
                 sin * cos_a + cos * sin_a
             } else {
-                (angular_frequency(term) * time + term.phase)
-                    .sin_cos_native()
-                    .0
+                (w * time + term.phase).sin_cos_native().0
             };
             sum += term.amplitude * value;
         }
@@ -133,12 +118,8 @@ impl<T: Real> AnchoredSignal<'_, T> {
 
     /// Per axis (once for a uniform signal), `f(axis signal, its anchor)`.
     fn per_axis(&self, f: impl Fn(&AxisSignal<T>, &AxisAnchor<T>) -> T) -> Vector3<T> {
-        let axes = &self.signal.signal.axes;
-        if self.signal.uniform {
-            Vector3::repeat(f(&axes[0], &self.axes[0]))
-        } else {
-            Vector3::from_fn(|i, _| f(&axes[i], &self.axes[i]))
-        }
+        self.signal
+            .per_axis(|i| f(&self.signal.signal.axes[i], &self.axes[i]))
     }
 
     /// The `order`-th time derivative at the anchor time (order 0 is the value); the same as
@@ -164,7 +145,7 @@ impl<T: Real> AnchoredSignal<'_, T> {
             return self.value();
         }
         self.per_axis(|axis, anchor| {
-            if in_window(axis, time) == anchor.inside {
+            if axis.contains(time) == anchor.inside {
                 anchor.value_after(axis, offset, time)
             } else {
                 axis.derivative(time, 0)
@@ -176,7 +157,7 @@ impl<T: Real> AnchoredSignal<'_, T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::signal::Signal3;
+    use crate::signal::{Signal3, SineTerm, Waveform};
 
     /// Three axes with different waveforms (an offset, phases, a 50 Hz term, a window) so every
     /// branch is taken: uniform or not, shifted or direct, inside or outside the window.

@@ -36,20 +36,30 @@ impl<T: Real> SineTerm<T> {
         Self::new(T::zero(), T::zero())
     }
 
+    /// `ω = 2π f`, rad/s.
+    fn angular_frequency(&self) -> T {
+        T::two_pi() * self.frequency
+    }
+
+    /// `ω^order`, the factor of the `order`-th derivative.
+    fn order_scale(&self, order: u32) -> T {
+        let w = self.angular_frequency();
+        match order {
+            0 => T::one(),
+            1 => w,
+            2 => w * w,
+            _ => w.powi(order as i32),
+        }
+    }
+
     /// The `order`-th time derivative at `t` (order 0 is the value).
     fn derivative(&self, t: T, order: u32) -> T {
         if self.amplitude == T::zero() {
             return T::zero();
         }
-        let w = T::two_pi() * self.frequency;
-        let arg = w * t + self.phase + T::frac_pi_2() * lit(f64::from(order % 4));
-        let scale = match order {
-            0 => T::one(),
-            1 => w,
-            2 => w * w,
-            _ => w.powi(order as i32),
-        };
-        self.amplitude * scale * arg.sin()
+        let arg =
+            self.angular_frequency() * t + self.phase + T::frac_pi_2() * lit(f64::from(order % 4));
+        self.amplitude * self.order_scale(order) * arg.sin()
     }
 }
 
@@ -154,13 +164,19 @@ impl<T: Real> AxisSignal<T> {
                 .any(|edge| from <= *edge && *edge <= to)
     }
 
+    /// True when `t` lies in the closed window `[start, end]`.
+    fn contains(&self, t: T) -> bool {
+        t >= self.start && t <= self.end
+    }
+
+    /// The waveform on the window (`inside`) or off it.
+    fn waveform(&self, inside: bool) -> &Waveform<T> {
+        if inside { &self.inside } else { &self.outside }
+    }
+
     /// The `order`-th time derivative at `t` (piecewise: the window edges are not smoothed).
     pub fn derivative(&self, t: T, order: u32) -> T {
-        if t >= self.start && t <= self.end {
-            self.inside.derivative(t, order)
-        } else {
-            self.outside.derivative(t, order)
-        }
+        self.waveform(self.contains(t)).derivative(t, order)
     }
 }
 
@@ -257,10 +273,15 @@ impl<T: Real> PreparedSignal<T> {
 
     /// The `order`-th time derivative at `t`.
     pub fn derivative(&self, t: T, order: u32) -> Vector3<T> {
+        self.per_axis(|axis| self.signal.axes[axis].derivative(t, order))
+    }
+
+    /// `f(axis index)` on each axis, or once, on roll, for a uniform signal.
+    fn per_axis(&self, f: impl Fn(usize) -> T) -> Vector3<T> {
         if self.uniform {
-            Vector3::repeat(self.signal.axes[0].derivative(t, order))
+            Vector3::repeat(f(0))
         } else {
-            self.signal.derivative(t, order)
+            Vector3::from_fn(|i, _| f(i))
         }
     }
 }
