@@ -384,3 +384,27 @@ fn anchored_signal_reads_the_closed_form() {
         2.0 * (PI * (t + 2e-4)).sin()
     ));
 }
+
+#[test]
+fn a_step_that_is_not_positive_and_finite_is_refused_and_leaves_the_state() {
+    let mut plant = Plant::<f64>::new(
+        PlantParams::default(),
+        PlantState {
+            angles: Vector3::new(0.1, -0.2, 0.3),
+            rates: Vector3::new(1.0, -0.5, 0.25),
+        },
+    )
+    .unwrap();
+    let before = *plant.state();
+    for dt in [0.0, -0.0, -1e-3, f64::NAN, f64::INFINITY] {
+        let result = plant.step(&Vector3::new(0.5, 0.0, 0.0), 0.0, dt, |_| Vector3::zeros());
+        assert_eq!(result, Err(Error::InvalidStep { name: "dt" }), "dt = {dt}");
+        assert_eq!(*plant.state(), before);
+    }
+    assert!(
+        plant
+            .step(&Vector3::zeros(), 0.0, 1e-3, |_| Vector3::zeros())
+            .is_ok()
+    );
+    assert_ne!(*plant.state(), before);
+}
