@@ -190,6 +190,9 @@ mod tests {
         assert_eq!(m.iae_sum.x, 6.0);
         assert_eq!(m.ise_sum.x, 14.0);
         assert_eq!(m.iae.x, 3.0);
+        assert_eq!(m.ise.x, 7.0);
+        // rms = √(Σe²/n): roll √(14/4), pitch 0, yaw 0.5 at every sample.
+        assert_eq!(m.rms, Vector3::new(3.5f64.sqrt(), 0.0, 0.5));
         assert_eq!(m.itae.x, 0.5 * (0.5 * 2.0 + 1.5 * 3.0));
         assert_eq!(m.max_error_settled, Vector3::new(3.0, 0.0, 0.5));
         assert_eq!(m.effort.x, 2.0);
@@ -197,6 +200,64 @@ mod tests {
         assert_eq!(m.chattering, Vector3::new(7.0, 0.0, 0.0));
         assert_eq!(m.saturated_share, Vector3::new(0.25, 0.0, 0.0));
         assert_eq!(m.samples, 4);
+    }
+
+    /// The settled maximum counts the sample at the settling time itself (`t ≥ t_s`), and the
+    /// running variation is the chattering measure so far.
+    #[test]
+    fn settled_window_starts_at_the_settling_time() {
+        let mut acc = MetricsAccumulator::new(1.0);
+        let samples = [(0.5, 9.0, 1.0), (1.0, 2.0, -1.0), (1.5, 1.0, 0.5)];
+        for (t, e, u) in samples {
+            acc.add(t, &Vector3::repeat(e), &Vector3::repeat(u), &[false; 3]);
+            if t == 1.0 {
+                assert_eq!(acc.variation(), Vector3::repeat(2.0));
+            }
+        }
+        let m = acc.finish(0.5);
+        assert_eq!(m.max_error_settled, Vector3::repeat(2.0));
+        assert_eq!(acc.variation(), Vector3::repeat(3.5));
+        assert_eq!(m.chattering, acc.variation());
+    }
+
+    /// `named` pairs each name with its own metric, in the order of `NAMES`.
+    #[test]
+    fn named_pairs_each_name_with_its_metric() {
+        let mut acc = MetricsAccumulator::new(0.0);
+        acc.add(
+            0.0,
+            &Vector3::new(1.0, -2.0, 3.0),
+            &Vector3::new(2.0, 0.0, -4.0),
+            &[true, false, false],
+        );
+        acc.add(
+            1.0,
+            &Vector3::new(-1.0, 0.0, 1.0),
+            &Vector3::new(-2.0, 1.0, 0.0),
+            &[false; 3],
+        );
+        let m = acc.finish(0.25);
+        let expected = [
+            m.iae_sum,
+            m.ise_sum,
+            m.iae,
+            m.ise,
+            m.itae,
+            m.rms,
+            m.max_error_settled,
+            m.effort,
+            m.peak_torque,
+            m.chattering,
+            m.saturated_share,
+        ];
+        let named = m.named();
+        for (j, (name, value)) in named.iter().enumerate() {
+            assert_eq!(*name, RunMetrics::<f64>::NAMES[j]);
+            assert_eq!(*value, expected[j], "{name}");
+        }
+        // Distinct metrics here, so a swapped pair would show.
+        assert_eq!(m.peak_torque, Vector3::new(2.0, 1.0, 4.0));
+        assert_eq!(m.saturated_share, Vector3::new(0.5, 0.0, 0.0));
     }
 
     /// No sample at or after the settling time: the settled maximum is undefined, not 0.

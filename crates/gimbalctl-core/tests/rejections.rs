@@ -33,12 +33,36 @@ fn platform_rejects_inertias_without_finite_reciprocals() {
     tiny_block.roll_inertia.x = 1e-22;
     tiny_block.yaw_inertia.z = 1e-22;
     assert_eq!(invalid(tiny_block.validate()), "roll_inertia, yaw_inertia");
+    // JRxx·JYzz = 1e-36 has a finite reciprocal, but at the margin (1e-4) the determinant
+    // reaches 1e-40, whose reciprocal overflows: the margin scales the smallest determinant down.
+    let mut small_block = base;
+    small_block.roll_inertia.x = 1e-18;
+    small_block.yaw_inertia.z = 1e-18;
+    assert_eq!(invalid(small_block.validate()), "roll_inertia, yaw_inertia");
     // And at f64, JRxx·JYzz overflowing.
     let mut huge = PlatformParams::<f64>::default();
     huge.roll_inertia.x = 1e200;
     huge.yaw_inertia.z = 1e200;
     assert_eq!(invalid(huge.validate()), "roll_inertia, yaw_inertia");
     assert!(PlatformParams::<f64>::default().validate().is_ok());
+}
+
+/// The gimbal-lock margin must lie strictly inside (0, 1); a zero margin is refused by name,
+/// not only through the determinant check it would also fail.
+#[test]
+fn platform_margin_is_strictly_inside_the_unit_interval() {
+    for margin in [0.0, -1e-4, 1.0, f64::NAN, f64::INFINITY] {
+        let p = PlatformParams::<f64> {
+            gimbal_lock_margin: margin,
+            ..Default::default()
+        };
+        assert_eq!(invalid(p.validate()), "gimbal_lock_margin", "{margin}");
+    }
+    let p = PlatformParams::<f64> {
+        gimbal_lock_margin: 0.999,
+        ..Default::default()
+    };
+    assert!(p.validate().is_ok());
 }
 
 #[test]
