@@ -375,6 +375,36 @@ impl NoiseSource {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use core::f64::consts::{FRAC_PI_2, PI};
+
+    /// A signal is uniform only when all three axes agree; one odd axis out of three makes it
+    /// per-axis, and the prepared signal then gives each axis its own closed form
+    /// `ω^k sin(ωt + kπ/2)` (ω = π on the common axes, 4π on the odd one).
+    #[test]
+    fn one_odd_axis_makes_a_signal_per_axis() {
+        let slow = AxisSignal::always(Waveform::sine(1.0_f64, 0.5));
+        let fast = AxisSignal::always(Waveform::sine(1.0, 2.0));
+        assert!(Signal3::uniform(slow).is_uniform());
+        let t = 0.3;
+        for odd in 0..3 {
+            let mut axes = [slow; 3];
+            axes[odd] = fast;
+            let signal = Signal3 { axes };
+            assert!(!signal.is_uniform(), "axis {odd} differs");
+            let prepared = PreparedSignal::new(signal);
+            for order in 0..3 {
+                let expected = Vector3::from_fn(|i, _| {
+                    let w = if i == odd { 4.0 * PI } else { PI };
+                    w.powi(order as i32) * (w * t + FRAC_PI_2 * f64::from(order)).sin()
+                });
+                let got = prepared.derivative(t, order);
+                assert!(
+                    (got - expected).amax() < 1e-12,
+                    "axis {odd}, order {order}: {got}"
+                );
+            }
+        }
+    }
 
     /// The burst window of attitude locking, `[3.0, 3.2]`: the edges lie in the samples that
     /// end at 3.0 and start at 3.2, and in no other; a signal without a window has none.
