@@ -448,6 +448,37 @@ mod tests {
         assert!((got - as_torque).amax() < 1e-12);
     }
 
+    /// A frame refuses trig with any one non-finite entry, naming the angles, and the gimbal
+    /// lock starts strictly below the margin: at `|cos θR|` equal to it the frame is built and
+    /// `G⁻¹` is finite (validation guarantees that much).
+    #[test]
+    fn frame_checks_each_trig_entry_and_the_margin_boundary() {
+        let p = PlatformParams::<f64>::default();
+        let rates = Vector3::new(0.1, -0.2, 0.3);
+        let finite = Trig::new(&Vector3::new(0.2, -0.4, 0.0));
+        for entry in 0..4 {
+            let mut trig = finite;
+            *[&mut trig.s_r, &mut trig.c_r, &mut trig.s_p, &mut trig.c_p][entry] = f64::NAN;
+            assert!(
+                matches!(
+                    p.frame_from(&trig, &rates),
+                    Err(Error::NonFinite { name: "angles" })
+                ),
+                "entry {entry}"
+            );
+        }
+        let m = p.gimbal_lock_margin;
+        let mut at_margin = finite;
+        (at_margin.s_r, at_margin.c_r) = ((1.0 - m * m).sqrt(), m);
+        let frame = p.frame_from(&at_margin, &rates).expect("at the margin");
+        assert!(frame.inverse().iter().all(|v| v.is_finite()));
+        at_margin.c_r = m * (1.0 - f64::EPSILON);
+        assert!(matches!(
+            p.frame_from(&at_margin, &rates),
+            Err(Error::GimbalLock)
+        ));
+    }
+
     #[test]
     fn shifted_trig_matches_sin_cos() {
         // Increments up to the polynomial limit (0.1 rad) and past it (exact fallback). The
