@@ -484,9 +484,15 @@ mod tests {
         // Increments up to the polynomial limit (0.1 rad) and past it (exact fallback). The
         // polynomial's own error is below 3e-19; what is left is the rounding of the two
         // products and the sum, a few ulps at 1 (2.2e-16 each).
-        for (k, delta) in [0.1, -0.075, 1e-3, 3e-5, 0.0, 0.2].into_iter().enumerate() {
+        // The last three take the exact path because one increment (or both) is far past the
+        // limit, where the polynomial would be wrong by far more than the tolerance.
+        let steps = [0.1, -0.075, 1e-3, 3e-5, 0.0, 0.2]
+            .map(|delta| (delta, -delta / 2.0))
+            .into_iter()
+            .chain([(3.0, 0.01), (0.01, -2.5), (1.5, 1.5)]);
+        for (k, (roll_step, pitch_step)) in steps.enumerate() {
             let angles = Vector3::new(0.3 + k as f64, -1.1 + 0.4 * k as f64, 0.0);
-            let step = Vector3::new(delta, -delta / 2.0, 0.0);
+            let step = Vector3::new(roll_step, pitch_step, 0.0);
             let shifted = Trig::new(&angles).shifted(&angles, &step);
             let exact = Trig::new(&(angles + step));
             for (a, b) in [
@@ -495,7 +501,7 @@ mod tests {
                 (shifted.s_p, exact.s_p),
                 (shifted.c_p, exact.c_p),
             ] {
-                assert!((a - b).abs() < 6e-16, "{a} vs {b} at delta {delta}");
+                assert!((a - b).abs() < 6e-16, "{a} vs {b} at step {step}");
             }
         }
     }
