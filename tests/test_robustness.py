@@ -214,8 +214,9 @@ def test_bad_option_is_one_line(tmp_path: Path, args: list[str], expected: tuple
 
 
 def test_run_stopped_at_start_says_so(tmp_path: Path) -> None:
+    # Within what the loop accepts (6.7e153), but 1e150 N·m overflows the rates at once.
     path = tmp_path / "huge.toml"
-    path.write_text(SHORT + "[loop.disturbance]\noffset = 1e300\n" + PID, encoding="utf-8")
+    path.write_text(SHORT + "[loop.disturbance]\noffset = 1e150\n" + PID, encoding="utf-8")
     proc = _gimbalctl("run", str(path))
     assert proc.returncode == 1 and proc.stderr == ""
     assert "stopped at t = 0" in proc.stdout and "after 0 samples" in proc.stdout

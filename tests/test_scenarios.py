@@ -97,6 +97,16 @@ CASES = [
         "[loop.reference]\nterms = [[1, 2, 3, 4]]\n" + MINIMAL,
         "loop.reference.terms: must be a list of",
     ),
+    (
+        "reference too steep",
+        "[loop.reference]\nterms = [[1e150, 100, 0]]\n" + MINIMAL,
+        "loop.reference: must be |offset| + sum of |amplitude| (2 pi frequency)^k <= 6.7e153",
+    ),
+    (
+        "disturbance too large",
+        "[loop.disturbance]\noffset = 1e300\n" + MINIMAL,
+        "loop.disturbance: must be |offset| + sum of |amplitude| <= 6.7e153",
+    ),
     ("zero sample time", "[loop]\nsample_time = 0.0\n" + MINIMAL, "loop.sample_time: must be > 0"),
     (
         "bad differentiator",

@@ -2,7 +2,7 @@
 
 use crate::Error;
 use crate::controller::{ControlOutput, Controller, Measurement, Reference};
-use crate::math::{Real, Vector3, ensure_control_step, lit};
+use crate::math::{Real, Vector3, ensure_control_step, lit, magnitude_limit};
 use crate::plant::{Plant, PlantState};
 use crate::signal::{
     AxisSignal, NoiseParams, NoiseSource, PreparedSignal, Signal3, SineTerm, Waveform,
@@ -75,6 +75,21 @@ impl<T: Real> LoopParams<T> {
     pub fn validate(&self) -> Result<(), Error> {
         self.reference.validate("reference")?;
         self.disturbance.validate("disturbance")?;
+        // What a sample evaluates and records stays finite and within what the controllers
+        // accept: the reference with the two derivatives they may be given, and the disturbance.
+        let limit = magnitude_limit::<T>();
+        if (0..=2).any(|order| self.reference.derivative_bound(order) > limit) {
+            return Err(Error::invalid(
+                "reference",
+                "|offset| + sum of |amplitude| (2 pi frequency)^k <= 6.7e153 (f32: 9.2e18) for k = 0, 1, 2",
+            ));
+        }
+        if self.disturbance.derivative_bound(0) > limit {
+            return Err(Error::invalid(
+                "disturbance",
+                "|offset| + sum of |amplitude| <= 6.7e153 (f32: 9.2e18)",
+            ));
+        }
         self.noise.validate()?;
         ensure_control_step(self.sample_time, "sample_time")
             .map_err(|_| Error::invalid("sample_time", "finite, > 0 and <= MAX_STEP (1 s)"))

@@ -107,6 +107,22 @@ impl<T: Real> Waveform<T> {
             .fold(base, |acc, term| acc + term.derivative(t, order))
     }
 
+    /// `|offset|` (order 0) plus `Σ |A| |ω|^order`: no time gives a larger `order`-th derivative.
+    /// Terms of zero amplitude count nothing, as in [`Waveform::derivative`] (never `0 · ∞`).
+    fn derivative_bound(&self, order: u32) -> T {
+        let base = if order == 0 {
+            self.offset.abs()
+        } else {
+            T::zero()
+        };
+        self.terms
+            .iter()
+            .filter(|term| term.amplitude != T::zero())
+            .fold(base, |acc, term| {
+                acc + (term.amplitude * term.order_scale(order)).abs()
+            })
+    }
+
     fn validate(&self, name: &'static str) -> Result<(), Error> {
         let finite = self.offset.is_finite()
             && self
@@ -229,6 +245,17 @@ impl<T: Real> Signal3<T> {
     pub fn is_uniform(&self) -> bool {
         let [roll, pitch, yaw] = &self.axes;
         roll == pitch && roll == yaw
+    }
+
+    /// An upper bound of the `order`-th derivative's magnitude at any time on any axis, inside
+    /// or outside the windows: never NaN, infinite when it overflows.
+    pub fn derivative_bound(&self, order: u32) -> T {
+        self.axes
+            .iter()
+            .flat_map(|axis| [&axis.outside, &axis.inside])
+            .fold(T::zero(), |bound, waveform| {
+                bound.max(waveform.derivative_bound(order))
+            })
     }
 
     /// Checks that every number is finite.
@@ -404,6 +431,55 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `derivative_bound` bounds every derivative at every time, and a single term reaches it:
+    /// `A ω^k` at the crest of its k-th derivative, `|offset| + A` for the value at the crest.
+    #[test]
+    fn derivative_bound_holds_everywhere_and_is_reached() {
+        let inside = Waveform::constant(-0.3)
+            .with_term(0, SineTerm::new(0.7, 1.5))
+            .with_term(
+                2,
+                SineTerm {
+                    amplitude: -0.2,
+                    frequency: -4.0,
+                    phase: 1.0,
+                },
+            );
+        let signal = Signal3 {
+            axes: [
+                AxisSignal::windowed(Waveform::sine(0.5, 0.5), inside, 0.2, 0.6),
+                AxisSignal::always(Waveform::constant(0.1)),
+                AxisSignal::always(Waveform::sine(1.0, 2.0)),
+            ],
+        };
+        for order in 0..4 {
+            let bound = signal.derivative_bound(order);
+            // The larger of the window's waveform, 0.7 (3π)^k + 0.2 (8π)^k (+ 0.3 for the
+            // value), and the yaw sine's (4π)^k.
+            let k = order as i32;
+            let window = 0.7 * (3.0 * PI).powi(k)
+                + 0.2 * (8.0 * PI).powi(k)
+                + if order == 0 { 0.3 } else { 0.0 };
+            let expected = window.max((4.0 * PI).powi(k));
+            assert!(
+                (bound - expected).abs() <= 1e-12 * expected,
+                "order {order}"
+            );
+            for k in 0..2000 {
+                let t = 1e-3 * k as f64;
+                assert!(
+                    signal.derivative(t, order).amax() <= bound,
+                    "order {order} at {t}"
+                );
+            }
+        }
+        let crest =
+            AxisSignal::always(Waveform::constant(0.25).with_term(0, SineTerm::new(2.0, 0.5)));
+        let single = Signal3::uniform(crest);
+        assert_eq!(single.derivative_bound(0), single.value(0.5).x);
+        assert_eq!(single.derivative_bound(1), single.derivative(0.0, 1).x);
     }
 
     /// The burst window of attitude locking, `[3.0, 3.2]`: the edges lie in the samples that
