@@ -479,6 +479,29 @@ mod tests {
         ));
     }
 
+    /// The structured solves against nalgebra's general LU of G and of Gᵀ, with the Table 1
+    /// inertias at states where every angle-dependent entry of G is non-zero (roll and pitch
+    /// away from multiples of π/2), so a wrong entry or sign in either solve shows.
+    #[test]
+    fn structured_solves_match_a_general_lu() {
+        let p = PlatformParams::<f64>::default();
+        let rhs = Vector3::new(0.7, -1.3, 2.1);
+        for angles in [
+            Vector3::new(0.4, -0.7, 1.0),
+            Vector3::new(-1.2, 2.5, 0.0),
+            Vector3::new(2.9, 0.3, -3.0),
+        ] {
+            let frame = p.frame(&angles, &Vector3::new(0.5, -0.2, 0.1)).unwrap();
+            let direct = frame.g.lu().solve(&rhs).unwrap();
+            let transposed = frame.g.transpose().lu().solve(&rhs).unwrap();
+            assert!((frame.solve(&rhs) - direct).amax() < 1e-12 * direct.amax());
+            assert!(
+                (frame.solve_transposed(&rhs) - transposed).amax() < 1e-12 * transposed.amax(),
+                "at {angles}"
+            );
+        }
+    }
+
     #[test]
     fn shifted_trig_matches_sin_cos() {
         // Increments up to the polynomial limit (0.1 rad) and past it (exact fallback). The
