@@ -223,3 +223,47 @@ fn euler_always_takes_the_fine_steps() {
     let fixed = loop_sample(Stepping::Fixed, Integrator::Euler, disturbance, 20);
     assert_bitwise_eq(&adaptive, &fixed, "Euler, adaptive against fixed");
 }
+
+/// A sample that jumps over gimbal lock: roll 0.01 rad below 90° rising at 30 rad/s passes
+/// cos θR = 0 a third of the way through a 1 ms sample, with no RK4 stage within the margin of
+/// it, and every axis moving so that the adaptive path takes its coarse step. Both paths refuse
+/// the sample and leave the plant where it was.
+#[test]
+fn a_sample_over_gimbal_lock_is_refused_on_either_path() {
+    let initial = PlantState {
+        angles: Vector3::new(core::f64::consts::FRAC_PI_2 - 0.01, 0.3, 0.0),
+        rates: Vector3::new(30.0, 2.0, -2.0),
+    };
+    for stepping in [Stepping::Adaptive, Stepping::Fixed] {
+        let mut plant = plant_with(params::<f64>(stepping, 10), initial);
+        let step = plant.step(&Vector3::zeros(), 0.0, SAMPLE_TIME, |_| Vector3::zeros());
+        assert_eq!(step, Err(Error::GimbalLock), "{stepping:?}");
+        assert_eq!(*plant.state(), initial, "{stepping:?}");
+    }
+}
+
+/// A sample whose end state overflows though every stage is finite. With `JRyy = JRzz` and
+/// `JYyy = JYxx` H vanishes (each of its entries carries one of these differences), and without
+/// viscous friction nothing couples the yaw rate into the accelerations; yaw then starts at
+/// the largest float (1.8e308 rad) moving at 1e300 rad/s and ends past it, as its last RK4 stage
+/// (which no derivative reads) does. Both paths refuse the sample and leave the plant as it was.
+#[test]
+fn a_sample_whose_end_state_overflows_is_refused_on_either_path() {
+    let initial = PlantState {
+        angles: Vector3::new(0.1, 0.2, f64::MAX),
+        rates: Vector3::new(0.5, 0.5, 1e300),
+    };
+    for stepping in [Stepping::Adaptive, Stepping::Fixed] {
+        let mut p = params::<f64>(stepping, 10);
+        p.platform.roll_inertia.z = p.platform.roll_inertia.y;
+        p.platform.yaw_inertia.y = p.platform.yaw_inertia.x;
+        p.friction.viscous = Vector3::zeros();
+        let mut plant = plant_with(p, initial);
+        let step = plant.step(&Vector3::zeros(), 0.0, SAMPLE_TIME, |_| Vector3::zeros());
+        assert!(
+            matches!(step, Err(Error::NonFinite { .. })),
+            "{stepping:?}: {step:?}"
+        );
+        assert_eq!(*plant.state(), initial, "{stepping:?}");
+    }
+}
