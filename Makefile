@@ -117,17 +117,19 @@ firmware:
 #       MUTANTS_TESTS="--lib --test friction --test stick_slip"
 # Results go to target/mutants/<first file's path under src/, `/` as `-`>/mutants.out. After
 # writing tests, MUTANTS_ITERATE=1 runs again only what that directory's last run did not catch
-# (cargo-mutants' --iterate: the caught and unviable mutants are skipped, the results accumulate).
+# (cargo-mutants' --iterate: the caught and unviable mutants are skipped, the results accumulate);
+# MUTANTS_RE keeps only the mutants whose names match a regex (e.g. one function's).
 MUTANTS_FILES ?= $(wildcard crates/gimbalctl-core/src/*.rs crates/gimbalctl-core/src/*/*.rs)
 MUTANTS_SHARD ?= 0/1
 MUTANTS_TESTS ?=
 MUTANTS_ITERATE ?=
+MUTANTS_RE ?=
 MUTANTS_OUT ?= target/mutants/$(subst /,-,$(patsubst crates/gimbalctl-core/src/%.rs,%,$(firstword $(MUTANTS_FILES))))
 mutants:
 	mkdir -p $(MUTANTS_OUT)
 	nice -n 15 cargo mutants -p gimbalctl-core --profile mutants --jobs 1 --timeout 300 \
 	    --gitignore true $(foreach f,$(MUTANTS_FILES),--file $(f)) --shard $(MUTANTS_SHARD) \
-	    $(if $(MUTANTS_ITERATE),--iterate) \
+	    $(if $(MUTANTS_ITERATE),--iterate) $(if $(MUTANTS_RE),--re '$(MUTANTS_RE)') \
 	    $(foreach a,$(MUTANTS_TESTS),--cargo-test-arg=$(a)) \
 	    --output $(MUTANTS_OUT)
 
