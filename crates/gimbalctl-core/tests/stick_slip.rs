@@ -73,8 +73,11 @@ fn exact(start: AxisState, u: f64, duration: f64) -> AxisState {
 /// 3. break away above `Fm` (the in-band branch released);
 /// 4. brake with -0.055 N·m (below `Fm`) to a stop and stay held;
 /// 5. break away backwards, then 6. reverse under 0.2 N·m > `Fm`: the sign changes but the axis
-///    is not held; 7. coast to a stop again.
-const PROGRAMME: [(f64, f64); 7] = [
+///    is not held; 7. coast to a stop again;
+/// 8. break away with 0.5 N·m for one sample, which leaves the band at once (0.079 rad/s), and
+///    9. coast: the rate before that sample was 0, so `ω·ω_before` is 0, not negative, and the
+///    sliding axis is not held until it stops (about 14 ms later).
+const PROGRAMME: [(f64, f64); 9] = [
     (0.0, 0.1),
     (0.05, 0.05),
     (0.1, 0.1),
@@ -82,6 +85,8 @@ const PROGRAMME: [(f64, f64); 7] = [
     (-0.2, 0.1),
     (0.2, 0.15),
     (0.0, 0.1),
+    (0.5, SAMPLE),
+    (0.0, 0.05),
 ];
 
 /// The plant's pitch angle and rate and the closed form's at every sample of [`PROGRAMME`].
@@ -173,8 +178,9 @@ fn follows_the_closed_form<T: Real>() {
     }
     println!("max |Δθ| {worst_angle:e} rad, max |Δω| slipping {worst_rate:e} rad/s, {stuck} stuck");
     // Rest after the first stop and during the hold (0.1 s of 2 ms samples), after the braking
-    // stop (~0.045 s) and after the last stop (~0.07 s): ~110 samples.
-    assert!(stuck > 90, "only {stuck} samples at rest");
+    // stop (~0.045 s), after the seventh segment's stop (~0.07 s) and after the last (~0.036 s):
+    // 157 samples measured.
+    assert!(stuck > 140, "only {stuck} samples at rest");
     assert!(
         worst_angle < ANGLE_TOLERANCE,
         "angle off by {worst_angle:e} rad"
