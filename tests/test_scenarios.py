@@ -114,6 +114,34 @@ CASES = [
         "differentiator.speed_first: must be > 0",
     ),
     ("not toml", "[plant\n", "not valid TOML"),
+    ("name not a string", "name = 3\n" + MINIMAL, "name: must be a string"),
+    ("description not a string", "description = [1]\n" + MINIMAL, "description: must be a string"),
+    ("no controller", "[controllers]\n", "controllers: must hold at least one controller table"),
+    (
+        "montecarlo unknown key",
+        "[montecarlo]\nrunz = 3\n" + MINIMAL,
+        "montecarlo.runz: unknown key; allowed: runs, seed",
+    ),
+    (
+        "montecarlo perturbation",
+        "[montecarlo.perturbations]\ninertia = -1\n" + MINIMAL,
+        "montecarlo.perturbations.inertia: must be in [0, 1)",
+    ),
+    (
+        "differentiator unknown key",
+        "[differentiator]\nspeed = 3\n",
+        "differentiator.speed: unknown key; allowed: frequency",
+    ),
+    (
+        "differentiator not a number",
+        '[differentiator]\nduration = "long"\n',
+        "differentiator.duration: must be a number > 0",
+    ),
+    (
+        "differentiator seed",
+        "[differentiator]\nseed = 1.5\n",
+        "differentiator.seed: must be an integer >= 0",
+    ),
 ]
 
 
@@ -129,6 +157,21 @@ def test_malformed_files_name_file_and_field(
     assert message.startswith(f"{path}: "), message
     assert expected in message, message
     assert "\n" not in message
+
+
+def test_unreadable_files_name_the_file(tmp_path: Path) -> None:
+    """A folder in place of a file, and bytes that are not UTF-8, each get one line."""
+    folder = tmp_path / "folder.toml"
+    folder.mkdir()
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b'name = "a"\n\xff\xfe\n')
+    for path, expected in [
+        (folder, "cannot read file: Is a directory"),
+        (binary, "not UTF-8 text (byte 11): a scenario is a UTF-8 TOML file"),
+    ]:
+        with pytest.raises(ScenarioError) as info:
+            gimbalctl.load(path)
+        assert str(info.value) == f"{path}: {expected}"
 
 
 def test_cli_reports_user_mistakes_in_one_line_without_traceback(tmp_path: Path) -> None:
