@@ -142,3 +142,25 @@ def test_defaults_are_the_papers_and_round_trip() -> None:
         explicit = _core.simulate(table, loop, plant=d["plant"])
         implicit = _core.simulate({"kind": kind}, loop)
         np.testing.assert_array_equal(explicit["torque"], implicit["torque"])
+
+
+def test_argument_mistakes_name_the_argument() -> None:
+    """Which controller to run, and the plant table, are checked before anything runs; the
+    result's friction views are the recorded signals, and an unknown attribute is an
+    AttributeError (not a KeyError)."""
+    import pytest
+
+    two = gimbalctl.Scenario(
+        name="two", plant={}, loop={}, controllers={"a": {"kind": "pid"}, "b": {"kind": "smc"}}
+    )
+    with pytest.raises(ValueError, match=r"^controller: pass the label of one of the scenario.s"):
+        gimbalctl.simulate(two)
+    with pytest.raises(ValueError, match=r"^controller: unknown label 'c'; known: a, b$"):
+        gimbalctl.simulate(two, "c")
+    with pytest.raises(gimbalctl.ScenarioError, match=r"^arguments: plant: must be a table$"):
+        gimbalctl.simulate(two, "a", plant=[1, 2])  # type: ignore[arg-type]
+    result = gimbalctl.simulate(two, "b", duration=0.01)
+    assert result.true_friction is result.signals["friction"]
+    assert result.estimated_friction is result.signals["compensation"]
+    with pytest.raises(AttributeError, match=r"^no_such_signal$"):
+        _ = result.no_such_signal
