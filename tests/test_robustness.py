@@ -202,6 +202,9 @@ OPTION_CASES: list[tuple[list[str], tuple[str, ...]]] = [
     (["montecarlo", "{file}", "--runs", "10000000", "--quiet"], ("--runs", "MAX_RUNS")),
     (["montecarlo", "{file}", "--threads", "-1", "--quiet"], ("--threads",)),
     (["montecarlo", "{file}", "--seed", "-1", "--quiet"], ("--seed",)),
+    (["run", "{file}", "--controller", "b"], ("{file}", "controllers.b", "known: a")),
+    (["run", "{differentiator}"], ("{differentiator}", "controllers: none to run")),
+    (["tune", "{differentiator}", "--quiet"], ("controllers: the scenario has none to tune",)),
 ]
 
 
@@ -209,8 +212,21 @@ OPTION_CASES: list[tuple[list[str], tuple[str, ...]]] = [
 def test_bad_option_is_one_line(tmp_path: Path, args: list[str], expected: tuple[str, ...]) -> None:
     path = tmp_path / "good.toml"
     path.write_text(SHORT + PID, encoding="utf-8")
-    fill = [a.replace("{file}", str(path)) for a in args]
-    _one_line_error(_gimbalctl(*fill), *(e.replace("{file}", str(path)) for e in expected))
+    only_differentiator = tmp_path / "differentiator.toml"
+    only_differentiator.write_text("[differentiator]\nduration = 1\n", encoding="utf-8")
+
+    def fill(text: str) -> str:
+        return text.replace("{file}", str(path)).replace(
+            "{differentiator}", str(only_differentiator)
+        )
+
+    _one_line_error(_gimbalctl(*map(fill, args)), *map(fill, expected))
+
+
+def test_no_verb_prints_the_usage() -> None:
+    proc = _gimbalctl()
+    assert proc.returncode == 2 and proc.stderr == ""
+    assert proc.stdout.startswith("usage: gimbalctl")
 
 
 def test_run_stopped_at_start_says_so(tmp_path: Path) -> None:
