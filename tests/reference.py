@@ -25,10 +25,12 @@ TABLE1 = {
 }
 
 
-def g_matrix(theta: np.ndarray, g32: str = "sin") -> np.ndarray:
-    """G(θ) of eqs. (8)-(9)."""
+def g_matrix(
+    theta: np.ndarray, g32: str = "sin", inertia: dict[str, float] = TABLE1
+) -> np.ndarray:
+    """G(θ) of eqs. (8)-(9), with the inertias of Table 1 or ``inertia``."""
     r, p = theta[0], theta[1]
-    j = TABLE1
+    j = inertia
     g = np.zeros((3, 3))
     g[0, 0] = j["JRxx"] * np.cos(p)
     g[0, 2] = j["JRxx"] * np.sin(p)
@@ -40,9 +42,13 @@ def g_matrix(theta: np.ndarray, g32: str = "sin") -> np.ndarray:
 
 
 def h_matrix(
-    theta: np.ndarray, omega: np.ndarray, h11: str = "list", h33: str = "derivative"
+    theta: np.ndarray,
+    omega: np.ndarray,
+    h11: str = "list",
+    h33: str = "derivative",
+    inertia: dict[str, float] = TABLE1,
 ) -> np.ndarray:
-    """H(θ, θ̇) of eqs. (8)-(9).
+    """H(θ, θ̇) of eqs. (8)-(9), with the inertias of Table 1 or ``inertia``.
 
     ``h11``: ``"list"`` is θ̇P (JRzz - JRyy) sin θP as the list under eq. (8) prints it,
     ``"eq6"`` is θ̇P (JRyy - JRzz) sin θP from eq. (6). ``h33``: ``"derivative"`` is
@@ -52,7 +58,7 @@ def h_matrix(
     """
     r, p = theta[0], theta[1]
     dr, dp = omega[0], omega[1]
-    j = TABLE1
+    j = inertia
     k_roll = j["JRyy"] - j["JRzz"]
     k_yaw = j["JYyy"] - j["JYxx"]
     h = np.zeros((3, 3))

@@ -106,6 +106,7 @@ class SlidingModeLaw:
         band: float = 1e-3,
         torque_limit: float | None = None,
         error_from_differentiator: bool = False,
+        nominal: dict[str, float] = TABLE1,
     ) -> None:
         self.alpha = np.asarray(alpha, float)
         self.beta = np.asarray(beta, float)
@@ -118,6 +119,7 @@ class SlidingModeLaw:
         self.band = band
         self.torque_limit = torque_limit
         self.error_from_differentiator = error_from_differentiator
+        self.nominal = nominal  # the inertias of the controller's model of eq. (10)
         self.differentiator = TwoStageDifferentiator()
 
     @classmethod
@@ -142,8 +144,8 @@ class SlidingModeLaw:
 
     def update(self, theta, omega, xd, dt):
         tracked, rate_d, accel_d = self.differentiator.update(np.asarray(xd, float), dt)
-        b = np.linalg.inv(g_matrix(theta))
-        a = -b @ h_matrix(theta, omega)
+        b = np.linalg.inv(g_matrix(theta, inertia=self.nominal))
+        a = -b @ h_matrix(theta, omega, inertia=self.nominal)
         # e = x1 - xd (eq. 17), or the reading e = x1 - xd1 with the differentiator's angle.
         e = theta - (tracked if self.error_from_differentiator else xd)
         de = omega - rate_d

@@ -136,3 +136,24 @@ def test_gftsmc_with_error_from_the_differentiator_matches_numpy_reference() -> 
     rust = compare(table, SlidingModeLaw.gftsmc(error_from_differentiator=True), 2.0)
     default = _core.simulate({"kind": "gftsmc"}, sine_loop(2.0), plant=SMOOTH_PLANT)
     assert np.abs(rust["angles"] - default["angles"]).max() > 0.05
+
+
+def test_gftsmc_with_a_nominal_model_unlike_the_plant_matches_numpy_reference() -> None:
+    """The controller's model (eq. 10's G and H) with every inertia of Table 1 changed, and the
+    differences JRyy - JRzz and JYyy - JYxx that scale H changed by other factors than G's
+    entries, 5 s: errors that G and H share no longer cancel between the model and the plant.
+    Measured: 2.4e-15 rad and 4.3e-13 N·m from the reference, and up to 2.8 N·m (0.11 rad) from
+    the run whose model is the plant."""
+    nominal = {
+        "JRxx": 0.020, "JRyy": 0.060, "JRzz": 0.018,
+        "JPxx": 0.018, "JPyy": 0.009, "JPzz": 0.025,
+        "JYxx": 0.050, "JYyy": 0.055, "JYzz": 0.040,
+    }  # fmt: skip
+    vectors = {
+        f"{frame}_inertia": [nominal[f"J{frame[0].upper()}{axis}"] for axis in ("xx", "yy", "zz")]
+        for frame in ("roll", "pitch", "yaw")
+    }
+    table = {"kind": "gftsmc", "nominal": vectors}
+    rust = compare(table, SlidingModeLaw.gftsmc(nominal=nominal), 5.0)
+    exact = _core.simulate({"kind": "gftsmc"}, sine_loop(5.0), plant=SMOOTH_PLANT)
+    assert np.abs(rust["torque"] - exact["torque"]).max() > 0.05
