@@ -76,8 +76,8 @@ fn exact(start: AxisState, u: f64, duration: f64) -> AxisState {
 ///    is not held; 7. coast to a stop again;
 /// 8. break away with 0.5 N·m for one sample, which leaves the band at once (0.079 rad/s), and
 ///    9. coast: the rate before that sample was 0, so `ω·ω_before` is 0, not negative, and the
-///    sliding axis is not held until it stops (about 14 ms later).
-const PROGRAMME: [(f64, f64); 9] = [
+///    sliding axis is not held until it stops (about 14 ms later); 10., 11. the same backwards.
+const PROGRAMME: [(f64, f64); 11] = [
     (0.0, 0.1),
     (0.05, 0.05),
     (0.1, 0.1),
@@ -86,6 +86,8 @@ const PROGRAMME: [(f64, f64); 9] = [
     (0.2, 0.15),
     (0.0, 0.1),
     (0.5, SAMPLE),
+    (0.0, 0.05),
+    (-0.5, SAMPLE),
     (0.0, 0.05),
 ];
 
@@ -178,9 +180,9 @@ fn follows_the_closed_form<T: Real>() {
     }
     println!("max |Δθ| {worst_angle:e} rad, max |Δω| slipping {worst_rate:e} rad/s, {stuck} stuck");
     // Rest after the first stop and during the hold (0.1 s of 2 ms samples), after the braking
-    // stop (~0.045 s), after the seventh segment's stop (~0.07 s) and after the last (~0.036 s):
-    // 157 samples measured.
-    assert!(stuck > 140, "only {stuck} samples at rest");
+    // stop (~0.045 s), after the seventh segment's stop (~0.07 s) and after the last two
+    // (~0.036 s each): 176 samples measured.
+    assert!(stuck > 160, "only {stuck} samples at rest");
     assert!(
         worst_angle < ANGLE_TOLERANCE,
         "angle off by {worst_angle:e} rad"
