@@ -7,6 +7,7 @@ mod common;
 
 use common::{default_plant, loop_params};
 use core::f64::consts::PI;
+use gimbalctl_core::math::magnitude_limit;
 use gimbalctl_core::{
     AnyController, AxisSignal, ClosedLoop, Error, FrictionModel, FrictionParams, LoopParams,
     MetricsAccumulator, NoiseParams, Pid, PidParams, Plant, PlantParams, PlantState,
@@ -446,6 +447,9 @@ fn signals_whose_derivatives_could_overflow_are_refused() {
         loop_params(reference, disturbance).validate()
     };
     assert!(check(always(sine(1e150, 10.0)), Signal3::zero()).is_ok());
+    // The limit itself is within, as for the controllers' inputs.
+    let at_limit = always(Waveform::constant(magnitude_limit::<f64>()));
+    assert!(check(at_limit, at_limit).is_ok());
     let refused = [
         always(sine(1e150, 100.0)),
         always(sine(1e153, 10.0)),
