@@ -116,9 +116,10 @@ firmware:
 #   make mutants MUTANTS_FILES=crates/gimbalctl-core/src/plant/mod.rs MUTANTS_SHARD=0/2 \
 #       MUTANTS_TESTS="--lib --test friction --test stick_slip"
 # Results go to target/mutants/<first file's path under src/, `/` as `-`>/mutants.out. After
-# writing tests, MUTANTS_ITERATE=1 runs again only what that directory's last run did not catch
-# (cargo-mutants' --iterate: the caught and unviable mutants are skipped, the results accumulate);
-# MUTANTS_RE keeps only the mutants whose names match a regex (e.g. one function's).
+# writing tests, MUTANTS_ITERATE (any non-empty value) runs again only what that directory's last
+# run did not catch (cargo-mutants' --iterate: the caught and unviable mutants are skipped, the
+# results accumulate); MUTANTS_RE keeps only the mutants whose names match a regex, e.g.
+# MUTANTS_RE='derivative_bound|validate' (single-quoted here, so no `'` in it; `$` as `$$`).
 MUTANTS_FILES ?= $(wildcard crates/gimbalctl-core/src/*.rs crates/gimbalctl-core/src/*/*.rs)
 MUTANTS_SHARD ?= 0/1
 MUTANTS_TESTS ?=

@@ -26,11 +26,11 @@ TABLE1 = {
 
 
 def g_matrix(
-    theta: np.ndarray, g32: str = "sin", inertia: dict[str, float] = TABLE1
+    theta: np.ndarray, g32: str = "sin", inertia: dict[str, float] | None = None
 ) -> np.ndarray:
     """G(θ) of eqs. (8)-(9), with the inertias of Table 1 or ``inertia``."""
     r, p = theta[0], theta[1]
-    j = inertia
+    j = TABLE1 if inertia is None else inertia
     g = np.zeros((3, 3))
     g[0, 0] = j["JRxx"] * np.cos(p)
     g[0, 2] = j["JRxx"] * np.sin(p)
@@ -46,7 +46,7 @@ def h_matrix(
     omega: np.ndarray,
     h11: str = "list",
     h33: str = "derivative",
-    inertia: dict[str, float] = TABLE1,
+    inertia: dict[str, float] | None = None,
 ) -> np.ndarray:
     """H(θ, θ̇) of eqs. (8)-(9), with the inertias of Table 1 or ``inertia``.
 
@@ -58,7 +58,7 @@ def h_matrix(
     """
     r, p = theta[0], theta[1]
     dr, dp = omega[0], omega[1]
-    j = inertia
+    j = TABLE1 if inertia is None else inertia
     k_roll = j["JRyy"] - j["JRzz"]
     k_yaw = j["JYyy"] - j["JYxx"]
     h = np.zeros((3, 3))

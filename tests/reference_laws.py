@@ -106,7 +106,7 @@ class SlidingModeLaw:
         band: float = 1e-3,
         torque_limit: float | None = None,
         error_from_differentiator: bool = False,
-        nominal: dict[str, float] = TABLE1,
+        nominal: dict[str, float] | None = None,
     ) -> None:
         self.alpha = np.asarray(alpha, float)
         self.beta = np.asarray(beta, float)
@@ -119,7 +119,7 @@ class SlidingModeLaw:
         self.band = band
         self.torque_limit = torque_limit
         self.error_from_differentiator = error_from_differentiator
-        self.nominal = nominal  # the inertias of the controller's model of eq. (10)
+        self.nominal = nominal  # the inertias of the controller's model of eq. (10), or Table 1's
         self.differentiator = TwoStageDifferentiator()
 
     @classmethod

@@ -139,9 +139,10 @@ def test_gftsmc_with_error_from_the_differentiator_matches_numpy_reference() -> 
 
 
 def test_gftsmc_with_a_nominal_model_unlike_the_plant_matches_numpy_reference() -> None:
-    """The controller's model (eq. 10's G and H) with every inertia of Table 1 changed, and the
-    differences JRyy - JRzz and JYyy - JYxx that scale H changed by other factors than G's
-    entries, 5 s: errors that G and H share no longer cancel between the model and the plant.
+    """The controller's model (eq. 10's G and H) with every inertia that enters them changed
+    (JPxx and JPzz enter neither), and the differences JRyy - JRzz and JYyy - JYxx that scale H
+    changed by other factors than G's entries, 5 s: errors that G and H share no longer cancel
+    between the model and the plant.
     Measured: 2.4e-15 rad and 4.3e-13 N·m from the reference, and up to 2.8 N·m (0.11 rad) from
     the run whose model is the plant."""
     nominal = {

@@ -100,12 +100,17 @@ CASES = [
     (
         "reference too steep",
         "[loop.reference]\nterms = [[1e150, 100, 0]]\n" + MINIMAL,
-        "loop.reference: must be |offset| + sum of |amplitude| (2 pi frequency)^k <= 6.7e153",
+        "loop.reference: must be |offset| + sum of |amplitude| <= 6.7e153 (f32: 9.2e18), and sum",
     ),
     (
         "disturbance too large",
         "[loop.disturbance]\noffset = 1e300\n" + MINIMAL,
         "loop.disturbance: must be |offset| + sum of |amplitude| <= 6.7e153",
+    ),
+    (
+        "frequency too high",
+        "[loop.disturbance]\nterms = [[1e-9, 1e160, 0]]\n" + MINIMAL,
+        "loop.disturbance: must be frequencies with 2 pi |frequency| <= 6.7e153",
     ),
     ("zero sample time", "[loop]\nsample_time = 0.0\n" + MINIMAL, "loop.sample_time: must be > 0"),
     (

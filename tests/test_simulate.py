@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import gimbalctl
 from gimbalctl import _core
@@ -95,8 +96,6 @@ def test_control_output_gives_every_term_of_the_recorded_run() -> None:
         assert name in out
     assert out.saturated == tuple(bool(v) for v in whole["saturated"][:, 1]) == (True,) * 3
     assert out["saturated"] == out.saturated and "ControlOutput(torque=[" in repr(out)
-    import pytest
-
     with pytest.raises(KeyError):
         out["nope"]
     assert "nope" not in out
@@ -108,8 +107,6 @@ def test_control_output_gives_every_term_of_the_recorded_run() -> None:
 
 
 def test_core_errors_become_python_exceptions() -> None:
-    import pytest
-
     with pytest.raises(ValueError, match="gimbal lock"):
         _core.dynamics([np.pi / 2, 0.0, 0.0], [0.0, 0.0, 0.0])
     controller = _core.Controller({"kind": "pid"})
@@ -148,8 +145,6 @@ def test_argument_mistakes_name_the_argument() -> None:
     """Which controller to run, and the plant table, are checked before anything runs; the
     result's friction views are the recorded signals, and an unknown attribute is an
     AttributeError (not a KeyError)."""
-    import pytest
-
     two = gimbalctl.Scenario(
         name="two", plant={}, loop={}, controllers={"a": {"kind": "pid"}, "b": {"kind": "smc"}}
     )

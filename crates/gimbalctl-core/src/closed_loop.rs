@@ -81,7 +81,7 @@ impl<T: Real> LoopParams<T> {
         if (0..=2).any(|order| self.reference.derivative_bound(order) > limit) {
             return Err(Error::invalid(
                 "reference",
-                "|offset| + sum of |amplitude| (2 pi frequency)^k <= 6.7e153 (f32: 9.2e18) for k = 0, 1, 2",
+                "|offset| + sum of |amplitude| <= 6.7e153 (f32: 9.2e18), and sum of |amplitude| (2 pi frequency)^k too for k = 1, 2",
             ));
         }
         if self.disturbance.derivative_bound(0) > limit {

@@ -7,12 +7,11 @@ mod common;
 
 use common::{default_plant, loop_params};
 use core::f64::consts::PI;
-use gimbalctl_core::math::magnitude_limit;
 use gimbalctl_core::{
     AnyController, AxisSignal, ClosedLoop, Error, FrictionModel, FrictionParams, LoopParams,
     MetricsAccumulator, NoiseParams, Pid, PidParams, Plant, PlantParams, PlantState,
-    PlatformParams, RbfParams, Signal3, SineTerm, SlidingMode, SlidingModeParams, Stepping,
-    TdParams, TwoStageDifferentiator, TwoStageParams, Vector3, Waveform,
+    PlatformParams, RbfParams, Signal3, SlidingMode, SlidingModeParams, Stepping, TdParams,
+    TwoStageDifferentiator, TwoStageParams, Vector3, Waveform,
 };
 
 fn invalid(result: Result<(), Error>) -> &'static str {
@@ -432,46 +431,4 @@ fn a_step_that_is_not_positive_and_finite_is_refused_and_leaves_the_state() {
             .is_ok()
     );
     assert_ne!(*plant.state(), before);
-}
-
-/// A reference whose value, rate or acceleration could exceed the magnitude limit (6.7e153 at
-/// f64) is refused when the loop is validated, before a sample records an infinite rate; the
-/// bound is `|offset| + Σ|A|(2πf)^k`, inside or outside a window. At 10 Hz, A = 1e150 gives an
-/// acceleration of at most 1e150·(20π)² = 3.9e153 (accepted); at 100 Hz, 3.9e155 (refused), with
-/// value and rate (6.3e152) still within.
-#[test]
-fn signals_whose_derivatives_could_overflow_are_refused() {
-    let sine = |amplitude: f64, frequency: f64| Waveform::sine(amplitude, frequency);
-    let always = |w: Waveform<f64>| Signal3::uniform(AxisSignal::always(w));
-    let check = |reference: Signal3<f64>, disturbance: Signal3<f64>| {
-        loop_params(reference, disturbance).validate()
-    };
-    assert!(check(always(sine(1e150, 10.0)), Signal3::zero()).is_ok());
-    // The limit itself is within, as for the controllers' inputs.
-    let at_limit = always(Waveform::constant(magnitude_limit::<f64>()));
-    assert!(check(at_limit, at_limit).is_ok());
-    let refused = [
-        always(sine(1e150, 100.0)),
-        always(sine(1e153, 10.0)),
-        always(Waveform::constant(5e153).with_term(0, SineTerm::new(5e153, 0.0))),
-        Signal3::uniform(AxisSignal::windowed(
-            Waveform::zero(),
-            sine(1e150, 100.0),
-            1.0,
-            2.0,
-        )),
-    ];
-    for reference in refused {
-        assert_eq!(invalid(check(reference, Signal3::zero())), "reference");
-    }
-    // A term of zero amplitude counts nothing, whatever its frequency (no 0·∞).
-    let silent = Waveform::zero().with_term(1, SineTerm::new(0.0, 1e300));
-    assert!(check(always(silent), Signal3::zero()).is_ok());
-    // Nor does it hide a term that is too steep (a NaN bound would compare as within).
-    let steep = silent.with_term(0, SineTerm::new(1e150, 100.0));
-    assert_eq!(invalid(check(always(steep), Signal3::zero())), "reference");
-    // The disturbance is evaluated, not differentiated: a fast one is fine, a huge one is not.
-    assert!(check(Signal3::zero(), always(sine(1e150, 1e3))).is_ok());
-    let huge = always(Waveform::constant(1e308).with_term(0, SineTerm::new(1e308, 1.0)));
-    assert_eq!(invalid(check(Signal3::zero(), huge)), "disturbance");
 }

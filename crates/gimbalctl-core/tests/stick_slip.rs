@@ -74,9 +74,9 @@ fn exact(start: AxisState, u: f64, duration: f64) -> AxisState {
 /// 4. brake with -0.055 N·m (below `Fm`) to a stop and stay held;
 /// 5. break away backwards, then 6. reverse under 0.2 N·m > `Fm`: the sign changes but the axis
 ///    is not held; 7. coast to a stop again;
-/// 8. break away with 0.5 N·m for one sample, which leaves the band at once (0.079 rad/s), and
+/// 8. break away with 0.5 N·m for one sample, which leaves the band at once (0.076 rad/s), and
 ///    9. coast: the rate before that sample was 0, so `ω·ω_before` is 0, not negative, and the
-///    sliding axis is not held until it stops (about 14 ms later); 10., 11. the same backwards.
+///    sliding axis is not held until it stops (11 ms later); 10., 11. the same backwards.
 const PROGRAMME: [(f64, f64); 11] = [
     (0.0, 0.1),
     (0.05, 0.05),
@@ -151,7 +151,7 @@ fn run_programme<T: Real>() -> Vec<(AxisState, AxisState)> {
 /// direction of that torque, which for a reversing axis is the wrong sign while the rate has not
 /// yet crossed zero, and at most for one sub-step. That is a rate error of at most
 /// `2 Fm h / J` = 2.2e-2 rad/s per band crossing, decaying with τ, so an angle error of at most
-/// `2 Fm h τ / J` = 4.8e-4 rad. Measured (f64 and f32 alike): 4.2e-5 rad, 1.8e-3 rad/s right after
+/// `2 Fm h τ / J` = 4.8e-4 rad. Measured (f64 and f32 alike): 4.4e-5 rad, 1.8e-3 rad/s right after
 /// the reversal, and 4.2e-3 rad/s at a stop, where the plant holds the axis as soon as its rate
 /// is in the band (`|ω| < α`) while the closed form still moves. Asserted: 1e-4 rad and α; stuck,
 /// the rate must be exactly 0 wherever the closed form has been at rest for two samples (the

@@ -51,10 +51,12 @@ impl<T: Real> AxisAnchor<T> {
         } else {
             T::zero()
         };
+        // Terms of zero amplitude count nothing, as in the direct evaluation.
         waveform
             .terms
             .iter()
             .zip(&self.phases)
+            .filter(|(term, _)| term.amplitude != T::zero())
             .fold(base, |sum, (term, &(sin, cos))| {
                 let shifted = match order % 4 {
                     0 => sin,
@@ -158,6 +160,25 @@ impl<T: Real> AnchoredSignal<'_, T> {
 mod tests {
     use super::*;
     use crate::signal::{Signal3, SineTerm, Waveform};
+
+    /// A term of zero amplitude counts nothing at any order, as in the direct evaluation, even
+    /// where its `ω^order` overflows (1e120 Hz at order 3: ω³ = 2.5e362): not `0 · ∞`.
+    #[test]
+    fn zero_amplitude_terms_count_nothing_at_any_order() {
+        let waveform = Waveform::sine(2.0, 0.5).with_term(2, SineTerm::new(0.0, 1e120));
+        let signal = PreparedSignal::new(Signal3::uniform(AxisSignal::always(waveform)));
+        let t = 0.25;
+        for order in 0..4 {
+            let direct = signal.derivative(t, order);
+            assert!(direct.iter().all(|v: &f64| v.is_finite()));
+            let anchored = signal.anchored(t).derivative(order);
+            // Equal to rounding: the two evaluations round differently.
+            assert!(
+                (anchored - direct).amax() <= 1e-14 * direct.amax(),
+                "order {order}: {anchored} vs {direct}"
+            );
+        }
+    }
 
     /// Three axes with different waveforms (an offset, phases, a 50 Hz term, a window) so every
     /// branch is taken: uniform or not, shifted or direct, inside or outside the window.
