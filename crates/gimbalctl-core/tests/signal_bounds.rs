@@ -62,6 +62,14 @@ fn signals_whose_derivatives_could_overflow_are_refused() {
     assert!(check(Signal3::zero(), always(Waveform::sine(1e150, 1e3))).is_ok());
     let huge = always(Waveform::constant(1e308).with_term(0, SineTerm::new(1e308, 1.0)));
     assert_eq!(invalid(check(Signal3::zero(), huge)), "disturbance");
+    // An angular frequency of exactly L is within; the next float above it is not.
+    let at_limit = magnitude_limit::<f64>() / core::f64::consts::TAU;
+    assert_eq!(at_limit * core::f64::consts::TAU, magnitude_limit::<f64>());
+    let silent_at =
+        |frequency: f64| always(Waveform::zero().with_term(0, SineTerm::new(0.0, frequency)));
+    assert!(check(silent_at(at_limit), silent_at(at_limit)).is_ok());
+    let past = silent_at(f64::from_bits(at_limit.to_bits() + 1));
+    assert_eq!(invalid(check(past, Signal3::zero())), "reference");
     // An angular frequency past L, even with a tiny amplitude or none, on either signal.
     for fast in [SineTerm::new(1e-200, 1e160), SineTerm::new(0.0, 1e308)] {
         let fast = always(Waveform::zero().with_term(0, fast));
