@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{default_plant, loop_params};
+use common::{default_plant, invalid, loop_params};
 use core::f64::consts::PI;
 use gimbalctl_core::{
     AnyController, AxisSignal, ClosedLoop, Error, FrictionModel, FrictionParams, LoopParams,
@@ -13,13 +13,6 @@ use gimbalctl_core::{
     PlatformParams, RbfParams, Signal3, SlidingMode, SlidingModeParams, Stepping, TdParams,
     TwoStageDifferentiator, TwoStageParams, Vector3, Waveform,
 };
-
-fn invalid(result: Result<(), Error>) -> &'static str {
-    match result {
-        Err(Error::InvalidParameter { name, .. }) => name,
-        other => panic!("expected InvalidParameter, got {other:?}"),
-    }
-}
 
 #[test]
 fn platform_rejects_inertias_without_finite_reciprocals() {

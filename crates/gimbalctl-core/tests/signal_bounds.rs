@@ -3,19 +3,12 @@
 
 mod common;
 
-use common::{default_plant, loop_params};
+use common::{default_plant, invalid, loop_params};
 use gimbalctl_core::math::{lit, magnitude_limit};
 use gimbalctl_core::{
-    AxisSignal, ClosedLoop, Error, Pid, PidParams, Real, ReferenceDerivatives, Sample, Signal3,
-    SineTerm, Vector3, Waveform,
+    AxisSignal, ClosedLoop, Pid, PidParams, Real, ReferenceDerivatives, Signal3, SineTerm, Vector3,
+    Waveform,
 };
-
-fn invalid(result: Result<(), Error>) -> &'static str {
-    match result {
-        Err(Error::InvalidParameter { name, .. }) => name,
-        other => panic!("expected InvalidParameter, got {other:?}"),
-    }
-}
 
 /// A reference whose value, rate or acceleration could exceed the magnitude limit L (6.7e153 at
 /// f64) is refused when the loop is validated, before a sample records an infinite rate: the
@@ -83,7 +76,7 @@ fn signals_whose_derivatives_could_overflow_are_refused() {
 /// acceleration, at f64 and (1e15 Hz) at f32.
 #[test]
 fn an_accepted_reference_is_recorded_finite() {
-    fn first_sample<T: Real>(frequency: f64) -> Sample<T> {
+    fn first_sample_is_finite<T: Real>(frequency: f64) {
         let silent = Waveform::sine(T::one(), lit(0.5))
             .with_term(1, SineTerm::new(T::zero(), lit(frequency)));
         let mut params = loop_params(
@@ -93,30 +86,17 @@ fn an_accepted_reference_is_recorded_finite() {
         params.reference_derivatives = ReferenceDerivatives::Exact;
         let pid = Pid::new(PidParams::default()).expect("valid PID");
         let mut closed_loop = ClosedLoop::new(default_plant(), pid, params).expect("valid loop");
-        closed_loop.step().expect("a sample")
+        let sample = closed_loop.step().expect("a sample");
+        // d/dt sin(πt) at t = 0 is π.
+        assert_eq!(sample.reference_rate, Vector3::repeat(T::pi()));
+        assert!(
+            sample
+                .output
+                .reference_acceleration
+                .iter()
+                .all(|v| v.is_finite())
+        );
     }
-    let sample = first_sample::<f64>(1e100);
-    assert_eq!(
-        sample.reference_rate,
-        Vector3::repeat(core::f64::consts::PI)
-    );
-    assert!(
-        sample
-            .output
-            .reference_acceleration
-            .iter()
-            .all(|v| v.is_finite())
-    );
-    let sample = first_sample::<f32>(1e15);
-    assert_eq!(
-        sample.reference_rate,
-        Vector3::repeat(core::f32::consts::PI)
-    );
-    assert!(
-        sample
-            .output
-            .reference_acceleration
-            .iter()
-            .all(|v| v.is_finite())
-    );
+    first_sample_is_finite::<f64>(1e100);
+    first_sample_is_finite::<f32>(1e15);
 }

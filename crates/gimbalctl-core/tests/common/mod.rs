@@ -6,10 +6,18 @@
 
 use gimbalctl_core::math::lit;
 use gimbalctl_core::{
-    AnyController, ClosedLoop, ControlOutput, Controller, LoopParams, NoiseParams, Pid, PidParams,
-    Plant, PlantParams, PlantState, Real, ReferenceDerivatives, Sample, Signal3, SlidingMode,
-    SlidingModeParams, Vector3, Waveform,
+    AnyController, ClosedLoop, ControlOutput, Controller, Error, LoopParams, NoiseParams, Pid,
+    PidParams, Plant, PlantParams, PlantState, Real, ReferenceDerivatives, Sample, Signal3,
+    SlidingMode, SlidingModeParams, Vector3, Waveform,
 };
+
+/// The parameter an `InvalidParameter` error names; any other result fails the test.
+pub fn invalid(result: Result<(), Error>) -> &'static str {
+    match result {
+        Err(Error::InvalidParameter { name, .. }) => name,
+        other => panic!("expected InvalidParameter, got {other:?}"),
+    }
+}
 
 /// Control sample time of section 5 (1 kHz), s.
 pub const SAMPLE_TIME: f64 = 1e-3;
