@@ -183,9 +183,14 @@ impl<T: Real> AxisSignal<T> {
         }
     }
 
+    /// True when the window holds any time (`start ≤ end`).
+    fn has_window(&self) -> bool {
+        self.start <= self.end
+    }
+
     /// True when a window edge, where the signal may jump, lies in `[from, to]`.
     pub fn has_edge_in(&self, from: T, to: T) -> bool {
-        self.start <= self.end
+        self.has_window()
             && [self.start, self.end]
                 .iter()
                 .any(|edge| from <= *edge && *edge <= to)
@@ -268,7 +273,7 @@ impl<T: Real> Signal3<T> {
             .flat_map(|axis| {
                 [
                     Some(&axis.outside),
-                    (axis.start <= axis.end).then_some(&axis.inside),
+                    axis.has_window().then_some(&axis.inside),
                 ]
             })
             .flatten()
