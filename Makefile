@@ -9,9 +9,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
-PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1" "control>=0.10" "pandas>=2"
+PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "cma>=4" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1" "control>=0.10" "pandas>=2"
 
-.PHONY: all setup test test-rust test-firmware test-python test-wheel lint reproduce tune bench firmware soak mutants coverage clean
+.PHONY: all setup test test-rust test-firmware test-python test-wheel lint reproduce tune front bench firmware soak mutants coverage clean
 
 all: test
 
@@ -83,11 +83,20 @@ reproduce: setup
 	MPLBACKEND=Agg $(BIN)/gimbalctl reproduce --out report
 
 # The shipped tuned gains (python/gimbalctl/scenarios/sine_tracking_tuned.toml): every controller
-# of sine_tracking.toml tuned by the one procedure, with a larger budget than the command's default.
-TUNE_OPTIONS := --budget 2000 --restarts 3 --seed 1
+# of sine_tracking.toml tuned by the one procedure, with a larger polish than the command's
+# default, restart 0 warm-started from the gains shipped before (target/previous_tuned.toml).
+TUNE_OPTIONS := --budget 400 --polish-budget 1000 --restarts 5 --seed 1
+TUNED := python/gimbalctl/scenarios/sine_tracking_tuned.toml
 tune: setup
+	mkdir -p target && cp $(TUNED) target/previous_tuned.toml
 	MPLBACKEND=Agg $(BIN)/gimbalctl tune scenarios/sine_tracking.toml $(TUNE_OPTIONS) --out tune \
-	    --scenario-out python/gimbalctl/scenarios/sine_tracking_tuned.toml
+	    --warm-start target/previous_tuned.toml --scenario-out $(TUNED)
+	cp tune/*_convergence.png docs/
+
+# The fronts of the shipped tuned controllers (docs/front.{csv,md,png}): best error against the
+# torque-variation budget, with and without sensor noise.
+front: setup
+	MPLBACKEND=Agg $(BIN)/gimbalctl front $(TUNED) --seed 1 --out docs
 
 # One simulated hour of NNFTSMC under three adaptive laws: peak memory against a one-minute run,
 # and the drift of the network weights (tests/soak.py).

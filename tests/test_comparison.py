@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import gimbalctl
-from gimbalctl import comparison, metrics, tune
+from gimbalctl import comparison, metrics, stability, tune
 from gimbalctl.scenario import bundled_dir
 
 SCENARIOS = bundled_dir()
@@ -41,6 +41,18 @@ def test_relation_reads_gaps_within_the_spread_as_ties() -> None:
     assert comparison.relation(1e3, 1.0, float("inf"), 0.0) == "tie"
 
 
+def test_a_search_that_did_not_converge_gives_a_verdict_only_in_its_favour() -> None:
+    """Its value is an upper bound of what its law can do: 50 (not converged) below 100 with a
+    1 % spread stands; 150 above it says nothing, nor does any gap between two such values."""
+    assert comparison.relation(50.0, 100.0, None, 0.01) == "<"
+    assert comparison.relation(100.0, 50.0, 0.01, None) == ">"
+    assert comparison.relation(150.0, 100.0, None, 0.01) == "n/a"
+    assert comparison.relation(100.0, 150.0, 0.01, None) == "n/a"
+    # Within the converged one's spread: 99.5 is not below 100 / 1.01 = 99.01.
+    assert comparison.relation(99.5, 100.0, None, 0.01) == "n/a"
+    assert comparison.relation(1.0, 2.0, None, None) == "n/a"
+
+
 def _runs(values: dict[str, float]) -> dict[str, dict[str, Fixed]]:
     return {
         experiment: {c: Fixed(v) for c, v in values.items()}
@@ -60,22 +72,30 @@ def test_claims_hold_tie_or_fail_cell_by_cell() -> None:
     # PID below NNFTSMC: the claim fails whatever the ties elsewhere.
     rows = comparison.claims(_runs({**ordered, "PID": 0.5}), {"FTSMC": 10.0})
     assert {r["nnftsmc_lowest"] for r in rows} == {"no"}
+    # SMC not converged and behind NNFTSMC: no verdict on NNFTSMC lowest, none on the order.
+    rows = comparison.claims(_runs(ordered), {"SMC": None})
+    assert {r["nnftsmc_lowest"] for r in rows} == {"n/a"}
+    assert {r["full_order"] for r in rows} == {"n/a"}
+    # ... unless another gap already breaks the claim.
+    rows = comparison.claims(_runs({**ordered, "PID": 0.5}), {"SMC": None})
+    assert {r["nnftsmc_lowest"] for r in rows} == {"no"}
     assert all(r["paper_nnftsmc_lowest"] for r in rows)  # the paper's own tables
 
 
 def test_spreads_come_from_the_tuning_record() -> None:
     tuned = gimbalctl.load(SCENARIOS / comparison.TUNED_FILE)
     record = {
-        "SMC": {"best": 200.0, "worst": 300.0},  # (300 - 200) / 200 = 0.5
-        "NNFTSMC": {"best": 40.0, "worst": 50.0},  # 0.25
-        "PID": {"best": 100.0, "worst": 2e6},  # a restart found nothing feasible
+        "SMC": {"best": 200.0, "worst": 201.0, "converged": True},  # (201 - 200) / 200
+        "NNFTSMC": {"best": 40.0, "worst": 50.0, "converged": False},
+        "PID": {"best": 100.0, "worst": 2e6, "converged": True},  # an infeasible restart
+        "FTSMC": {"best": 100.0, "worst": 101.0},  # a record that does not say
     }
     tuned = dataclasses.replace(tuned, tuning=record)
-    labels = dict.fromkeys(("SMC", "NNFTSMC", "PID"))
+    labels = dict.fromkeys(("SMC", "NNFTSMC", "PID", "FTSMC"))
     every = comparison.spreads(tuned, labels, "all tuned")
-    assert every == {"SMC": 0.5, "NNFTSMC": 0.25, "PID": float("inf")}
+    assert every == {"SMC": 0.005, "NNFTSMC": None, "PID": float("inf"), "FTSMC": None}
     first = comparison.spreads(tuned, labels, "paper gains")
-    assert first == {"SMC": 0.5, "NNFTSMC": 0.0, "PID": float("inf")}
+    assert first == {"SMC": 0.005, "NNFTSMC": 0.0, "PID": float("inf"), "FTSMC": None}
 
 
 def test_a_tuned_scenario_without_records_is_refused() -> None:
@@ -99,11 +119,10 @@ def test_controller_sets_share_the_tuned_baselines_and_the_torque_limit() -> Non
 
 @pytest.mark.slow
 def test_shipped_tuned_gains_reproduce_their_recorded_score() -> None:
-    """Each shipped tuned table, run with `simulate` on the tuning variants and scored with the
-    NumPy metrics, gives the best score its record states, stays within the torque limit and
-    within every variation budget. The record was taken with fixed stepping (10 sub-steps on
-    every sample); the adaptive default moves Σ|e| by at most a few 1e-8 relative on these runs
-    (2e-9 for PID), so the tolerance is 1e-6, against gaps of percents between gain sets."""
+    """Each shipped tuned table, run with `simulate` on the tuning variants (three noise seeds)
+    and scored with the NumPy metrics, gives the best score its record states, stays within the
+    torque limit and within every variation budget (the noise allowance included), and passes
+    the step checks. Both run the scenario's own stepping, so the tolerance is 1e-9."""
     sine = gimbalctl.load(SCENARIOS / "sine_tracking.toml")
     tuned = gimbalctl.load(SCENARIOS / comparison.TUNED_FILE)
     variants = tune.tuning_variants(sine)
@@ -118,18 +137,35 @@ def test_shipped_tuned_gains_reproduce_their_recorded_score() -> None:
             assert np.all(np.abs(result.signals["torque"]) <= tune.TORQUE_LIMIT)
             assert np.all(values["chattering"] <= budget), (label, variant.name)
             totals.append(values["iae_sum"].sum())
-        assert np.mean(totals) == pytest.approx(tuned.tuning[label]["best"], rel=1e-6)
+        assert np.mean(totals) == pytest.approx(tuned.tuning[label]["best"], rel=1e-9)
+        for step in stability.step_variants(sine):
+            run = gimbalctl.Scenario("step", step.plant, step.loop, {label: table})
+            result = gimbalctl.simulate(run, label)
+            late = np.abs(result.signals["error"][:, result.time >= stability.STEP_SETTLE])
+            assert late.max() <= stability.STEP_BAND * stability.STEP_AMPLITUDE, (label, step.name)
+        if table["kind"] == "pid":
+            assert stability.pid_growth_rate(table, sine.plant, 1e-3) < 0
 
 
 def test_retuning_the_shipped_file_with_its_seed_is_deterministic() -> None:
     tuned = gimbalctl.load(SCENARIOS / comparison.TUNED_FILE)
     short = tuned.with_changes(loop={"duration": 0.3}, plant={"substeps": 2})
     seed = int(tuned.tuning["FTSMC"]["seed"])
-    # 60 gain sets: the initial population and two generations of evolution per restart.
+    # 60 gain sets: the initial population and two generations of evolution per restart, then
+    # the polish: one CMA-ES generation of 9 sets (its default for 7 gains) and 5 more.
     runs = [
-        tune.tune(short, "FTSMC", evaluations=60, restarts=2, seed=seed, held_out=[])
+        tune.tune(
+            short,
+            "FTSMC",
+            evaluations=60,
+            polish_evaluations=14,
+            restarts=2,
+            seed=seed,
+            held_out=[],
+            checks=[],
+        )
         for _ in range(2)
     ]
-    assert [n for n, _ in runs[0].restarts[0].history] == [20, 40, 60]
+    assert [n for n, _ in runs[0].restarts[0].history] == [20, 40, 60, 69, 74]
     assert runs[0].table == runs[1].table
     assert [r.history for r in runs[0].restarts] == [r.history for r in runs[1].restarts]

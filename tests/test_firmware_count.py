@@ -15,8 +15,15 @@ _SPEC.loader.exec_module(count)
 
 @pytest.mark.parametrize(
     ("mnemonic", "base"),
-    [("vmla.f32", "vmla"), ("bne.w", "b"), ("bls", "b"), ("ldr.w", "ldr"), ("bic", "bic"),
-     ("bl", "bl"), ("movs", "movs")],
+    [
+        ("vmla.f32", "vmla"),
+        ("bne.w", "b"),
+        ("bls", "b"),
+        ("ldr.w", "ldr"),
+        ("bic", "bic"),
+        ("bl", "bl"),
+        ("movs", "movs"),
+    ],
 )
 def test_mnemonics_lose_width_type_and_condition_suffixes(mnemonic: str, base: str) -> None:
     assert count.base_mnemonic(mnemonic) == base

@@ -56,7 +56,7 @@ def test_run_takes_one_limit_for_every_controller(
 ) -> None:
     path = tmp_path / "short.toml"
     path.write_text(
-        '[loop]\nduration = 0.3\nreference = { terms = [[1.0, 0.5]] }\n'
+        "[loop]\nduration = 0.3\nreference = { terms = [[1.0, 0.5]] }\n"
         '[controllers.PID]\nkind = "pid"\n[controllers.SMC]\nkind = "smc"\n',
         encoding="utf-8",
     )

@@ -158,13 +158,21 @@ def test_search_space_covers_every_gain_of_each_law() -> None:
 
 
 def test_tuner_improves_a_bad_start_and_is_deterministic(short: gimbalctl.Scenario) -> None:
-    """From a sluggish SMC (surface slope 0.2, small switching gain), 60 gain sets find a
-    feasible table at least 2× better over 0.5 s; the same seed repeats it bit for bit, on any
-    executor."""
+    """From a sluggish SMC (surface slope 0.2, small switching gain), 60 gain sets of
+    exploration and 40 of polish find a feasible table at least 2× better over 0.5 s (no
+    stability checks here: tests/test_stability.py has them); the same seed repeats it bit for
+    bit, on any executor."""
     bad = short.with_changes(
         controllers={"SMC": {"kind": "smc", "alpha": 0.2, "switching": 0.5, "boundary_layer": 1.0}}
     )
-    kwargs = {"evaluations": 60, "restarts": 1, "seed": 3, "held_out": []}
+    kwargs = {
+        "evaluations": 60,
+        "polish_evaluations": 40,
+        "restarts": 1,
+        "seed": 3,
+        "held_out": [],
+        "checks": [],
+    }
     first = tune.tune(bad, "SMC", **kwargs)  # type: ignore[arg-type]
     assert first.best.feasible
     assert first.best.score < first.start_score / 2
@@ -172,6 +180,9 @@ def test_tuner_improves_a_bad_start_and_is_deterministic(short: gimbalctl.Scenar
         again = tune.tune(bad, "SMC", executor=pool, **kwargs)  # type: ignore[arg-type]
     assert again.table == first.table
     assert again.best.history == first.best.history
+    # The polish spent its 40 sets after the 60 of the exploration, and improved on it or kept it.
+    assert first.best.history[-1][0] <= 100
+    assert first.best.score <= first.best.explored
     # The tuned table reproduces its score when run on its own.
     nominal = gimbalctl.simulate(bad.with_changes(controllers={"SMC": first.table}), "SMC")
     iae = metrics.of_result(nominal)["iae_sum"].sum()
@@ -201,6 +212,8 @@ def test_cli_tune_writes_a_drop_in_table(tmp_path: Path, short: gimbalctl.Scenar
             "40",
             "--restarts",
             "2",
+            "--polish-budget",
+            "20",
             "--out",
             str(out),
             "--scenario-out",
@@ -252,7 +265,10 @@ def test_cli_tune_rejects_an_unknown_controller(tmp_path: Path) -> None:
     ("option", "value"),
     [
         ("--budget", "5"),
+        ("--budget", "10000000000"),
+        ("--polish-budget", "-1"),
         ("--restarts", "0"),
+        ("--restarts", "10000000000"),
         ("--seed", "-3"),
         ("--threads", "-1"),
         ("--torque-limit", "-1"),
@@ -286,9 +302,12 @@ def test_cli_tune_rejects_bad_options_on_one_line(option: str, value: str, tmp_p
 
 
 def test_summary_names_every_part(short: gimbalctl.Scenario) -> None:
-    result = tune.tune(short, "NNFTSMC", evaluations=20, restarts=1, held_out=[])
+    result = tune.tune(
+        short, "NNFTSMC", evaluations=20, polish_evaluations=0, restarts=1, held_out=[], checks=[]
+    )
     text = tune_report.summary(result)
-    for part in ("Tuning of NNFTSMC", "worst restart", "on a bound", "Sensitivity", "Ablation"):
+    parts = ("Tuning of NNFTSMC", "worst restart", "on a bound", "Sensitivity", "Ablation")
+    for part in (*parts, "not converged"):
         assert part in text
     assert result.ablation is not None
     assert len(result.sensitivity) == 15

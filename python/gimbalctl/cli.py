@@ -9,28 +9,18 @@ import argparse
 import math
 import os
 import sys
-from collections.abc import Callable, Sequence
-from functools import partial
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from . import __version__, cli_responses, metrics
+from . import __version__, cli_responses, cli_tune, metrics
+from .cli_common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE
 from .errors import ScenarioError
 from .scenario import bundled, load
 from .simulate import AXES, simulate
 
-EXIT_OK = 0
-EXIT_RUN_FAILED = 1
-EXIT_USAGE = 2
 SCENARIO_HELP = "scenario TOML file, or the name of a bundled one (see gimbalctl scenarios)"
-#: How to get the dask extra, gimbalctl being on no package index.
-DASK_INSTALL = (
-    'pip install "dask[distributed]>=2024.1", or reinstall gimbalctl with the extra: '
-    'pip install "WHEEL[dask]" (WHEEL the gimbalctl .whl file) or, in the checkout, '
-    'pip install -e ".[dask]"'
-)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -140,171 +130,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     mc.add_argument("--quiet", action="store_true", help="no progress bar")
     cli_responses.add_torque_limit(mc)
-    _tune_parser(verbs)
+    cli_tune.add_parser(verbs, SCENARIO_HELP)
     cli_responses.add_parsers(verbs, SCENARIO_HELP)
     return parser
-
-
-def _tune_parser(verbs: Any) -> None:
-    from . import tune
-
-    tn = verbs.add_parser(
-        "tune",
-        help="tune every gain of a controller by the one procedure shared by all",
-        description=(
-            "Tunes every gain of each chosen controller with scipy's differential evolution in "
-            "log-gain space: the same evaluation budget, restarts, torque limit and torque-"
-            "variation budget for every controller; objective over the tuning variants "
-            "(nominal, plant inertia ±20 %% with the model unchanged, sensor noise). Writes per "
-            "controller LABEL.toml (a drop-in [controllers.LABEL] table), LABEL.md (restarts, "
-            "gains on a bound, held-out results, ±10 %% sensitivity, network ablation), "
-            "LABEL.json and LABEL_convergence.png. Reproducible bit for bit for a seed."
-        ),
-    )
-    tn.add_argument("scenario", type=Path, help=SCENARIO_HELP)
-    tn.add_argument(
-        "--controller", action="append", default=None, help="only this label (repeatable)"
-    )
-    tn.add_argument(
-        "--budget",
-        type=int,
-        default=tune.EVALUATIONS,
-        help=f"gain sets evaluated per restart (default {tune.EVALUATIONS}, at least "
-        f"{tune.POPULATION})",
-    )
-    tn.add_argument("--restarts", type=int, default=tune.RESTARTS, help=f"default {tune.RESTARTS}")
-    tn.add_argument("--seed", type=int, default=0, help="default 0")
-    tn.add_argument("--metric", choices=tune.OBJECTIVES, default="iae_sum")
-    tn.add_argument("--aggregate", choices=tune.AGGREGATES, default="mean")
-    tn.add_argument(
-        "--torque-limit",
-        type=float,
-        default=tune.TORQUE_LIMIT,
-        help=f"shared torque limit, N·m (default {tune.TORQUE_LIMIT:g}; 0: none)",
-    )
-    tn.add_argument(
-        "--variation-factor",
-        type=float,
-        default=tune.VARIATION_FACTOR,
-        help="torque-variation budget per axis as a multiple of the ideal feedforward torque's "
-        f"(default {tune.VARIATION_FACTOR:g})",
-    )
-    tn.add_argument("--out", type=Path, default=Path("tune"), help="output folder (default tune/)")
-    tn.add_argument(
-        "--scenario-out",
-        type=Path,
-        default=None,
-        help="also write the scenario with every tuned controller to this file",
-    )
-    tn.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
-    tn.add_argument(
-        "--dask",
-        default=None,
-        metavar="ADDRESS",
-        help="evaluate on a dask scheduler (see montecarlo)",
-    )
-    tn.add_argument("--quiet", action="store_true", help="no progress bar")
-
-
-#: Seconds to wait for a dask scheduler before giving up.
-DASK_TIMEOUT = 10
-
-
-def _executor(address: str | None) -> tuple[object, Callable[[], None]]:
-    """A dask executor for ``address`` (or none), and how to close what was opened."""
-    if address is None:
-        return None, lambda: None
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError:
-        raise ScenarioError("--dask", f"needs the dask extra: {DASK_INSTALL}") from None
-    # distributed ships without complete type information.
-    if address == "local":
-        cluster = LocalCluster(  # type: ignore[no-untyped-call]
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-        )
-        client = Client(cluster)  # type: ignore[no-untyped-call]
-
-        def close() -> None:
-            client.close()  # type: ignore[no-untyped-call]
-            cluster.close()
-
-        return client, close
-    try:
-        remote = Client(address, timeout=DASK_TIMEOUT)  # type: ignore[no-untyped-call]
-    except (OSError, ValueError) as error:
-        raise ScenarioError("--dask", f"cannot reach the scheduler at {address}: {error}") from None
-    return remote, remote.close
-
-
-def _tune(args: argparse.Namespace) -> int:
-    from . import tune, tune_report
-    from .progress import Progress
-
-    checks = (
-        ("--budget", args.budget >= tune.POPULATION, f"must be an integer >= {tune.POPULATION}"),
-        ("--restarts", args.restarts >= 1, "must be an integer >= 1"),
-        ("--seed", args.seed >= 0, "must be an integer >= 0"),
-        ("--threads", args.threads >= 0, "must be an integer >= 0 (0: all cores)"),
-        (
-            "--torque-limit",
-            math.isfinite(args.torque_limit) and args.torque_limit >= 0,
-            "must be a finite number >= 0 (0: none)",
-        ),
-        (
-            "--variation-factor",
-            math.isfinite(args.variation_factor) and args.variation_factor > 0,
-            "must be a finite number > 0",
-        ),
-    )
-    for option, valid, allowed in checks:
-        if not valid:
-            raise ScenarioError(option, allowed)
-    scenario = load(args.scenario)
-    source = str(args.scenario)
-    labels = args.controller or list(scenario.controllers)
-    if not labels:
-        raise ScenarioError(source, "controllers: the scenario has none to tune")
-    for label in labels:
-        tune.check_label(scenario, label)
-    restarts = max(args.restarts, 1)
-    per_label = restarts * (args.budget // tune.POPULATION) * tune.POPULATION
-    progress = Progress(per_label * len(labels), enabled=not args.quiet)
-    executor, closer = _executor(args.dask)
-    results = []
-    try:
-        for label in labels:
-            try:
-                result = tune.tune(
-                    scenario,
-                    label,
-                    evaluations=args.budget,
-                    restarts=args.restarts,
-                    seed=args.seed,
-                    metric=args.metric,
-                    aggregate=args.aggregate,
-                    torque_limit=args.torque_limit if args.torque_limit > 0 else None,
-                    variation_factor=args.variation_factor,
-                    executor=executor,
-                    threads=args.threads,
-                    progress=partial(progress.advance, f"tuning {label}"),
-                )
-            except ValueError as error:
-                raise ScenarioError(source, str(error)) from None
-            results.append(result)
-            best, worst = result.spread
-            print(
-                f"{label:<10} best {tune_report.score_text(best)}  worst restart "
-                f"{tune_report.score_text(worst)}  on a bound: {', '.join(result.on_bound) or '-'}"
-            )
-            for path in tune_report.write(result, args.out):
-                print(f"wrote {path}")
-    finally:
-        closer()
-    if args.scenario_out is not None:
-        args.scenario_out.write_text(tune_report.scenario_toml(scenario, results), encoding="utf-8")
-        print(f"wrote {args.scenario_out}")
-    return EXIT_OK if all(r.best.feasible for r in results) else EXIT_RUN_FAILED
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -404,8 +232,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             from .cli_montecarlo import montecarlo
 
             return montecarlo(args)
-        if args.verb == "tune":
-            return _tune(args)
+        if args.verb in cli_tune.VERBS:
+            return cli_tune.main(args)
         if args.verb == "scenarios":
             return _scenarios(args)
         if args.verb in cli_responses.VERBS:

@@ -9,7 +9,7 @@ import warnings
 import numpy as np
 
 from . import _core
-from .cli import EXIT_OK, EXIT_RUN_FAILED, _executor
+from .cli_common import EXIT_OK, EXIT_RUN_FAILED, dask_executor
 from .cli_responses import load_limited
 from .errors import ScenarioError
 from .montecarlo import MonteCarloResult, sweep, write
@@ -55,7 +55,7 @@ def montecarlo(args: argparse.Namespace) -> int:
     perturbations = perturbations_of(dict(settings.get("perturbations", {})), args.perturb, source)
     error_bound = float(settings.get("error_bound", 10.0))
     labels = args.controller or list(scenario.controllers)
-    executor, closer = _executor(args.dask)
+    executor, closer = dask_executor(args.dask)
     progress = Progress(runs * len(labels), enabled=not args.quiet)
     results = {}
     try:

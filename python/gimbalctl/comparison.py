@@ -7,9 +7,11 @@
 Both run every controller under the same torque limit (the tuned tables carry it; the paper's
 tables get it here). The tuned tables come from the bundled ``sine_tracking_tuned.toml``
 (written by ``make tune``), whose ``[tuning]`` table records each search's best and worst
-restart. A gap between two controllers that is smaller than the restart spread of the worse one
-(relative, ``(worst - best) / best`` of its tuning objective; see :func:`relation`) is a tie:
-the tuning itself cannot resolve it.
+polished restart and whether the search converged. A gap between two controllers that is
+smaller than the restart spread of the worse one (relative, ``(worst - best) / best`` of its
+tuning objective; see :func:`relation`) is a tie. A controller whose search did not converge
+(or whose record does not say) gives no verdict at all: its value is not the best its law can
+do, so a gap to it says nothing about the laws.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ PAPER_GAINS = ("GFTSMC", "NNFTSMC")
 #: Names of the comparisons, in report order.
 COMPARISONS = ("paper gains", "all tuned")
 #: Outcomes of a claim in one cell.
-HOLDS, TIE, FAILS = "yes", "tie", "no"
+HOLDS, TIE, FAILS, NO_VERDICT = "yes", "tie", "no", "n/a"
 
 
 class Valued(Protocol):
@@ -68,14 +70,19 @@ def with_controllers(scenario: Scenario, controllers: Mapping[str, Any]) -> Scen
     return dataclasses.replace(scenario, controllers=copy.deepcopy(dict(controllers)))
 
 
-def spreads(tuned: Scenario, labels: Mapping[str, Any], comparison: str) -> dict[str, float]:
-    """Relative restart spread of each controller of a comparison (0 for the paper's gains)."""
-    out = {}
+def spreads(tuned: Scenario, labels: Mapping[str, Any], comparison: str) -> dict[str, float | None]:
+    """Relative restart spread of each controller of a comparison (0 for the paper's gains;
+    ``None`` for a search that did not converge)."""
+    out: dict[str, float | None] = {}
     for label in labels:
         record = tuned.tuning.get(label, {})
         keeps_paper = comparison == "paper gains" and label in PAPER_GAINS
         best, worst = record.get("best"), record.get("worst")
-        if keeps_paper or not best or worst is None:
+        if keeps_paper:
+            out[label] = 0.0
+        elif not record.get("converged", False):
+            out[label] = None
+        elif not best or worst is None:
             out[label] = 0.0
         elif float(worst) >= PENALTY:
             out[label] = float("inf")  # a restart found nothing feasible: no gap is resolved
@@ -84,13 +91,24 @@ def spreads(tuned: Scenario, labels: Mapping[str, Any], comparison: str) -> dict
     return out
 
 
-def relation(a: float, b: float, spread_a: float, spread_b: float) -> str:
-    """``"<"``, ``">"`` or ``"tie"`` for ``a`` against ``b`` (lower is better), each the value
-    of the best restart of a search whose restarts spread by ``spread`` (relative).
+def relation(a: float, b: float, spread_a: float | None, spread_b: float | None) -> str:
+    """``"<"``, ``">"``, ``"tie"`` or ``"n/a"`` for ``a`` against ``b`` (lower is better), each
+    the value of the best restart of a search whose restarts spread by ``spread`` (relative;
+    ``None``: the search did not converge, so there is no verdict).
 
     Another restart might find a controller better by up to its spread, so a gap is resolved
     only when the worse value, divided by ``1 + its spread``, is still above the better one.
-    Untuned controllers have spread 0; a search with an infeasible restart has an infinite one."""
+    Untuned controllers have spread 0; a search with an infeasible restart has an infinite one.
+    A value whose search did not converge is an upper bound: only a gap in its favour that is
+    resolved by the other's spread gives a verdict."""
+    # A search that did not converge found an upper bound of what its law can do: a gap in
+    # its favour stands, one against it says nothing.
+    if spread_b is None:
+        if spread_a is None:
+            return NO_VERDICT
+        return ">" if b < a / (1.0 + spread_a) else NO_VERDICT
+    if spread_a is None:
+        return "<" if a < b / (1.0 + spread_b) else NO_VERDICT
     if a < b and a < b / (1.0 + spread_b):
         return "<"
     if b < a and b < a / (1.0 + spread_a):
@@ -99,13 +117,17 @@ def relation(a: float, b: float, spread_a: float, spread_b: float) -> str:
 
 
 def _verdict(relations: list[str]) -> str:
+    """A claim fails on any resolved gap the wrong way; otherwise a gap without a verdict
+    leaves the claim without one, and a tie makes it a tie."""
     if any(r == ">" for r in relations):
         return FAILS
+    if any(r == NO_VERDICT for r in relations):
+        return NO_VERDICT
     return TIE if any(r == "tie" for r in relations) else HOLDS
 
 
 def claims(
-    runs: Mapping[str, Mapping[str, Valued]], spread: Mapping[str, float]
+    runs: Mapping[str, Mapping[str, Valued]], spread: Mapping[str, float | None]
 ) -> list[dict[str, Any]]:
     """Per table cell (table, axis): our values and whether each claim holds, ties named."""
     rows = []

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from . import paper, paper_fit
-from .comparison import COMPARISONS, FAILS, HOLDS, TIE
+from .comparison import COMPARISONS, FAILS, HOLDS, NO_VERDICT, TIE
 from .metrics import DESCRIPTIONS
 from .report_figures import caption
 from .simulate import AXES
@@ -153,7 +153,12 @@ def _table_section(comparison: dict[str, dict[str, Run]], number: int) -> list[s
 def _claim_counts(claims: list[dict[str, Any]], key: str) -> str:
     holds = sum(c[key] == HOLDS for c in claims)
     ties = sum(c[key] == TIE for c in claims)
-    return f"**{holds} of {len(claims)}** cells ({ties} more tied within the restart spread)"
+    open_cells = sum(c[key] == NO_VERDICT for c in claims)
+    unresolved = f", {open_cells} without a verdict (a search not converged)" if open_cells else ""
+    return (
+        f"**{holds} of {len(claims)}** cells ({ties} more tied within the restart spread"
+        f"{unresolved})"
+    )
 
 
 def render(report: Report) -> str:
@@ -210,26 +215,34 @@ def render(report: Report) -> str:
         "## How the controllers were tuned",
         "",
         "The paper gives no gains for PID, SMC or FTSMC. Every tuned controller here comes from "
-        "`gimbalctl tune` (`make tune`) on sine tracking: scipy's differential evolution over "
-        "every gain of the law in log space, the same population, budget and number of restarts "
-        "for every controller; objective the mean over the tuning variants (nominal, plant "
-        "inertia ±20 % with the model unchanged, sensor noise) of the total Σ|e|; shared "
-        "constraints: the 3 N·m torque limit and a torque total variation per axis within 3× "
-        "that of the ideal feedforward torque. Diverging or over-budget gain sets are "
-        "infeasible. Attitude locking and the held-out runs below were not used in tuning.",
+        "`gimbalctl tune` (`make tune`) on sine tracking: restarts of scipy's differential "
+        "evolution over every gain of the law in log space, each polished by CMA-ES, the same "
+        "population, budgets and number of restarts for every controller; objective the mean "
+        "over the tuning variants (nominal, plant inertia ±20 % with the model unchanged, sensor "
+        "noise with three seeds) of the total Σ|e|; shared constraints: the 3 N·m torque limit, "
+        "a torque total variation per axis within 3× that of the ideal feedforward torque (on a "
+        "noise variant, plus what the noise forces through the reference design, the default "
+        "PID), a step of 0.1 rad on each axis that settles within 2 % by 1 s and stays there "
+        "until 3 s, and for PID a stable linearised loop. Gain sets that diverge, break a budget "
+        "or fail a check are infeasible. A search is converged when its polished restarts agree "
+        "within 2 %; a controller whose search did not converge gives no verdict (n/a) where its "
+        "value is not already better. Attitude locking and the held-out runs below were not "
+        "used in tuning.",
         "",
         "| controller | gain sets × restarts, seed | best restart | worst restart | spread | "
-        "feasible | gains on a bound |",
+        "converged | gains on a bound |",
         "|---|---|---:|---:|---:|---|---|",
     ]
     for label, record in report.tuned_record.items():
-        spread = report.spreads["all tuned"].get(label, float("nan"))
+        best, worst = record.get("best"), record.get("worst")
+        spread = (float(worst) - float(best)) / float(best) if best and worst else float("inf")
         bound = ", ".join(record.get("on_bound", [])) or "-"
-        budget = f"{record.get('evaluations')} × {record.get('restarts')}, {record.get('seed')}"
+        sets = f"{record.get('evaluations')} + {record.get('polish_evaluations', 0)}"
+        budget = f"({sets}) × {record.get('restarts')}, {record.get('seed')}"
+        converged = "yes" if record.get("converged", False) else "**no**"
         lines.append(
-            f"| {label} | {budget} | {score_text(record.get('best'))} | "
-            f"{score_text(record.get('worst'))} | {100 * spread:.1f} % | {record.get('feasible')} "
-            f"| {bound} |"
+            f"| {label} | {budget} | {score_text(best)} | {score_text(worst)} | "
+            f"{100 * spread:.2f} % | {converged} | {bound} |"
         )
     lines += [
         "",
@@ -274,7 +287,8 @@ def render(report: Report) -> str:
         "",
         "A gap is resolved only when the worse value, divided by 1 + the restart spread of that "
         "controller's tuning, is still above the better one; otherwise it is a tie (the paper's "
-        "gains have no spread).",
+        "gains have no spread). n/a: a controller of the claim was tuned by a search that did "
+        "not converge, and the gap does not already go its way.",
         "",
         "| table | axis | "
         + " | ".join(f"NNFTSMC lowest ({n}) | full order ({n})" for n in COMPARISONS)

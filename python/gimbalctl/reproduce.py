@@ -163,7 +163,7 @@ class Report:
     differentiator: dict[str, Any] = field(default_factory=dict)
     bandwidth_rule: dict[str, Any] = field(default_factory=dict)
     comparisons: dict[str, dict[str, dict[str, Run]]] = field(default_factory=dict)
-    spreads: dict[str, dict[str, float]] = field(default_factory=dict)
+    spreads: dict[str, dict[str, float | None]] = field(default_factory=dict)
     tuned_record: dict[str, Any] = field(default_factory=dict)
     held_out: dict[str, Any] = field(default_factory=dict)
     ablation: dict[str, Any] = field(default_factory=dict)
@@ -406,7 +406,7 @@ def _tuned_scenario(folder: Path) -> Scenario:
 
 def run_comparisons(
     closed: dict[str, Scenario], tuned: Scenario, progress: Progress
-) -> tuple[dict[str, dict[str, dict[str, Run]]], dict[str, dict[str, float]]]:
+) -> tuple[dict[str, dict[str, dict[str, Run]]], dict[str, dict[str, float | None]]]:
     """Every controller of both comparisons in both experiments, and their restart spreads."""
     sets = controller_sets(closed["sine_tracking"], tuned)
     runs = {}

@@ -5,20 +5,25 @@ The procedure, the same for PID, SMC, FTSMC, GFTSMC and NNFTSMC:
 
 - Every gain of the law is searched in log10 space within the bounds of :data:`SEARCH_SPACE`
   (per axis where the law has one gain per axis); the other keys of the table stay as given.
-- The optimizer is scipy's ``differential_evolution`` (seeded, ``vectorized=True``, no polish),
-  with the same population (:data:`POPULATION`), the same number of gain sets evaluated per
-  restart and the same number of restarts for every controller. Each restart starts from its
-  own Latin hypercube with the table's own gains as one member.
+- The search (:mod:`gimbalctl.tune_search`): :data:`RESTARTS` restarts, each scipy's
+  ``differential_evolution`` from its own Latin hypercube (the table's own gains one member;
+  restart 0 also holds a previous best, ``warm_start``), then polished by CMA-ES. The same
+  population, the same numbers of gain sets and restarts for every controller. The search is
+  *converged* when the polished restarts agree within 2 % of the best; otherwise the result says
+  "not converged" and a comparison draws no verdict from it.
 - Objective: a metric (default ``iae_sum``, the paper's Σ|e| of Tables 2 and 4) summed over the
   axes, then averaged (``mean``) or maximised (``worst``) over the tuning variants of the
   scenario (:func:`tuning_variants`: nominal, plant inertia ±20 % with the controller's model
-  unchanged, sensor noise).
+  unchanged, sensor noise with each of three seeds; ``noise=False`` leaves the noise out).
 - Shared constraints: every controller gets the same torque limit (:data:`TORQUE_LIMIT`), and the
   torque's total variation ``Σ|u_k - u_(k-1)|`` on each axis and variant must stay within
   :data:`VARIATION_FACTOR` times that of the ideal feedforward torque of the variant
-  (:func:`feedforward_torque`). A gain set that diverges, stops (gimbal lock) or exceeds the
-  variation budget is infeasible: it scores above every feasible gain set
-  (``PENALTY · (1 + violation)``), ranked among the infeasible by how far it misses.
+  (:func:`feedforward_torque`), plus on a noise variant the variation its noise forces through
+  a reference design (:func:`variation_budget`). Every gain set must pass the stability checks
+  of :mod:`gimbalctl.stability` (a step on each axis settles and stays settled; a PID's
+  linearised loop is stable). A gain set that diverges, stops (gimbal lock), exceeds the
+  variation budget or fails a stability check is infeasible: it scores above every feasible
+  gain set (``PENALTY · (1 + violation)``), ranked among the infeasible by how far it misses.
 
 Population evaluations go through ``_core.batch_gains`` (all cores, GIL released), or chunk by
 chunk through any ``concurrent.futures.Executor`` (a process pool, a ``dask.distributed``
@@ -30,7 +35,7 @@ client). A seed gives the same result bit for bit. The problem and its evaluatio
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -38,6 +43,7 @@ import numpy.typing as npt
 
 from .gains import SEARCH_SPACE, Gain, check_label, gains_of
 from .scenario import Scenario
+from .stability import step_variants
 from .tune_problem import (
     AGGREGATES,
     ERROR_BOUND,
@@ -48,8 +54,20 @@ from .tune_problem import (
     Evaluation,
     Problem,
 )
+from .tune_search import (
+    CONVERGENCE_TOLERANCE,
+    EVALUATIONS,
+    POLISH_EVALUATIONS,
+    POPULATION,
+    RESTARTS,
+    Restart,
+    converged,
+    search,
+    spread,
+)
 from .variants import (
     INERTIA_SPREAD,
+    NOISE_SEEDS,
     SENSOR_NOISE,
     VARIATION_FACTOR,
     Variant,
@@ -62,11 +80,14 @@ from .variants import (
 
 __all__ = [
     "AGGREGATES",
+    "CONVERGENCE_TOLERANCE",
     "ERROR_BOUND",
     "EVALUATIONS",
     "INERTIA_SPREAD",
+    "NOISE_SEEDS",
     "OBJECTIVES",
     "PENALTY",
+    "POLISH_EVALUATIONS",
     "POPULATION",
     "RESTARTS",
     "SEARCH_SPACE",
@@ -81,96 +102,20 @@ __all__ = [
     "TuneResult",
     "Variant",
     "check_label",
+    "converged",
     "feedforward_torque",
     "gains_of",
     "held_out_variants",
     "scaled_inertia",
     "search",
+    "spread",
+    "step_variants",
     "tune",
     "tuning_variants",
     "variation_budget",
 ]
 
 Array = npt.NDArray[np.float64]
-
-#: Gain sets evaluated per restart (default): the population times the generations plus one.
-EVALUATIONS = 400
-#: Restarts (default), each an independent search from its own seed.
-RESTARTS = 2
-#: Population of every search, whatever the number of gains, so that the budgets are equal.
-POPULATION = 20
-
-
-@dataclass
-class Restart:
-    """One search: its seed, best point and score, and the best score after each generation as
-    ``(gain sets evaluated, best score)``."""
-
-    seed: int
-    best: Array
-    score: float
-    feasible: bool
-    history: list[tuple[int, float]] = field(default_factory=list)
-
-
-def search(
-    problem: Problem,
-    *,
-    evaluations: int = EVALUATIONS,
-    restarts: int = RESTARTS,
-    seed: int = 0,
-    progress: Callable[[int], None] | None = None,
-) -> list[Restart]:
-    """``restarts`` differential-evolution searches of ``evaluations`` gain sets each; restart
-    ``r`` draws from the ``r``-th child of ``numpy.random.SeedSequence(seed)``.
-    ``progress(n)`` is called after every generation with the gain sets it evaluated."""
-    from scipy.optimize import differential_evolution
-    from scipy.stats import qmc
-
-    if evaluations < POPULATION:
-        raise ValueError(f"evaluations: must be >= {POPULATION} (one population)")
-    if restarts < 1:
-        raise ValueError("restarts: must be >= 1")
-    generations = evaluations // POPULATION - 1
-    bounds = list(zip(problem.lower, problem.upper, strict=True))
-    out = []
-    for index, child in enumerate(np.random.SeedSequence(seed).spawn(restarts)):
-        rng = np.random.default_rng(child)
-        unit = qmc.LatinHypercube(d=len(problem.gains), rng=rng).random(POPULATION)
-        init = problem.lower + unit * (problem.upper - problem.lower)
-        init[0] = problem.start()
-        restart = Restart(seed=index, best=init[0], score=float("inf"), feasible=False)
-        done = 0
-
-        def objective(x: Array, restart: Restart = restart) -> Array:
-            nonlocal done
-            scores, feasible, _ = problem.evaluate(np.asarray(x).T)
-            done += scores.size
-            best = int(np.argmin(scores))
-            if scores[best] < restart.score:
-                restart.score = float(scores[best])
-                restart.best = np.asarray(x).T[best].copy()
-                restart.feasible = bool(feasible[best])
-            restart.history.append((done, restart.score))
-            if progress is not None:
-                progress(scores.size)
-            return scores
-
-        differential_evolution(
-            objective,
-            bounds,
-            maxiter=generations,
-            init=init,
-            rng=rng,
-            tol=0.0,
-            atol=0.0,
-            polish=False,
-            vectorized=True,
-            updating="deferred",
-        )
-        out.append(restart)
-    return out
-
 
 #: Per-axis metrics of the held-out table.
 HELD_OUT_METRICS = ("iae_sum", "iae", "peak_torque", "saturated_share", "chattering")
@@ -188,6 +133,7 @@ class TuneResult:
     metric: str
     aggregate: str
     evaluations: int
+    polish_evaluations: int
     seed: int
     torque_limit: float | None
     variation_factor: float
@@ -213,6 +159,16 @@ class TuneResult:
         """Best and worst score over the restarts."""
         scores = [r.score for r in self.restarts]
         return min(scores), max(scores)
+
+    @property
+    def relative_spread(self) -> float:
+        """``(worst - best) / best`` over the polished restarts (``inf``: one is infeasible)."""
+        return spread(self.restarts)
+
+    @property
+    def converged(self) -> bool:
+        """Whether the polished restarts agree within :data:`CONVERGENCE_TOLERANCE`."""
+        return converged(self.restarts)
 
 
 def _held_out(problem: Problem, table: Mapping[str, Any], variants: Sequence[Variant]) -> Any:
@@ -265,24 +221,31 @@ def tune(
     label: str,
     *,
     evaluations: int = EVALUATIONS,
+    polish_evaluations: int = POLISH_EVALUATIONS,
     restarts: int = RESTARTS,
     seed: int = 0,
     metric: str = "iae_sum",
     aggregate: str = "mean",
     torque_limit: float | None = TORQUE_LIMIT,
     variation_factor: float = VARIATION_FACTOR,
+    noise: bool = True,
     variants: Sequence[Variant] | None = None,
+    checks: Sequence[Variant] | None = None,
     held_out: Sequence[Variant] | None = None,
+    warm_start: Mapping[str, Any] | None = None,
     executor: Any = None,
     threads: int = 0,
     progress: Callable[[int], None] | None = None,
 ) -> TuneResult:
     """Tunes every gain of controller ``label`` of ``scenario`` by the procedure of this module.
 
-    ``variants`` default to :func:`tuning_variants`, ``held_out`` to :func:`held_out_variants`.
-    The result holds the tuned table (a drop-in ``[controllers.<label>]``), every restart, the
-    gains that ended within 1 % (in log space) of a bound, the held-out metrics, the ±10 %
-    sensitivity of the score to each gain and, for NNFTSMC, the same gains without the network.
+    ``variants`` default to :func:`tuning_variants` (without its noise variants if ``noise`` is
+    off), ``checks`` to :func:`step_variants` (``[]``: no stability checks), ``held_out`` to
+    :func:`held_out_variants`. ``warm_start``, a controller table of the same kind (a previous
+    best), joins the first restart's population. The result holds the tuned table (a drop-in
+    ``[controllers.<label>]``), every restart, the gains that ended within 1 % (in log space) of
+    a bound, the held-out metrics, the ±10 % sensitivity of the score to each gain and, for
+    NNFTSMC, the same gains without the network.
     """
     import time as clock
 
@@ -292,7 +255,10 @@ def tune(
         raise ValueError("variation_factor: must be a finite number > 0")
     if torque_limit is not None and not (torque_limit > 0 and np.isfinite(torque_limit)):
         raise ValueError("torque_limit: must be a finite number > 0")
-    variants = list(variants) if variants is not None else tuning_variants(scenario)
+    if variants is None:
+        variants = tuning_variants(scenario, noise=SENSOR_NOISE if noise else None)
+    variants = list(variants)
+    checks = list(checks) if checks is not None else step_variants(scenario)
     if not variants:
         raise ValueError("variants: at least one scenario variant is needed to tune on")
     budgets = np.array([variation_budget(v, variation_factor) for v in variants])
@@ -305,9 +271,24 @@ def tune(
         torque_limit=torque_limit,
         executor=executor,
         threads=threads,
+        checks=checks,
     )
     start_score = float(problem.evaluate(problem.start()[None, :])[0][0])
-    runs = search(problem, evaluations=evaluations, restarts=restarts, seed=seed, progress=progress)
+    warm = None
+    if warm_start is not None:
+        if warm_start.get("kind") != table["kind"]:
+            kinds = f"a {warm_start.get('kind')} table cannot start a {table['kind']} search"
+            raise ValueError(f"warm_start: {kinds}")
+        warm = problem.point(warm_start)
+    runs = search(
+        problem,
+        evaluations=evaluations,
+        polish_evaluations=polish_evaluations,
+        restarts=restarts,
+        seed=seed,
+        warm_start=warm,
+        progress=progress,
+    )
     best = min(runs, key=lambda r: r.score)
     tuned = problem.table_at(best.best)
     margin = 0.01 * (problem.upper - problem.lower)
@@ -330,6 +311,7 @@ def tune(
         metric=metric,
         aggregate=aggregate,
         evaluations=(evaluations // POPULATION) * POPULATION,
+        polish_evaluations=polish_evaluations,
         seed=seed,
         torque_limit=torque_limit,
         variation_factor=variation_factor,

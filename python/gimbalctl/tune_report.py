@@ -11,7 +11,7 @@ import numpy as np
 
 from .scenario import Scenario
 from .simulate import AXES
-from .tune import HELD_OUT_METRICS, PENALTY, TuneResult
+from .tune import CONVERGENCE_TOLERANCE, HELD_OUT_METRICS, PENALTY, TuneResult
 
 
 def _without_none(value: Any) -> Any:
@@ -23,6 +23,31 @@ def _without_none(value: Any) -> Any:
     return value
 
 
+def convergence_text(result: TuneResult) -> str:
+    """``converged (spread 1.2 %)`` or ``not converged (spread 5.3 %, above 2 %)``."""
+    spread = result.relative_spread
+    shown = "an infeasible restart" if not np.isfinite(spread) else f"{100 * spread:.2f} %"
+    if result.converged:
+        return f"converged (restart spread {shown})"
+    return f"not converged (restart spread {shown}, above {100 * CONVERGENCE_TOLERANCE:g} %)"
+
+
+def status_line(result: TuneResult) -> str:
+    """One line per tuned controller: best and worst polished restart, convergence, bounds."""
+    best, worst = result.spread
+    return (
+        f"{result.label:<10} best {score_text(best)}  worst restart {score_text(worst)}  "
+        f"{convergence_text(result)}  on a bound: {', '.join(result.on_bound) or '-'}"
+    )
+
+
+def _procedure(result: TuneResult) -> str:
+    return (
+        f"{len(result.restarts)} restarts of {result.evaluations} gain sets of differential "
+        f"evolution, each polished by CMA-ES with up to {result.polish_evaluations} more"
+    )
+
+
 def controller_toml(result: TuneResult) -> str:
     """``[controllers.<label>]`` with the tuned gains, ready to paste into a scenario file."""
     import tomli_w
@@ -30,9 +55,9 @@ def controller_toml(result: TuneResult) -> str:
     low, high = result.spread
     header = (
         f"# {result.label}: tuned by `gimbalctl tune` on {Path(result.source).name}, seed "
-        f"{result.seed}, {len(result.restarts)} restarts of {result.evaluations} gain sets; "
-        f"objective {result.aggregate} total {result.metric} = {score_text(low)} (worst restart "
-        f"{score_text(high)})\n"
+        f"{result.seed}, {_procedure(result)}; objective {result.aggregate} total "
+        f"{result.metric} = {score_text(low)} (worst restart {score_text(high)}; "
+        f"{convergence_text(result)})\n"
     )
     body = tomli_w.dumps({"controllers": {result.label: _without_none(result.table)}})
     return header + body
@@ -59,9 +84,9 @@ def summary(result: TuneResult) -> str:
         "",
         f"Scenario `{Path(result.source).name}`; objective: {result.aggregate} over the variants "
         f"of the total {result.metric} (three axes); torque limit {limit}; torque variation per "
-        f"axis within {result.variation_factor:g}× that of the ideal feedforward torque; "
-        f"{len(result.restarts)} restarts of differential evolution with {result.evaluations} "
-        f"gain sets each, seed {result.seed}; {result.seconds:.1f} s.",
+        f"axis within {result.variation_factor:g}× that of the ideal feedforward torque (plus, "
+        "under noise, what the noise forces through the reference design); a step on each axis "
+        f"must settle; {_procedure(result)}, seed {result.seed}; {result.seconds:.1f} s.",
         "",
         "| variant | variation budget roll / pitch / yaw [N·m] |",
         "|---|---|",
@@ -71,14 +96,15 @@ def summary(result: TuneResult) -> str:
     lines += [
         "",
         f"Score of the table's own gains: {score_text(result.start_score)}. "
-        f"Best restart: {score_text(low)}; worst restart: {score_text(high)}.",
+        f"Best restart: {score_text(low)}; worst restart: {score_text(high)}: "
+        f"{convergence_text(result)}.",
         "",
-        "| restart | gain sets evaluated | score | feasible |",
-        "|---:|---:|---:|---|",
+        "| restart | gain sets evaluated | explored | polished | feasible |",
+        "|---:|---:|---:|---:|---|",
     ]
     lines += [
-        f"| {r.seed} | {r.history[-1][0] if r.history else 0} | {score_text(r.score)} | "
-        f"{r.feasible} |"
+        f"| {r.seed} | {r.history[-1][0] if r.history else 0} | {score_text(r.explored)} | "
+        f"{score_text(r.score)} | {r.feasible} |"
         for r in result.restarts
     ]
     lines += ["", "| gain | tuned | search bounds | on a bound |", "|---|---:|---|---|"]
@@ -140,6 +166,7 @@ def as_json(result: TuneResult) -> dict[str, Any]:
         "metric": result.metric,
         "aggregate": result.aggregate,
         "evaluations": result.evaluations,
+        "polish_evaluations": result.polish_evaluations,
         "seed": result.seed,
         "torque_limit": result.torque_limit,
         "variation_factor": result.variation_factor,
@@ -149,6 +176,7 @@ def as_json(result: TuneResult) -> dict[str, Any]:
         "restarts": [
             {
                 "seed": r.seed,
+                "explored": score(r.explored),
                 "score": score(r.score),
                 "feasible": r.feasible,
                 "gains": {
@@ -160,6 +188,8 @@ def as_json(result: TuneResult) -> dict[str, Any]:
         ],
         "best": score(result.spread[0]),
         "worst": score(result.spread[1]),
+        "spread": result.relative_spread if np.isfinite(result.relative_spread) else None,
+        "converged": result.converged,
         "on_bound": result.on_bound,
         "table": _without_none(result.table),
         "held_out": result.held_out,
@@ -171,7 +201,8 @@ def as_json(result: TuneResult) -> dict[str, Any]:
 
 
 def convergence_plot(result: TuneResult) -> tuple[Any, Any]:
-    """Best score against gain sets evaluated, one line per restart (feasible scores only)."""
+    """Best score against gain sets evaluated, one line per restart (feasible scores only), the
+    start of the polish marked."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7, 4), layout="constrained")
@@ -181,12 +212,15 @@ def convergence_plot(result: TuneResult) -> tuple[Any, Any]:
         if points:
             n, s = zip(*points, strict=True)
             ax.step(n, s, where="post", label=f"restart {restart.seed}")
+    feasible = bool(ax.lines)
+    if feasible and result.polish_evaluations > 0:
+        ax.axvline(result.evaluations, color="0.5", linestyle=":", label="CMA-ES polish starts")
     ax.set_yscale("log")
     ax.set_xlabel("gain sets evaluated")
     ax.set_ylabel(f"best {result.aggregate} total {result.metric}")
     ax.set_title(f"Tuning {result.label}: best feasible score per restart")
     ax.grid(True, which="both", alpha=0.3)
-    if ax.lines:
+    if feasible:
         ax.legend()
     else:
         ax.text(0.5, 0.5, "no feasible gain set found", ha="center", transform=ax.transAxes)
@@ -207,6 +241,7 @@ def scenario_toml(scenario: Scenario, results: Sequence[TuneResult]) -> str:
             "seed": result.seed,
             "restarts": len(result.restarts),
             "evaluations": result.evaluations,
+            "polish_evaluations": result.polish_evaluations,
             "metric": result.metric,
             "aggregate": result.aggregate,
             "variation_factor": result.variation_factor,
@@ -215,6 +250,7 @@ def scenario_toml(scenario: Scenario, results: Sequence[TuneResult]) -> str:
             "best": best,
             "worst": worst,
             "feasible": result.best.feasible,
+            "converged": result.converged,
             "on_bound": result.on_bound,
         }
     document = {

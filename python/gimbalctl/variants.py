@@ -4,7 +4,8 @@ variation budget derived from the ideal feedforward torque of a variant."""
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,6 +26,15 @@ INERTIA_SPREAD = 0.2
 #: step of a 16-bit encoder, and 1e-3 rad/s on rates, the order of a good MEMS gyro's noise over
 #: the 500 Hz band of a 1 kHz loop.
 SENSOR_NOISE = {"angle_amplitude": 1e-4, "rate_amplitude": 1e-3}
+#: Seeds of the noise variants: one realisation alone would set the score by its luck.
+NOISE_SEEDS = (1, 2, 3)
+#: Bandwidth of the reference design whose noise torque a noise variant's budget allows, rad/s:
+#: the project's default PID (``PidParams::DEFAULT_BANDWIDTH``, pole placement on the axis
+#: inertias, derivative of the measured angle through a filter of 1/(10 ω)).
+NOISE_REFERENCE_BANDWIDTH = 20.0
+#: Samples of the seeded NumPy run that gives the reference design's mean |Δu| per sample under
+#: noise (relative standard error about 0.3 %).
+NOISE_REFERENCE_SAMPLES = 100_000
 
 
 @dataclass(frozen=True)
@@ -54,19 +64,25 @@ def scaled_inertia(plant: Mapping[str, Any], factor: float) -> dict[str, Any]:
 def tuning_variants(
     scenario: Scenario,
     spread: float = INERTIA_SPREAD,
-    noise: Mapping[str, float] = SENSOR_NOISE,
+    noise: Mapping[str, float] | None = SENSOR_NOISE,
+    seeds: Sequence[int] = NOISE_SEEDS,
 ) -> list[Variant]:
     """The default tuning set: nominal, plant inertia ×(1 ± ``spread``) with the controllers'
-    model unchanged, and sensor ``noise`` on the measured angles and rates."""
+    model unchanged, and sensor ``noise`` on the measured angles and rates, one variant per
+    noise seed (``noise=None``: no noise variants)."""
     plant, loop = scenario.plant, scenario.loop
-    noisy = copy.deepcopy(loop)
-    noisy["noise"] = {**noisy.get("noise", {}), **noise}
-    return [
+    out = [
         Variant("nominal", plant, loop),
         Variant(f"inertia +{spread:.0%}", scaled_inertia(plant, 1 + spread), loop),
         Variant(f"inertia -{spread:.0%}", scaled_inertia(plant, 1 - spread), loop),
-        Variant("sensor noise", plant, noisy),
     ]
+    for seed in seeds:
+        if noise is None:
+            break
+        noisy = copy.deepcopy(loop)
+        noisy["noise"] = {**noisy.get("noise", {}), **noise, "seed": int(seed)}
+        out.append(Variant(f"sensor noise, seed {seed}", plant, noisy))
+    return out
 
 
 def feedforward_torque(plant: Mapping[str, Any], loop: Mapping[str, Any]) -> Array:
@@ -96,12 +112,64 @@ def feedforward_torque(plant: Mapping[str, Any], loop: Mapping[str, Any]) -> Arr
     return np.asarray(torque)
 
 
+def noise_variation(variant: Variant, bandwidth: float = NOISE_REFERENCE_BANDWIDTH) -> Array:
+    """The torque variation ``Σ|Δu|`` per axis that the variant's angle noise alone forces
+    through the reference design (the default PID at ``bandwidth``), N·m: its mean ``|Δu|`` per
+    sample, from a seeded NumPy run of the PID's own recurrences (``pid.rs``) on
+    :data:`NOISE_REFERENCE_SAMPLES` noise samples, times the variant's sample intervals. Zero
+    without angle noise. The reference design differentiates the measured angle, so the rate
+    noise does not reach it."""
+    from scipy.signal import lfilter
+
+    defaults = _core.defaults()["loop"]
+    noise = {**defaults["noise"], **variant.loop.get("noise", {})}
+    amplitude = float(noise["angle_amplitude"])
+    if amplitude == 0.0:
+        return np.zeros(3)
+    dt = float(variant.loop.get("sample_time", defaults["sample_time"]))
+    duration = float(variant.loop.get("duration", defaults["duration"]))
+    intervals = max(math.ceil(duration / dt - 1e-9) - 1, 0)
+    inertia = np.diag(
+        _core.dynamics([0.0] * 3, [0.0] * 3, platform=variant.plant.get("platform"))["G"]
+    )
+    rng = np.random.default_rng(0)
+    shape = (3, NOISE_REFERENCE_SAMPLES)
+    if noise["kind"] == "gaussian":
+        samples = rng.normal(0.0, amplitude, shape)
+    else:
+        samples = rng.uniform(-amplitude, amplitude, shape)
+    w = bandwidth
+    tau = 1.0 / (10.0 * w)
+    out = np.empty(3)
+    for axis in range(3):
+        kp, ki, kd = 3.0 * inertia[axis] * w * w, inertia[axis] * w**3, 3.0 * inertia[axis] * w
+        measured = -samples[axis]  # the error and the differentiated signal, reference at 0
+        # D_k = τ/(τ+dt) D_(k-1) + kd/(τ+dt) (s_k - s_(k-1)), the filter of pid.rs.
+        gain = kd / (tau + dt)
+        derivative = lfilter([gain, -gain], [1.0, -tau / (tau + dt)], measured)
+        torque = kp * measured + np.cumsum(ki * dt * measured) + derivative
+        out[axis] = np.abs(np.diff(torque[100:])).mean() * intervals
+    return out
+
+
 def variation_budget(variant: Variant, factor: float = VARIATION_FACTOR) -> Array:
     """Allowed ``Σ|u_k - u_(k-1)|`` per axis on ``variant``: ``factor`` times that of its
-    feedforward torque (at least 1e-3 N·m, for a reference and disturbance that stand still)."""
+    feedforward torque (at least 1e-3 N·m, for a reference and disturbance that stand still),
+    plus, under sensor noise, what the noise alone forces through the reference design
+    (:func:`noise_variation`): the feedforward's variation is computed without noise, and a
+    controller that tracks as the reference design does cannot avoid passing the noise on."""
+    return budget_of(feedforward_variation(variant), noise_variation(variant), factor)
+
+
+def feedforward_variation(variant: Variant) -> Array:
+    """``Σ|Δu|`` per axis of the variant's feedforward torque (:func:`feedforward_torque`)."""
     torque = feedforward_torque(variant.plant, variant.loop)
-    variation = np.abs(np.diff(torque, axis=1)).sum(axis=1)
-    return np.asarray(np.maximum(factor * variation, 1e-3))
+    return np.asarray(np.abs(np.diff(torque, axis=1)).sum(axis=1))
+
+
+def budget_of(feedforward: Array, noise: Array, factor: float) -> Array:
+    """The rule of :func:`variation_budget` from its two parts, for another ``factor``."""
+    return np.asarray(np.maximum(factor * np.asarray(feedforward), 1e-3) + np.asarray(noise))
 
 
 def held_out_variants(
