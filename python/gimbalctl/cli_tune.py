@@ -39,10 +39,7 @@ def add_parser(verbs: Any, scenario_help: str) -> None:
             "bit for bit for a seed."
         ),
     )
-    tn.add_argument("scenario", type=Path, help=scenario_help)
-    tn.add_argument(
-        "--controller", action="append", default=None, help="only this label (repeatable)"
-    )
+    _shared_options(tn, scenario_help)
     tn.add_argument(
         "--budget",
         type=int,
@@ -58,7 +55,6 @@ def add_parser(verbs: Any, scenario_help: str) -> None:
         "0: none)",
     )
     tn.add_argument("--restarts", type=int, default=tune.RESTARTS, help=f"default {tune.RESTARTS}")
-    tn.add_argument("--seed", type=int, default=0, help="default 0")
     tn.add_argument("--metric", choices=tune.OBJECTIVES, default="iae_sum")
     tn.add_argument("--aggregate", choices=tune.AGGREGATES, default="mean")
     tn.add_argument(
@@ -92,15 +88,44 @@ def add_parser(verbs: Any, scenario_help: str) -> None:
         default=None,
         help="also write the scenario with every tuned controller to this file",
     )
-    tn.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
     tn.add_argument(
         "--dask",
         default=None,
         metavar="ADDRESS",
         help="evaluate on a dask scheduler (see montecarlo)",
     )
-    tn.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_front_parser(verbs, scenario_help)
+
+
+def _shared_options(parser: Any, scenario_help: str) -> None:
+    """The scenario and the options ``tune`` and ``front`` share."""
+    parser.add_argument("scenario", type=Path, help=scenario_help)
+    parser.add_argument(
+        "--controller", action="append", default=None, help="only this label (repeatable)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="default 0")
+    parser.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _shared_checks(args: argparse.Namespace, budget_low: int) -> list[tuple[str, bool, str]]:
+    """``(option, valid, what is allowed)`` for the options ``tune`` and ``front`` share."""
+    return [
+        (
+            "--budget",
+            budget_low <= args.budget <= MAX_EVALUATIONS,
+            f"must be an integer from {budget_low} to {MAX_EVALUATIONS}",
+        ),
+        ("--seed", args.seed >= 0, "must be an integer >= 0"),
+        ("--threads", args.threads >= 0, "must be an integer >= 0 (0: all cores)"),
+        ("--out", not args.out.is_file(), f"{args.out} is a file, not a folder"),
+    ]
+
+
+def _refuse(checks: list[tuple[str, bool, str]]) -> None:
+    for option, valid, allowed in checks:
+        if not valid:
+            raise ScenarioError(option, allowed)
 
 
 def _add_front_parser(verbs: Any, scenario_help: str) -> None:
@@ -119,34 +144,24 @@ def _add_front_parser(verbs: Any, scenario_help: str) -> None:
             "pair) and front.png."
         ),
     )
-    fr.add_argument("scenario", type=Path, help=scenario_help)
-    fr.add_argument(
-        "--controller", action="append", default=None, help="only this label (repeatable)"
-    )
+    _shared_options(fr, scenario_help)
     fr.add_argument(
         "--budget",
         type=int,
         default=front.EVALUATIONS,
         help=f"gain sets per point (default {front.EVALUATIONS})",
     )
-    fr.add_argument("--seed", type=int, default=0, help="default 0")
     fr.add_argument(
         "--out", type=Path, default=Path("front"), help="output folder (default front/)"
     )
-    fr.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
-    fr.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _check_options(args: argparse.Namespace) -> None:
     """Every option, and where the outputs go, checked before any work starts."""
     from . import tune
 
-    checks: list[tuple[str, bool, str]] = [
-        (
-            "--budget",
-            tune.POPULATION <= args.budget <= MAX_EVALUATIONS,
-            f"must be an integer from {tune.POPULATION} to {MAX_EVALUATIONS}",
-        ),
+    checks = _shared_checks(args, tune.POPULATION)
+    checks += [
         (
             "--polish-budget",
             0 <= args.polish_budget <= MAX_EVALUATIONS,
@@ -157,8 +172,6 @@ def _check_options(args: argparse.Namespace) -> None:
             1 <= args.restarts <= MAX_RESTARTS,
             f"must be an integer from 1 to {MAX_RESTARTS}",
         ),
-        ("--seed", args.seed >= 0, "must be an integer >= 0"),
-        ("--threads", args.threads >= 0, "must be an integer >= 0 (0: all cores)"),
         (
             "--torque-limit",
             math.isfinite(args.torque_limit) and args.torque_limit >= 0,
@@ -169,7 +182,6 @@ def _check_options(args: argparse.Namespace) -> None:
             math.isfinite(args.variation_factor) and args.variation_factor > 0,
             "must be a finite number > 0",
         ),
-        ("--out", not args.out.is_file(), f"{args.out} is a file, not a folder"),
     ]
     if args.scenario_out is not None:
         parent = args.scenario_out.parent
@@ -177,9 +189,7 @@ def _check_options(args: argparse.Namespace) -> None:
             ("--scenario-out", not args.scenario_out.is_dir(), "is a folder, not a file"),
             ("--scenario-out", parent.is_dir(), f"its folder {parent} does not exist"),
         ]
-    for option, valid, allowed in checks:
-        if not valid:
-            raise ScenarioError(option, allowed)
+    _refuse(checks)
 
 
 def _warm_start(args: argparse.Namespace, label: str) -> dict[str, Any] | None:
@@ -254,19 +264,7 @@ def _front(args: argparse.Namespace) -> int:
     from . import front, tune
     from .progress import Progress
 
-    checks = [
-        (
-            "--budget",
-            1 <= args.budget <= MAX_EVALUATIONS,
-            f"must be an integer from 1 to {MAX_EVALUATIONS}",
-        ),
-        ("--seed", args.seed >= 0, "must be an integer >= 0"),
-        ("--threads", args.threads >= 0, "must be an integer >= 0 (0: all cores)"),
-        ("--out", not args.out.is_file(), f"{args.out} is a file, not a folder"),
-    ]
-    for option, valid, allowed in checks:
-        if not valid:
-            raise ScenarioError(option, allowed)
+    _refuse(_shared_checks(args, 1))
     scenario = load(args.scenario)
     labels = args.controller or list(scenario.controllers)
     if not labels:
