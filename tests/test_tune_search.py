@@ -51,15 +51,19 @@ def test_polish_finds_the_minimum_within_its_budget_and_the_bounds() -> None:
     assert list(scores) == sorted(scores, reverse=True)
 
 
-def test_polish_stops_once_the_best_stalls() -> None:
-    """At the minimum from the start, the best cannot improve: the polish ends after the stall
-    window, long before its budget."""
+def test_a_stalled_run_is_followed_by_one_with_twice_the_population() -> None:
+    """At the minimum from the start the best cannot improve: the first run (CMA's default
+    population of 6 for two gains) ends after the stall window, the next draws 12 per
+    generation, and the whole budget is spent."""
     bowl = Bowl([0.0, 0.0])
     restart = Restart(0, np.zeros(2), 10.0, True)
-    tune_search.polish(bowl, restart, 10_000, seed=1)  # type: ignore[arg-type]
-    generations = len(restart.history)
-    assert generations == tune_search.POLISH_STALL_GENERATIONS + 1
-    assert bowl.scored < 200
+    tune_search.polish(bowl, restart, 600, seed=1)  # type: ignore[arg-type]
+    counts = [n for n, _ in restart.history]
+    steps = np.diff([0, *counts]).tolist()
+    window = tune_search.POLISH_STALL_GENERATIONS + 1
+    assert steps[:window] == [6] * window
+    assert steps[window : 2 * window] == [12] * window
+    assert counts[-1] == bowl.scored == 600
 
 
 def test_search_explores_then_polishes_and_the_restarts_agree() -> None:

@@ -6,10 +6,11 @@ CMA-ES, and the test of whether the polished restarts agree.
   the table's own gains (restart 0 also the ``warm_start`` point, a previous best).
 - **Polish**: CMA-ES (the ``cma`` package) from the restart's best point with step size
   :data:`POLISH_SIGMA` decades, CMA's default population for the dimension and the bounds of
-  the search space. It is chosen over scipy's bounded Nelder-Mead or Powell because it asks for
-  a whole population per generation, which ``batch_gains`` runs on every core at once, and
-  because it ranks points instead of using their values, so the penalty of an infeasible point
-  (a jump by orders of magnitude) does not throw it.
+  the search space; when a run settles, another from the best point with twice the population,
+  until the budget is spent. CMA-ES is chosen over scipy's bounded Nelder-Mead or Powell
+  because it asks for a whole population per generation, which ``batch_gains`` runs on every
+  core at once, and because it ranks points instead of using their values, so the penalty of
+  an infeasible point (a jump by orders of magnitude) does not throw it.
 - **Convergence**: the search is converged when the polished restarts are all feasible and the
   worst lies within :data:`CONVERGENCE_TOLERANCE` (relative) of the best.
 """
@@ -37,9 +38,9 @@ POLISH_EVALUATIONS = 400
 RESTARTS = 5
 #: Initial CMA-ES step size of the polish, decades of every gain (a factor of about 1.6).
 POLISH_SIGMA = 0.2
-#: The polish stops early when its best score improved by less than this (relative) over the
-#: last :data:`POLISH_STALL_GENERATIONS` generations: it has settled, and the rest of the budget
-#: would buy nothing.
+#: A CMA-ES run of the polish ends when its best score improved by less than this (relative)
+#: over the last :data:`POLISH_STALL_GENERATIONS` generations: it has settled, and the next run
+#: (twice the population) gets the rest of the budget.
 POLISH_STALL = 1e-3
 POLISH_STALL_GENERATIONS = 15
 #: The polished restarts agree when the worst is within this of the best, relative.
@@ -123,14 +124,35 @@ def polish(
     seed: int,
     progress: Callable[[int], None] | None = None,
 ) -> None:
-    """CMA-ES from ``restart.best`` within the bounds, until ``evaluations`` gain sets are spent,
-    the best score stalls (:data:`POLISH_STALL`) or CMA's own stopping rules end it; ``restart``
-    keeps the best point seen."""
+    """CMA-ES from ``restart.best`` within the bounds until ``evaluations`` gain sets are spent;
+    ``restart`` keeps the best point seen. A run that stalls (:data:`POLISH_STALL`) or meets
+    CMA's own stopping rules is followed by another from the best point so far with twice the
+    population (IPOP, Auger and Hansen 2005): a larger population sees past the local minimum
+    the smaller one settled in."""
+    spent, run, population = 0, 0, None
+    while spent < evaluations:
+        used, population = _cma_run(
+            problem, restart, evaluations - spent, seed + run, population, progress
+        )
+        spent += used
+        run += 1
+        if used == 0:
+            break
+        population *= 2
+
+
+def _cma_run(
+    problem: Problem,
+    restart: Restart,
+    evaluations: int,
+    seed: int,
+    population: int | None,
+    progress: Callable[[int], None] | None,
+) -> tuple[int, int]:
+    """One CMA-ES run of :func:`polish`: the gain sets it spent and its population."""
     import cma
 
-    if evaluations <= 0:
-        return
-    options = {
+    options: dict[str, object] = {
         "bounds": [problem.lower.tolist(), problem.upper.tolist()],
         "maxfevals": evaluations,
         "seed": seed + 1,  # cma takes 0 as "draw a seed"
@@ -138,6 +160,8 @@ def polish(
         "verb_log": 0,
         "verb_disp": 0,
     }
+    if population is not None:
+        options["popsize"] = population
     strategy = cma.CMAEvolutionStrategy(restart.best.tolist(), POLISH_SIGMA, options)
     spent = 0
     bests: list[float] = []
@@ -152,8 +176,7 @@ def polish(
         if len(points) < strategy.popsize:
             break
         strategy.tell(list(points), scores.tolist())
-    if progress is not None and spent < evaluations:
-        progress(evaluations - spent)  # the budget a stall left unspent counts as done
+    return spent, int(strategy.popsize)
 
 
 def _stalled(bests: list[float]) -> bool:
