@@ -94,9 +94,11 @@ tune: setup
 	cp tune/*_convergence.png docs/
 
 # The fronts of the shipped tuned controllers (docs/front.{csv,md,png}): best error against the
-# torque-variation budget, with and without sensor noise.
+# torque-variation budget, with and without sensor noise; the CSV also beside the tuned scenario,
+# where the report reads it.
 front: setup
 	MPLBACKEND=Agg $(BIN)/gimbalctl front $(TUNED) --seed 1 --out docs
+	cp docs/front.csv python/gimbalctl/scenarios/sine_tracking_front.csv
 
 # One simulated hour of NNFTSMC under three adaptive laws: peak memory against a one-minute run,
 # and the drift of the network weights (tests/soak.py).

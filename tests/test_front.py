@@ -120,3 +120,30 @@ def test_cli_front_rejects_bad_options_on_one_line(option: str, value: str, tmp_
     assert done.returncode == 2
     assert done.stderr.startswith(f"gimbalctl: error: {option}: ")
     assert done.stderr.count("\n") == 1
+
+
+def test_report_section_reads_the_shipped_front(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """No front beside the scenarios: no section. With one: the tables side by side, the
+    dominance and the figure, drawn where the section points."""
+    from gimbalctl import report_front
+
+    monkeypatch.setattr(report_front, "bundled_dir", lambda: tmp_path)
+    assert report_front.section() == []
+    report_front.figure(tmp_path / "report")
+    assert not (tmp_path / "report" / report_front.FIGURE).exists()
+    points = _points({"A": [10.0, 8.0, 6.0], "B": [12.0, 9.0, 7.0]}) + _points(
+        {"A": [11.0, 9.0, 7.0], "B": [10.0, 9.5, 8.0]}, noise=True
+    )
+    front.write(points, tmp_path)
+    (tmp_path / "front.csv").rename(tmp_path / front.SHIPPED_FILE)
+    assert front.read(tmp_path / front.SHIPPED_FILE)[0] == FrontPoint(
+        "A", False, 1.0, True, 10.0, 0.0, {}
+    )
+    text = "\n".join(report_front.section())
+    assert "### Without sensor noise" in text and "### With sensor noise" in text
+    assert "| A / B | A dominates | fronts cross |" in text
+    report_front.figure(tmp_path / "report")
+    assert (tmp_path / "report" / report_front.FIGURE).stat().st_size > 0
+    assert f"]({report_front.FIGURE})" in text

@@ -32,7 +32,12 @@ SKIPPED = {
 }
 
 #: Options set to a smaller value so that a command runs in seconds: option → value.
-SHORTER = {"--runs": "4", "--budget": str(tune.POPULATION), "--restarts": "1"}
+SHORTER = {
+    "--runs": "4",
+    "--budget": str(tune.POPULATION),
+    "--polish-budget": "10",
+    "--restarts": "1",
+}
 
 
 def _blocks(language: str) -> list[tuple[int, str]]:

@@ -325,3 +325,24 @@ def test_settled_error_objective_needs_variants_longer_than_the_settling_time(
     with pytest.raises(ValueError, match="max_error_settled is taken after 1 s"):
         tune.Problem(table, variants, budgets, metric="max_error_settled")
     tune.Problem(table, variants, budgets, metric="iae_sum")
+
+
+def test_warm_start_joins_the_first_restart_and_noise_can_be_left_out(
+    short: gimbalctl.Scenario,
+) -> None:
+    """A previous best (here the shipped SMC) is a member of restart 0's first population, so
+    that restart is at least as good as it from its first generation; without noise the tuning
+    runs the three noise-free variants only. A table of another kind is refused by name."""
+    shipped = gimbalctl.load(SCENARIOS / "sine_tracking_tuned.toml").controllers["SMC"]
+    options = {"evaluations": 20, "polish_evaluations": 0, "held_out": [], "checks": []}
+    result = tune.tune(short, "SMC", restarts=1, warm_start=shipped, noise=False, **options)  # type: ignore[arg-type]
+    assert result.variants == ["nominal", "inertia +20%", "inertia -20%"]
+    problem = tune.Problem(
+        tune.check_label(short, "SMC"),
+        tune.tuning_variants(short, noise=None),
+        result.budgets,
+    )
+    warm_score = problem.evaluate(problem.point(shipped)[None, :])[0][0]
+    assert result.restarts[0].history[0][1] <= warm_score * (1 + 1e-12)
+    with pytest.raises(ValueError, match="warm_start: a pid table cannot start a smc search"):
+        tune.tune(short, "SMC", restarts=1, warm_start={"kind": "pid"}, **options)  # type: ignore[arg-type]

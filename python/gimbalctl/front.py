@@ -194,15 +194,21 @@ def _value(point: FrontPoint, name: str) -> str:
 def markdown(points: list[FrontPoint]) -> str:
     """The fronts as tables (Σ|e| per factor, without and with noise), the lowest controller at
     each factor and the dominance of each pair."""
+    return "\n".join(["# Tracking against torque variation", "", *markdown_lines(points, 2)])
+
+
+def markdown_lines(points: list[FrontPoint], level: int) -> list[str]:
+    """The body of :func:`markdown`, its headings at ``level``."""
     factors = sorted({p.factor for p in points})
     labels = list(dict.fromkeys(p.label for p in points))
     by_key = {(p.label, p.noise, p.factor): p for p in points}
-    lines = ["# Tracking against torque variation", ""]
+    heading = "#" * level
+    lines = []
     winners = lowest(points)
     for noise in NOISE_MODES:
         title = "with sensor noise" if noise else "without sensor noise"
         lines += [
-            f"## {title.capitalize()}",
+            f"{heading} {title.capitalize()}",
             "",
             "Mean over the tuning variants of the total Σ|e| (rad; ∫|e|dt in s·rad is Σ|e| "
             "times the sample time), best gain set found per budget factor.",
@@ -215,7 +221,7 @@ def markdown(points: list[FrontPoint]) -> str:
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lows = [winners.get((noise, f)) or "none feasible" for f in factors]
         lines += ["| **lowest** | " + " | ".join(lows) + " |", ""]
-    lines += ["## Dominance", "", "| pair | without noise | with noise |", "|---|---|---|"]
+    lines += [f"{heading} Dominance", "", "| pair | without noise | with noise |", "|---|---|---|"]
     rows = dominance(points)
     for a, b in combinations(labels, 2):
         cells = []
@@ -224,7 +230,7 @@ def markdown(points: list[FrontPoint]) -> str:
             winner = found[0]["dominates"] if found else None
             cells.append(f"{winner} dominates" if winner else "fronts cross")
         lines.append(f"| {a} / {b} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    return [*lines, ""]
 
 
 def plot(points: list[FrontPoint], sample_time: float) -> tuple[Any, Any]:
@@ -260,6 +266,27 @@ def plot(points: list[FrontPoint], sample_time: float) -> tuple[Any, Any]:
     axes[0].set_ylabel("best mean total Σ|e| [rad]")
     axes[0].legend()
     return fig, axes
+
+
+#: The fronts of the shipped tuned controllers, beside their scenario (written by ``make front``).
+SHIPPED_FILE = "sine_tracking_front.csv"
+
+
+def read(path: Path) -> list[FrontPoint]:
+    """The points of a ``front.csv`` (without their gain tables)."""
+    with path.open(newline="", encoding="utf-8") as handle:
+        return [
+            FrontPoint(
+                label=row["controller"],
+                noise=row["noise"] == "True",
+                factor=float(row["factor"]),
+                feasible=row["feasible"] == "True",
+                iae_sum=float(row["iae_sum"]),
+                iae=float(row["iae"]),
+                table={},
+            )
+            for row in csv.DictReader(handle)
+        ]
 
 
 def write(points: list[FrontPoint], out: Path, sample_time: float = 1e-3) -> list[Path]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from . import plots
+from . import plots, report_front
 from .tune import TORQUE_LIMIT
 
 if TYPE_CHECKING:
@@ -129,6 +129,7 @@ def figures(report: Report, out: Path) -> dict[str, str]:
         name = f"torque_{experiment}.png"
         _save(fig, fig_dir / name)
         made[f"torque {experiment}"] = f"figures/{name}"
+    report_front.figure(out)
     # The second comparison: every controller tuned by the same procedure.
     for experiment, runs in report.comparisons["all tuned"].items():
         title = experiment.replace("_", " ")

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import paper, paper_fit
+from . import paper, paper_fit, report_front
 from .comparison import COMPARISONS, FAILS, HOLDS, NO_VERDICT, TIE
 from .metrics import DESCRIPTIONS
 from .report_figures import caption
@@ -307,6 +307,7 @@ def render(report: Report) -> str:
         "The paper's FTSMC pitch and yaw cells are identical in Tables 2 and 3 "
         "(276.1214, 22.1856), most likely a copy error in the paper.",
         *_held_out_section(report),
+        *report_front.section(),
         "",
         "## Sensitivity to the open readings",
         "",
