@@ -35,7 +35,7 @@ client). A seed gives the same result bit for bit. The problem and its evaluatio
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -148,6 +148,7 @@ class TuneResult:
     sensitivity: list[dict[str, Any]]
     ablation: dict[str, Any] | None
     seconds: float = 0.0
+    checks: list[str] = field(default_factory=list)
 
     @property
     def best(self) -> Restart:
@@ -326,4 +327,5 @@ def tune(
         sensitivity=_sensitivity(problem, best.best, best.score),
         ablation=ablation,
         seconds=clock.perf_counter() - started,
+        checks=[v.name for v in checks],
     )

@@ -48,6 +48,13 @@ def _procedure(result: TuneResult) -> str:
     )
 
 
+def _checks_text(result: TuneResult) -> str:
+    if not result.checks:
+        return "no stability checks"
+    steps = ", ".join(result.checks)
+    return f"stability checks: {steps} must settle, a PID's linearised loop be stable"
+
+
 def controller_toml(result: TuneResult) -> str:
     """``[controllers.<label>]`` with the tuned gains, ready to paste into a scenario file."""
     import tomli_w
@@ -85,8 +92,9 @@ def summary(result: TuneResult) -> str:
         f"Scenario `{Path(result.source).name}`; objective: {result.aggregate} over the variants "
         f"of the total {result.metric} (three axes); torque limit {limit}; torque variation per "
         f"axis within {result.variation_factor:g}× that of the ideal feedforward torque (plus, "
-        "under noise, what the noise forces through the reference design); a step on each axis "
-        f"must settle; {_procedure(result)}, seed {result.seed}; {result.seconds:.1f} s.",
+        "under noise, what the noise forces through the reference design); "
+        f"{_checks_text(result)}; {_procedure(result)}, seed {result.seed}; "
+        f"{result.seconds:.1f} s.",
         "",
         "| variant | variation budget roll / pitch / yaw [N·m] |",
         "|---|---|",
@@ -191,6 +199,7 @@ def as_json(result: TuneResult) -> dict[str, Any]:
         "spread": result.relative_spread if np.isfinite(result.relative_spread) else None,
         "converged": result.converged,
         "on_bound": result.on_bound,
+        "checks": result.checks,
         "table": _without_none(result.table),
         "held_out": result.held_out,
         "sensitivity": result.sensitivity,
