@@ -47,6 +47,10 @@ def test_reproduce_writes_every_promised_file(tmp_path: Path) -> None:
         assert heading in report
     for number in range(4, 16):
         assert f"### Figure {number}" in report
+    # The shipped fronts, with and without noise, and their plot.
+    assert "## Tracking against torque variation, with and without sensor noise" in report
+    assert "### Without sensor noise" in report and "### With sensor noise" in report
+    assert (out / "figures" / "front.png").is_file()
     # Every figure has a one-line caption under it.
     lines = report.splitlines()
     images = [i for i, line in enumerate(lines) if line.startswith("![")]
@@ -57,7 +61,7 @@ def test_reproduce_writes_every_promised_file(tmp_path: Path) -> None:
     for comparison in results["comparisons"].values():
         assert set(comparison["metrics"]) == {"sine_tracking", "attitude_locking"}
         assert len(comparison["claims"]) == 12
-        assert {c["nnftsmc_lowest"] for c in comparison["claims"]} <= {"yes", "tie", "no"}
+        assert {c["nnftsmc_lowest"] for c in comparison["claims"]} <= {"yes", "tie", "no", "n/a"}
     assert set(results["tuned"]) == {"PID", "SMC", "FTSMC", "GFTSMC", "NNFTSMC"}
     for path in results["figures"].values():
         assert (out / path).is_file()

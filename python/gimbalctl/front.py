@@ -235,12 +235,14 @@ def markdown_lines(points: list[FrontPoint], level: int) -> list[str]:
 
 def plot(points: list[FrontPoint], sample_time: float) -> tuple[Any, Any]:
     """Σ|e| against the budget factor, one curve per controller, a panel per noise mode (the
-    right axis: ∫|e|dt). Infeasible points are left out."""
+    right axis: ∫|e|dt). Infeasible points are left out; a budget where nothing was feasible is
+    marked."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(10, 4.2), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
     labels = list(dict.fromkeys(p.label for p in points))
+    factors = sorted({p.factor for p in points})
     for ax, noise in zip(axes, NOISE_MODES, strict=True):
         for label in labels:
             line = sorted(
@@ -251,18 +253,28 @@ def plot(points: list[FrontPoint], sample_time: float) -> tuple[Any, Any]:
             if line:
                 x, y = zip(*line, strict=True)
                 ax.plot(x, y, marker="o", label=label)
+        for factor in factors:
+            if not any(p.feasible for p in points if p.noise == noise and p.factor == factor):
+                ax.annotate(
+                    "none\nfeasible",
+                    (factor, 0.5),
+                    xycoords=("data", "axes fraction"),
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="0.4",
+                )
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xticks(sorted({p.factor for p in points}))
-        ax.set_xticklabels([f"{f:g}×" for f in sorted({p.factor for p in points})])
+        ax.set_xticks(factors)
+        ax.set_xticklabels([f"{f:g}×" for f in factors])
         ax.set_xlabel("torque-variation budget per axis (× the feedforward torque's)")
         ax.set_title("with sensor noise (3 seeds)" if noise else "without sensor noise")
         ax.grid(True, which="both", alpha=0.3)
-        right = ax.secondary_yaxis(
-            "right", functions=(lambda y: y * sample_time, lambda y: y / sample_time)
-        )
-        if noise:
-            right.set_ylabel("∫|e|dt [s·rad]")
+    right = axes[-1].secondary_yaxis(
+        "right", functions=(lambda y: y * sample_time, lambda y: y / sample_time)
+    )
+    right.set_ylabel("∫|e|dt [s·rad]")
     axes[0].set_ylabel("best mean total Σ|e| [rad]")
     axes[0].legend()
     return fig, axes

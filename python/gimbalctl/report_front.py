@@ -32,7 +32,12 @@ def section() -> list[str]:
         "",
         *front.markdown_lines(points, 3),
     ]
-    return [*lines, f"![Best Σ|e| against the variation budget]({FIGURE})", ""]
+    caption = (
+        "*Each curve one controller's best Σ|e| (left axis) and ∫|e|dt (right) as its torque-"
+        "variation budget grows: lower is better, and a curve below another at every budget "
+        "dominates it.*"
+    )
+    return [*lines, f"![Best Σ|e| against the variation budget]({FIGURE})", "", caption, ""]
 
 
 def figure(out: Path, sample_time: float = 1e-3) -> None:
