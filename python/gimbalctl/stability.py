@@ -39,8 +39,8 @@ STEP_DURATION = 3.0
 STEP_SETTLE = 1.0
 #: Plant stepping of a step check: fixed, this many RK4 steps per sample. The adaptive stepping
 #: of the tracking runs refines on nearly every sample of a plant at rest under a switching law
-#: (five times the cost); on the shipped gains two fixed steps change the settled error by less
-#: than 1e-12 rad against ten, 1e-9 of the band.
+#: (4.6 times the cost on 40 SMC gain sets); there two fixed steps gave the settled error of ten
+#: to 6e-12 rad, 3e-9 of the band.
 STEP_SUBSTEPS = 2
 #: The PID gains of a table, N·m/rad, N·m/(rad·s), N·m·s/rad.
 GAIN_KEYS = ("kp", "ki", "kd")
