@@ -134,3 +134,23 @@ def test_noise_allowance_matches_the_core_running_the_reference_design() -> None
     measured = np.abs(np.diff(raw["torque"], axis=1)).sum(axis=1)
     np.testing.assert_allclose(allowance, measured, rtol=3e-2)
     assert variants.noise_variation(tune.tuning_variants(sine)[0]).tolist() == [0.0, 0.0, 0.0]
+
+
+def test_two_fixed_steps_give_the_settled_error_of_ten() -> None:
+    """The step checks run two fixed RK4 steps per sample (stability.STEP_SUBSTEPS); on the
+    shipped tuned SMC, a switching law at rest, ten give the same settled error to 1e-9 rad
+    (half a millionth of the 2 mrad band)."""
+    sine = gimbalctl.load(SCENARIOS / "sine_tracking.toml")
+    table = gimbalctl.load(SCENARIOS / "sine_tracking_tuned.toml").controllers["SMC"]
+    settled = []
+    for substeps in (stability.STEP_SUBSTEPS, 10):
+        steps = [
+            {**v.table(), "plant": {**v.plant, "substeps": substeps}}
+            for v in stability.step_variants(sine)
+        ]
+        raw = _core.batch_gains(
+            [table], steps[0]["loop"], steps[0]["plant"], variants=steps, settling_time=1.0
+        )
+        settled.append(raw["max_error_settled"])
+    np.testing.assert_allclose(settled[0], settled[1], rtol=0, atol=1e-9)
+    assert np.all(settled[0] < stability.STEP_BAND * stability.STEP_AMPLITUDE)
