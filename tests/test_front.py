@@ -71,6 +71,9 @@ def test_a_traced_front_falls_as_the_budget_grows() -> None:
         assert [p.factor for p in line] == [2.0, 4.0, 8.0]
         feasible = [p.iae_sum for p in line if p.feasible]
         assert feasible == sorted(feasible, reverse=True)
+        # Feasible at one budget, feasible at every looser one.
+        flags = [p.feasible for p in line]
+        assert flags == sorted(flags)
         for p in line:
             assert np.isclose(p.iae, p.iae_sum * 1e-3, rtol=1e-12)
 
@@ -83,14 +86,14 @@ def test_cli_front_writes_the_files_and_names_dominance(tmp_path: Path) -> None:
         encoding="utf-8",
     )
     command = [sys.executable, "-m", "gimbalctl.cli", "front", str(source), "--quiet"]
-    options = ["--controller", "SMC", "--controller", "FTSMC", "--budget", "3"]
+    options = ["--controller", "NNFTSMC", "--controller", "FTSMC", "--budget", "3"]
     done = subprocess.run(
         [*command, *options, "--out", str(tmp_path / "out")],
         capture_output=True,
         text=True,
         check=False,
     )
-    assert done.returncode in (0, 1), done.stderr
+    assert done.returncode == 0, done.stderr  # NNFTSMC finds feasible gains from 3× on
     assert "without noise:" in done.stdout and "with noise:" in done.stdout
     for name in ("front.csv", "front.md", "front.png"):
         assert (tmp_path / "out" / name).stat().st_size > 0

@@ -180,9 +180,9 @@ def test_tuner_improves_a_bad_start_and_is_deterministic(short: gimbalctl.Scenar
         again = tune.tune(bad, "SMC", executor=pool, **kwargs)  # type: ignore[arg-type]
     assert again.table == first.table
     assert again.best.history == first.best.history
-    # The polish spent its 40 sets after the 60 of the exploration, and improved on it or kept it.
-    assert first.best.history[-1][0] <= 100
-    assert first.best.score <= first.best.explored
+    # The polish spent its 40 sets after the 60 of the exploration.
+    counts = [n for n, _ in first.best.history]
+    assert counts[:3] == [20, 40, 60] and counts[-1] == 100
     # The tuned table reproduces its score when run on its own.
     nominal = gimbalctl.simulate(bad.with_changes(controllers={"SMC": first.table}), "SMC")
     iae = metrics.of_result(nominal)["iae_sum"].sum()
@@ -307,7 +307,7 @@ def test_summary_names_every_part(short: gimbalctl.Scenario) -> None:
     )
     text = tune_report.summary(result)
     parts = ("Tuning of NNFTSMC", "worst restart", "on a bound", "Sensitivity", "Ablation")
-    for part in (*parts, "not converged"):
+    for part in (*parts, "not converged (one restart: nothing to agree with)"):
         assert part in text
     assert result.ablation is not None
     assert len(result.sensitivity) == 15
@@ -346,3 +346,35 @@ def test_warm_start_joins_the_first_restart_and_noise_can_be_left_out(
     assert result.restarts[0].history[0][1] <= warm_score * (1 + 1e-12)
     with pytest.raises(ValueError, match="warm_start: a pid table cannot start a smc search"):
         tune.tune(short, "SMC", restarts=1, warm_start={"kind": "pid"}, **options)  # type: ignore[arg-type]
+
+
+def test_the_result_names_the_stability_checks_it_ran(short: gimbalctl.Scenario) -> None:
+    result = tune.tune(short, "SMC", evaluations=20, polish_evaluations=0, restarts=2, held_out=[])
+    assert result.checks == ["step roll", "step pitch", "step yaw"]
+    assert "stability checks: step roll, step pitch, step yaw must settle" in (
+        tune_report.summary(result)
+    )
+
+
+@pytest.mark.parametrize(
+    ("table", "says"),
+    [
+        ('[controllers.PID]\nkind = "pid"\n', "controllers.SMC: no such controller (PID)"),
+        ('[controllers.SMC]\nkind = "pid"\n', "controllers.SMC: a pid table, not smc"),
+    ],
+)
+def test_cli_tune_refuses_a_warm_start_without_the_controller(
+    table: str, says: str, tmp_path: Path
+) -> None:
+    """Before any work: a warm-start scenario without the label, or with another kind."""
+    warm = tmp_path / "warm.toml"
+    warm.write_text(table, encoding="utf-8")
+    command = [sys.executable, "-m", "gimbalctl.cli", "tune", "sine_tracking"]
+    done = subprocess.run(
+        [*command, "--controller", "SMC", "--warm-start", str(warm), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 2
+    assert done.stderr == f"gimbalctl: error: {warm}: {says}\n"

@@ -79,7 +79,8 @@ def test_search_explores_then_polishes_and_the_restarts_agree() -> None:
         progress=done.append,
     )
     assert sum(done) == 3 * (100 + 400)
-    assert all(r.score <= r.explored for r in restarts)
+    # 100 sets of exploration do not hit the minimum; every polish gets closer.
+    assert all(r.score < r.explored for r in restarts[1:])
     # The warm start is the minimum itself: restart 0 holds it from its first generation.
     assert restarts[0].history[0][1] == pytest.approx(10.0)
     assert tune_search.spread(restarts) < 1e-3

@@ -18,6 +18,8 @@ VERBS = ("tune", "front")
 #: limits runs for days on two cores, and larger values are typing mistakes.
 MAX_EVALUATIONS = 1_000_000
 MAX_RESTARTS = 100
+#: Largest --seed (CMA-ES takes seeds below 2³²).
+MAX_SEED = 2**31 - 2
 
 
 def add_parser(verbs: Any, scenario_help: str) -> None:
@@ -45,7 +47,8 @@ def add_parser(verbs: Any, scenario_help: str) -> None:
         type=int,
         default=tune.EVALUATIONS,
         help=f"gain sets explored per restart by differential evolution (default "
-        f"{tune.EVALUATIONS}, at least {tune.POPULATION})",
+        f"{tune.EVALUATIONS}, at least {tune.POPULATION}; rounded down to a multiple of "
+        f"{tune.POPULATION}, whole generations)",
     )
     tn.add_argument(
         "--polish-budget",
@@ -116,7 +119,7 @@ def _shared_checks(args: argparse.Namespace, budget_low: int) -> list[tuple[str,
             budget_low <= args.budget <= MAX_EVALUATIONS,
             f"must be an integer from {budget_low} to {MAX_EVALUATIONS}",
         ),
-        ("--seed", args.seed >= 0, "must be an integer >= 0"),
+        ("--seed", 0 <= args.seed <= MAX_SEED, f"must be an integer from 0 to {MAX_SEED}"),
         ("--threads", args.threads >= 0, "must be an integer >= 0 (0: all cores)"),
         ("--out", not args.out.is_file(), f"{args.out} is a file, not a folder"),
     ]
@@ -192,12 +195,24 @@ def _check_options(args: argparse.Namespace) -> None:
     _refuse(checks)
 
 
-def _warm_start(args: argparse.Namespace, label: str) -> dict[str, Any] | None:
+def _warm_starts(args: argparse.Namespace, scenario: Any, labels: list[str]) -> dict[str, Any]:
+    """The warm-start table of each label, every gain written out; a scenario without the
+    label, or with a table of another kind, is refused before any work starts."""
+    from . import tune
+
     if args.warm_start is None:
-        return None
-    scenario = load(args.warm_start)
-    table = scenario.controllers.get(label)
-    return dict(table) if table is not None else None
+        return dict.fromkeys(labels)
+    warm = load(args.warm_start)
+    out = {}
+    for label in labels:
+        table = tune.check_label(warm, label)
+        kind = scenario.controllers[label]["kind"]
+        if table["kind"] != kind:
+            raise ScenarioError(
+                str(args.warm_start), f"controllers.{label}: a {table['kind']} table, not {kind}"
+            )
+        out[label] = table
+    return out
 
 
 def main(args: argparse.Namespace) -> int:
@@ -219,7 +234,7 @@ def _tune(args: argparse.Namespace) -> int:
         raise ScenarioError(source, "controllers: the scenario has none to tune")
     for label in labels:
         tune.check_label(scenario, label)
-    starts = {label: _warm_start(args, label) for label in labels}
+    starts = _warm_starts(args, scenario, labels)
     explored = (args.budget // tune.POPULATION) * tune.POPULATION
     per_label = args.restarts * (explored + args.polish_budget)
     progress = Progress(per_label * len(labels), enabled=not args.quiet)

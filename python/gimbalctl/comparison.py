@@ -98,7 +98,7 @@ def relation(a: float, b: float, spread_a: float | None, spread_b: float | None)
 
     Another restart might find a controller better by up to its spread, so a gap is resolved
     only when the worse value, divided by ``1 + its spread``, is still above the better one.
-    Untuned controllers have spread 0; a search with an infeasible restart has an infinite one.
+    The paper's gains have spread 0; a search with an infeasible restart has an infinite one.
     A value whose search did not converge is an upper bound: only a gap in its favour that is
     resolved by the other's spread gives a verdict."""
     # A search that did not converge found an upper bound of what its law can do: a gap in

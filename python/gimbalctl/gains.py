@@ -101,7 +101,7 @@ def gains_of(kind: str) -> list[Gain]:
     return out
 
 
-def _with_defaults(table: Mapping[str, Any], scenario: Scenario) -> dict[str, Any]:
+def written_out(table: Mapping[str, Any], scenario: Scenario) -> dict[str, Any]:
     """The table with every gain written out: a ``bandwidth`` expanded by its rule, missing keys
     from the core's preset of the kind."""
     kind = str(table["kind"])
@@ -131,4 +131,4 @@ def check_label(scenario: Scenario, label: str) -> dict[str, Any]:
     if label not in scenario.controllers:
         known = ", ".join(scenario.controllers) or "none"
         raise ScenarioError(scenario.source, f"controllers.{label}: no such controller ({known})")
-    return _with_defaults(scenario.controllers[label], scenario)
+    return written_out(scenario.controllers[label], scenario)

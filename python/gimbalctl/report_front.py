@@ -27,8 +27,9 @@ def section() -> list[str]:
         "total Σ|e| over the tuning variants found at each budget (a multiple of the ideal "
         "feedforward torque's variation, plus the noise allowance under noise), under the same "
         "torque limit and stability checks: a CMA-ES polish per point from the best gains found "
-        "so far (`gimbalctl front`, `make front`). A controller dominates another when at every "
-        "budget it is feasible and lower wherever the other is feasible.",
+        "so far (`gimbalctl front`, `make front`). A controller dominates another when, at every "
+        "budget where the other found a feasible gain set, it found one with a lower Σ|e|. "
+        "The points are the best found, not proven optima.",
         "",
         *front.markdown_lines(points, 3),
     ]

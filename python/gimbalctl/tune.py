@@ -23,7 +23,8 @@ The procedure, the same for PID, SMC, FTSMC, GFTSMC and NNFTSMC:
   of :mod:`gimbalctl.stability` (a step on each axis settles and stays settled; a PID's
   linearised loop is stable). A gain set that diverges, stops (gimbal lock), exceeds the
   variation budget or fails a stability check is infeasible: it scores above every feasible
-  gain set (``PENALTY · (1 + violation)``), ranked among the infeasible by how far it misses.
+  gain set, in tiers (:meth:`Problem.score_tables`), ranked within its tier by how far it
+  misses.
 
 Population evaluations go through ``_core.batch_gains`` (all cores, GIL released), or chunk by
 chunk through any ``concurrent.futures.Executor`` (a process pool, a ``dask.distributed``
@@ -41,7 +42,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .gains import SEARCH_SPACE, Gain, check_label, gains_of
+from .gains import SEARCH_SPACE, Gain, check_label, gains_of, written_out
 from .scenario import Scenario
 from .stability import step_variants
 from .tune_problem import (
@@ -243,7 +244,8 @@ def tune(
     ``variants`` default to :func:`tuning_variants` (without its noise variants if ``noise`` is
     off), ``checks`` to :func:`step_variants` (``[]``: no stability checks), ``held_out`` to
     :func:`held_out_variants`. ``warm_start``, a controller table of the same kind (a previous
-    best), joins the first restart's population. The result holds the tuned table (a drop-in
+    best, every gain written out as :func:`check_label` gives them), joins the first restart's
+    population. The result holds the tuned table (a drop-in
     ``[controllers.<label>]``), every restart, the gains that ended within 1 % (in log space) of
     a bound, the held-out metrics, the ±10 % sensitivity of the score to each gain and, for
     NNFTSMC, the same gains without the network.
@@ -280,7 +282,7 @@ def tune(
         if warm_start.get("kind") != table["kind"]:
             kinds = f"a {warm_start.get('kind')} table cannot start a {table['kind']} search"
             raise ValueError(f"warm_start: {kinds}")
-        warm = problem.point(warm_start)
+        warm = problem.point(written_out(warm_start, scenario))
     runs = search(
         problem,
         evaluations=evaluations,
@@ -295,7 +297,7 @@ def tune(
     margin = 0.01 * (problem.upper - problem.lower)
     near = (best.best <= problem.lower + margin) | (best.best >= problem.upper - margin)
     on_bound = [g.name for g, flag in zip(problem.gains, near, strict=True) if flag]
-    checks = list(held_out) if held_out is not None else held_out_variants(scenario)
+    held = list(held_out) if held_out is not None else held_out_variants(scenario)
     ablation = None
     if table["kind"] == "nnftsmc":
         without = {**tuned, "network": None}
@@ -303,7 +305,7 @@ def tune(
         ablation = {
             "score": float(scores[0]),
             "feasible": bool(feasible[0]),
-            "held_out": _held_out(problem, without, checks),
+            "held_out": _held_out(problem, without, held),
         }
     return TuneResult(
         label=label,
@@ -323,7 +325,7 @@ def tune(
         table=tuned,
         start_score=start_score,
         on_bound=on_bound,
-        held_out=_held_out(problem, tuned, checks),
+        held_out=_held_out(problem, tuned, held),
         sensitivity=_sensitivity(problem, best.best, best.score),
         ablation=ablation,
         seconds=clock.perf_counter() - started,

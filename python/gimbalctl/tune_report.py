@@ -24,12 +24,17 @@ def _without_none(value: Any) -> Any:
 
 
 def convergence_text(result: TuneResult) -> str:
-    """``converged (spread 1.2 %)`` or ``not converged (spread 5.3 %, above 2 %)``."""
+    """``converged (restart spread 1.2 %)`` or ``not converged (...)`` with the reason: a
+    spread above the tolerance, an infeasible restart, or one restart alone."""
     spread = result.relative_spread
-    shown = "an infeasible restart" if not np.isfinite(spread) else f"{100 * spread:.2f} %"
     if result.converged:
-        return f"converged (restart spread {shown})"
-    return f"not converged (restart spread {shown}, above {100 * CONVERGENCE_TOLERANCE:g} %)"
+        return f"converged (restart spread {100 * spread:.2f} %)"
+    if len(result.restarts) < 2:
+        return "not converged (one restart: nothing to agree with)"
+    if not np.isfinite(spread):
+        return "not converged (a restart found nothing feasible)"
+    limit = f"{100 * CONVERGENCE_TOLERANCE:g} %"
+    return f"not converged (restart spread {100 * spread:.2f} %, above {limit})"
 
 
 def status_line(result: TuneResult) -> str:

@@ -109,7 +109,9 @@ def _explore(
         maxiter=generations,
         init=init,
         rng=rng,
-        tol=0.0,
+        # Never converged: scipy would stop once every score of the population is equal (one
+        # penalty for all), and the budgets of the controllers would no longer be equal.
+        tol=-1.0,
         atol=0.0,
         polish=False,
         vectorized=True,
@@ -155,7 +157,7 @@ def _cma_run(
     options: dict[str, object] = {
         "bounds": [problem.lower.tolist(), problem.upper.tolist()],
         "maxfevals": evaluations,
-        "seed": seed + 1,  # cma takes 0 as "draw a seed"
+        "seed": seed % (2**31 - 1) + 1,  # within cma's range; it takes 0 as "draw a seed"
         "verbose": -9,
         "verb_log": 0,
         "verb_disp": 0,
