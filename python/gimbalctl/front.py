@@ -78,17 +78,20 @@ def trace(
 ) -> list[FrontPoint]:
     """The fronts of the controller ``tables`` (by label, e.g. the tuned ones) on ``scenario``."""
     checks = step_variants(scenario)
+    # The variants and the two parts of their budgets depend on the noise mode only, not on the
+    # controller: computed once per mode.
+    modes = {}
+    for noise in NOISE_MODES:
+        variants = tuning_variants(scenario, noise=SENSOR_NOISE if noise else None)
+        parts = [(feedforward_variation(v), noise_variation(v)) for v in variants]
+        modes[noise] = (variants, parts)
     out = []
     for label, table in tables.items():
         for noise in NOISE_MODES:
-            variants = tuning_variants(scenario, noise=SENSOR_NOISE if noise else None)
-            feedforward = [feedforward_variation(v) for v in variants]
-            allowance = [noise_variation(v) for v in variants]
+            variants, parts = modes[noise]
             found: list[dict[str, Any]] = [dict(table)]
             for factor in sorted(factors):
-                budgets = np.array(
-                    [budget_of(f, n, factor) for f, n in zip(feedforward, allowance, strict=True)]
-                )
+                budgets = np.array([budget_of(f, n, factor) for f, n in parts])
                 problem = Problem(
                     table,
                     variants,

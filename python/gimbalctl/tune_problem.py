@@ -127,7 +127,7 @@ class Problem:
         """The gains of ``table`` in search space (clipped into the bounds); a gain it does not
         give is taken from the problem's own table."""
         values = [
-            g.read(table) if g.read(table) is not None else g.read(self.table) for g in self.gains
+            own if (own := g.read(table)) is not None else g.read(self.table) for g in self.gains
         ]
         logs = [
             np.log10(v) if v is not None and v > 0 else (lo + hi) / 2
