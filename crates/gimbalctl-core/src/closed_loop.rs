@@ -4,6 +4,7 @@ use crate::Error;
 use crate::controller::{ControlOutput, Controller, Measurement, Reference};
 use crate::math::{Real, Vector3, ensure_control_step, lit, magnitude_limit};
 use crate::plant::{Plant, PlantState};
+use crate::sensor::{SensorParams, Sensors};
 use crate::signal::{
     AxisSignal, NoiseParams, NoiseSource, PreparedSignal, Signal3, SineTerm, Waveform,
 };
@@ -25,8 +26,11 @@ pub struct LoopParams<T> {
     pub reference: Signal3<T>,
     /// External disturbance `d_t(t)` (read as the plant's `disturbance_input` says).
     pub disturbance: Signal3<T>,
-    /// Measurement noise.
+    /// Measurement noise, added to what the sensors read.
     pub noise: NoiseParams<T>,
+    /// The encoder and the gyro between the plant and the controller. Default: perfect, the
+    /// measurement is the true state plus `noise`.
+    pub sensors: SensorParams<T>,
     /// Control sample time, s (section 5: 1 kHz, 1e-3 s).
     pub sample_time: T,
     /// Source of `ẋd`, `ẍd`.
@@ -65,13 +69,14 @@ impl<T: Real> LoopParams<T> {
             reference,
             disturbance,
             noise: NoiseParams::default(),
+            sensors: SensorParams::default(),
             sample_time: lit(1e-3),
             reference_derivatives: ReferenceDerivatives::Controller,
         }
     }
 
-    /// Validates the signals, the noise and the sample time (in `(0, MAX_STEP]`, what the
-    /// controllers accept, [`crate::MAX_STEP`]).
+    /// Validates the signals, the noise, the sensors and the sample time (in `(0, MAX_STEP]`,
+    /// what the controllers accept, [`crate::MAX_STEP`]).
     pub fn validate(&self) -> Result<(), Error> {
         self.reference.validate("reference")?;
         self.disturbance.validate("disturbance")?;
@@ -92,7 +97,9 @@ impl<T: Real> LoopParams<T> {
         }
         self.noise.validate()?;
         ensure_control_step(self.sample_time, "sample_time")
-            .map_err(|_| Error::invalid("sample_time", "finite, > 0 and <= MAX_STEP (1 s)"))
+            .map_err(|_| Error::invalid("sample_time", "finite, > 0 and <= MAX_STEP (1 s)"))?;
+        // The sensors' filters are discretized for the sample time, and checked with it.
+        Sensors::new(&self.sensors, self.sample_time).map(|_| ())
     }
 }
 
@@ -108,10 +115,13 @@ pub struct Sample<T> {
     pub reference_rate: Vector3<T>,
     /// True plant state at `t_k`.
     pub state: PlantState<T>,
-    /// Measured state (with noise).
+    /// Measured state (what the sensors read, plus the noise).
     pub measurement: Measurement<T>,
-    /// The controller's output, applied over `[t_k, t_k + dt)`.
+    /// The controller's output, commanded over `[t_k, t_k + dt)`.
     pub output: ControlOutput<T>,
+    /// The torque the motor driver held over `[t_k, t_k + dt)`, before its ripple: the command
+    /// itself without an actuator ([`crate::PlantParams::actuator`]), N·m.
+    pub motor_torque: Vector3<T>,
     /// True friction at `t_k` under the applied torque, N·m.
     pub friction: Vector3<T>,
     /// `d_t(t_k)`.
@@ -127,6 +137,8 @@ pub struct ClosedLoop<T: Real, C> {
     reference: PreparedSignal<T>,
     disturbance: PreparedSignal<T>,
     noise: NoiseSource,
+    /// The sensors, when they change what the controller sees.
+    sensors: Option<Sensors<T>>,
     index: u64,
     /// The disturbance has a term too fast for a coarse plant step
     /// ([`crate::PlantParams::coarse_steps_resolve`]).
@@ -138,6 +150,11 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
     pub fn new(plant: Plant<T>, controller: C, params: LoopParams<T>) -> Result<Self, Error> {
         params.validate()?;
         let noise = NoiseSource::new(params.noise.kind, params.noise.seed);
+        let sensors = if params.sensors.is_on() {
+            Some(Sensors::new(&params.sensors, params.sample_time)?)
+        } else {
+            None
+        };
         let fast_disturbance = !plant
             .params()
             .coarse_steps_resolve(params.disturbance.highest_frequency());
@@ -149,6 +166,7 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             disturbance: PreparedSignal::new(params.disturbance),
             params,
             noise,
+            sensors,
             index: 0,
         })
     }
@@ -174,10 +192,13 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         &self.params
     }
 
-    /// Back to `t = 0`: plant, controller and noise generator restart.
+    /// Back to `t = 0`: plant, controller, sensors and noise generator restart.
     pub fn reset(&mut self) {
         self.plant.reset();
         self.controller.reset();
+        if let Some(sensors) = self.sensors.as_mut() {
+            sensors.reset();
+        }
         self.noise = NoiseSource::new(self.params.noise.kind, self.params.noise.seed);
         self.index = 0;
     }
@@ -185,16 +206,24 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
     /// One control sample: measure, control, advance the plant by `sample_time`.
     /// On error (gimbal lock in the plant or the controller's model, an input or result the
     /// controller or plant rejects) the loop stays exactly where it was: noise generator,
-    /// controller, plant and time are stepped as copies and committed only when all succeed.
+    /// sensors, controller, plant and time are stepped as copies and committed only when all
+    /// succeed.
     pub fn step(&mut self) -> Result<Sample<T>, Error> {
         let p = &self.params;
         let t = self.time();
         let dt = p.sample_time;
         let mut noise = self.noise.clone();
         let state = *self.plant.state();
+        let reading = self
+            .sensors
+            .as_ref()
+            .map(|sensors| sensors.read(&state.angles, &state.rates, dt));
+        let (angles, rates) = reading
+            .as_ref()
+            .map_or((state.angles, state.rates), |r| r.measured());
         let measurement = Measurement {
-            angles: state.angles + noise.sample3(p.noise.angle_amplitude),
-            rates: state.rates + noise.sample3(p.noise.rate_amplitude),
+            angles: angles + noise.sample3(p.noise.angle_amplitude),
+            rates: rates + noise.sample3(p.noise.rate_amplitude),
         };
         // One `sin_cos` per sine term and sample; the plant's stages shift from these.
         let reference_at = self.reference.anchored(t);
@@ -231,6 +260,9 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             )
             .inspect_err(|_| self.controller = before)?;
         self.noise = noise;
+        if let (Some(sensors), Some(reading)) = (self.sensors.as_mut(), reading) {
+            sensors.commit(reading);
+        }
         self.index += 1;
         Ok(Sample {
             time: t,
@@ -239,6 +271,7 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             state,
             measurement,
             output,
+            motor_torque: *self.plant.motor_torque(),
             friction,
             disturbance: disturbance.value(),
         })

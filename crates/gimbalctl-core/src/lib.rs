@@ -4,6 +4,7 @@
 /// The nalgebra version the core is built on, for naming its matrix types.
 pub use nalgebra;
 
+pub mod actuator;
 pub mod closed_loop;
 pub mod controller;
 pub mod error;
@@ -14,10 +15,12 @@ pub mod pid;
 pub mod plant;
 pub mod platform;
 pub mod rbf;
+pub mod sensor;
 pub mod signal;
 pub mod sliding;
 pub mod td;
 
+pub use actuator::{ActuatorParams, ActuatorState, Ripple};
 pub use closed_loop::{ClosedLoop, LoopParams, ReferenceDerivatives, Sample};
 pub use controller::{
     AnyController, ControlOutput, Controller, MAX_STEP, Measurement, Reference, TorqueLimit,
@@ -32,6 +35,7 @@ pub use platform::{
     DisturbanceInput, Dynamics, Frame, G32Reading, H11Reading, H33Reading, PlatformParams,
 };
 pub use rbf::{RbfNetwork, RbfParams};
+pub use sensor::{ChannelParams, FilterOrder, SensorParams, Sensors};
 pub use signal::{
     AnchoredSignal, AxisSignal, NoiseKind, NoiseParams, NoiseSource, PreparedSignal, Signal3,
     SineTerm, Waveform,

@@ -11,7 +11,8 @@ use gimbalctl_core::math::lit;
 use gimbalctl_core::{
     AxisSignal, ClosedLoop, Controller, FrictionParams, LoopParams, Measurement, NoiseKind,
     NoiseParams, Pid, PidParams, PlantParams, PlantState, RbfParams, Real, Reference,
-    ReferenceDerivatives, Signal3, SlidingMode, SlidingModeParams, TorqueLimit, Vector3, Waveform,
+    ReferenceDerivatives, SensorParams, Signal3, SlidingMode, SlidingModeParams, TorqueLimit,
+    Vector3, Waveform,
 };
 use proptest::prelude::*;
 
@@ -48,6 +49,7 @@ fn reaching_law_matches_closed_form<T: Real>() {
         reference: Signal3::zero(),
         disturbance: Signal3::zero(),
         noise: NoiseParams::default(),
+        sensors: SensorParams::default(),
         sample_time: lit(dt),
         reference_derivatives: ReferenceDerivatives::Exact,
     };

@@ -53,8 +53,44 @@ fn plant<'py>(py: Python<'py>, p: &gc::PlantParams<f64>) -> PyResult<Bound<'py, 
     d.set_item("substeps", p.substeps)?;
     d.set_item("stepping", name_of(config::STEPPING, p.stepping))?;
     d.set_item("max_step", p.max_step)?;
+    d.set_item("actuator", actuator(py, &p.actuator)?)?;
     d.set_item("initial_angles", vec![0.0; 3])?;
     d.set_item("initial_rates", vec![0.0; 3])?;
+    Ok(d)
+}
+
+fn actuator<'py>(py: Python<'py>, a: &gc::ActuatorParams<f64>) -> PyResult<Bound<'py, PyDict>> {
+    let ripple = PyDict::new(py);
+    ripple.set_item("amplitude", vec3(&a.ripple.amplitude))?;
+    ripple.set_item("periods", vec3(&a.ripple.periods))?;
+    ripple.set_item("phase", vec3(&a.ripple.phase))?;
+    let d = PyDict::new(py);
+    d.set_item("time_constant", vec3(&a.time_constant))?;
+    d.set_item("slew_rate", vec3(&a.slew_rate))?;
+    d.set_item("ripple", ripple)?;
+    Ok(d)
+}
+
+fn sensors<'py>(py: Python<'py>, s: &gc::SensorParams<f64>) -> PyResult<Bound<'py, PyDict>> {
+    let channel = |c: &gc::ChannelParams<f64>| -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("delay", c.delay)?;
+        d.set_item("quantization", vec3(&c.quantization))?;
+        d.set_item("bias", vec3(&c.bias))?;
+        d.set_item("bias_walk", vec3(&c.bias_walk))?;
+        d.set_item("noise_density", vec3(&c.noise_density))?;
+        d.set_item("bandwidth", c.bandwidth)?;
+        d.set_item(
+            "filter_order",
+            name_of(config::FILTER_ORDER, c.filter_order),
+        )?;
+        d.set_item("damping", c.damping)?;
+        Ok(d)
+    };
+    let d = PyDict::new(py);
+    d.set_item("encoder", channel(&s.encoder)?)?;
+    d.set_item("gyro", channel(&s.gyro)?)?;
+    d.set_item("seed", s.seed)?;
     Ok(d)
 }
 
@@ -152,6 +188,7 @@ pub fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         ),
     )?;
     loop_table.set_item("noise", noise_table)?;
+    loop_table.set_item("sensors", sensors(py, &gc::SensorParams::default())?)?;
     let out = PyDict::new(py);
     out.set_item("plant", plant(py, &gc::PlantParams::default())?)?;
     out.set_item("loop", loop_table)?;

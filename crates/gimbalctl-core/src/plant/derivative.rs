@@ -3,6 +3,7 @@
 
 use super::{PlantParams, PlantState};
 use crate::Error;
+use crate::actuator::with_ripple;
 use crate::friction::{FrictionModel, FrictionParams};
 use crate::math::{Axis, Matrix3, Real, Vector3, all_finite, ensure_finite, sign};
 use crate::platform::{Frame, Trig};
@@ -102,7 +103,8 @@ fn friction_torque<T: Real>(
 impl<T: Real> PlantParams<T> {
     /// State derivative of eq. (10) with the friction of eqs. (1)-(2).
     ///
-    /// `torque` is the motor torque T_M (N·m), `disturbance` the external `d_t` (read as
+    /// `torque` is the motor torque T_M (N·m), to which the actuator's ripple at the state's
+    /// angles is added ([`crate::ActuatorParams::ripple`]), `disturbance` the external `d_t` (read as
     /// [`crate::DisturbanceInput`] says). Errors for gimbal lock or non-finite inputs, and
     /// [`Error::NonFinite`] (`"acceleration"`, `"friction"`) when finite but huge inputs
     /// overflow the result.
@@ -146,7 +148,8 @@ impl<T: Real> PlantParams<T> {
         // Torque and disturbance are checked by the callers (`derivative`, `Plant::step`).
         let frame = self.platform.frame_from(trig, &state.rates)?;
         let input = self.platform.disturbance_input;
-        let applied = frame.applied_torque(torque, disturbance, input);
+        let motor = with_ripple(&self.actuator, torque, &state.angles);
+        let applied = frame.applied_torque(&motor, disturbance, input);
         let (friction, held) =
             friction_torque(&self.friction, &frame, &state.rates, &applied, candidates);
         let mut rates = frame.net_acceleration(&state.rates, &applied, &friction);

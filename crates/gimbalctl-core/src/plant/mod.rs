@@ -6,6 +6,7 @@ mod derivative;
 pub use derivative::Derivative;
 
 use crate::Error;
+use crate::actuator::{ActuatorParams, ActuatorState};
 use crate::friction::{FrictionModel, FrictionParams};
 use crate::math::{Real, Vector3, all_finite, ensure_finite, ensure_step, lit, sign};
 use crate::platform::{PlatformParams, Trig};
@@ -68,6 +69,9 @@ pub struct PlantParams<T> {
     /// Longest plant step of [`Stepping::Adaptive`] away from friction events, s (> 0). Default
     /// 1 ms: one step per sample at the paper's 1 kHz.
     pub max_step: T,
+    /// The motor driver between the command and the joint (slew limit, current-loop lag,
+    /// ripple). Default: none, the command is the motor torque T_M of eq. (10).
+    pub actuator: ActuatorParams<T>,
 }
 
 impl<T: Real> Default for PlantParams<T> {
@@ -79,15 +83,17 @@ impl<T: Real> Default for PlantParams<T> {
             substeps: 10,
             stepping: Stepping::Adaptive,
             max_step: nalgebra::convert(1e-3),
+            actuator: ActuatorParams::default(),
         }
     }
 }
 
 impl<T: Real> PlantParams<T> {
-    /// Validates the platform, the friction, `substeps ≥ 1` and `max_step > 0`.
+    /// Validates the platform, the friction, the actuator, `substeps ≥ 1` and `max_step > 0`.
     pub fn validate(&self) -> Result<(), Error> {
         self.platform.validate()?;
         self.friction.validate()?;
+        self.actuator.validate()?;
         if self.substeps == 0 {
             return Err(Error::invalid("substeps", ">= 1"));
         }
@@ -188,6 +194,10 @@ pub struct Plant<T> {
     /// Rates at the start of the last sub-step, for the sign-change stick condition: kept across
     /// samples, so that a rate crossing zero in a sample's last sub-step is caught at the next.
     previous_rates: Vector3<T>,
+    /// The motor driver's state after the last sample.
+    actuator: ActuatorState<T>,
+    /// The torque held over the last sample (before the ripple), N·m.
+    motor_torque: Vector3<T>,
 }
 
 impl<T: Real> Plant<T> {
@@ -202,6 +212,8 @@ impl<T: Real> Plant<T> {
             state: initial,
             initial,
             previous_rates: initial.rates,
+            actuator: ActuatorState::default(),
+            motor_torque: Vector3::zeros(),
         })
     }
 
@@ -215,15 +227,25 @@ impl<T: Real> Plant<T> {
         &self.state
     }
 
-    /// Returns to the initial state.
+    /// The torque the motor driver held over the last sample, before the ripple (N·m): the
+    /// command itself without an actuator ([`PlantParams::actuator`]), zero before any sample.
+    pub fn motor_torque(&self) -> &Vector3<T> {
+        &self.motor_torque
+    }
+
+    /// Returns to the initial state (the motor driver at rest).
     pub fn reset(&mut self) {
         self.state = self.initial;
         self.previous_rates = self.initial.rates;
+        self.actuator = ActuatorState::default();
+        self.motor_torque = Vector3::zeros();
     }
 
     /// Advances one control sample of length `dt` from time `t` with the motor torque held,
-    /// taking integrator steps as [`PlantParams::stepping`] says; the disturbance is evaluated as
-    /// `disturbance(time)` at every stage. Returns the friction at the start of the sample.
+    /// taking integrator steps as [`PlantParams::stepping`] says; the torque held is `torque`
+    /// itself, or what the motor driver makes of it ([`PlantParams::actuator`]); the
+    /// disturbance is evaluated as `disturbance(time)` at every stage. Returns the friction at
+    /// the start of the sample.
     ///
     /// On error (non-finite input, `dt ≤ 0`, gimbal lock: roll within `gimbal_lock_margin` of
     /// ±90° at any stage, or stepping across it, a state or friction that overflows) the state is
@@ -255,6 +277,12 @@ impl<T: Real> Plant<T> {
     ) -> Result<Vector3<T>, Error> {
         ensure_step(dt, "dt")?;
         ensure_finite(*torque, "torque")?;
+        let (held, actuator) = if self.params.actuator.shapes_command() {
+            self.params.actuator.advance(&self.actuator, torque, dt)
+        } else {
+            (*torque, self.actuator)
+        };
+        let torque = &ensure_finite(held, "torque")?;
         // The disturbance at the end of a sub-step is the one at the start of the next.
         let start_disturbance = ensure_finite(disturbance(t), "disturbance")?;
         if smooth_disturbance
@@ -265,12 +293,19 @@ impl<T: Real> Plant<T> {
             // One smooth branch throughout: no rate crossed zero, and none will seem to.
             self.state = state;
             self.previous_rates = state.rates;
+            self.commit_motor(held, actuator);
             return Ok(friction);
         }
         let fine = self.fine_sample(torque, t, dt, start_disturbance, &disturbance)?;
         self.state = fine.state;
         self.previous_rates = fine.last_rates;
+        self.commit_motor(held, actuator);
         Ok(fine.friction)
+    }
+
+    fn commit_motor(&mut self, held: Vector3<T>, actuator: ActuatorState<T>) {
+        self.motor_torque = held;
+        self.actuator = actuator;
     }
 
     /// A sample in `steps` steps, if every axis stays on one smooth slip branch throughout

@@ -7,8 +7,8 @@
 use gimbalctl_core::math::lit;
 use gimbalctl_core::{
     AnyController, ClosedLoop, ControlOutput, Controller, Error, LoopParams, NoiseParams, Pid,
-    PidParams, Plant, PlantParams, PlantState, Real, ReferenceDerivatives, Sample, Signal3,
-    SlidingMode, SlidingModeParams, Vector3, Waveform,
+    PidParams, Plant, PlantParams, PlantState, Real, ReferenceDerivatives, Sample, SensorParams,
+    Signal3, SlidingMode, SlidingModeParams, Vector3, Waveform,
 };
 
 /// The parameter an `InvalidParameter` error names; any other result fails the test.
@@ -41,6 +41,7 @@ pub fn loop_params<T: Real>(reference: Signal3<T>, disturbance: Signal3<T>) -> L
         reference,
         disturbance,
         noise: NoiseParams::default(),
+        sensors: SensorParams::default(),
         sample_time: lit(SAMPLE_TIME),
         reference_derivatives: ReferenceDerivatives::Controller,
     }

@@ -2,11 +2,13 @@
 //! allowed values. Keys that are missing take the core's defaults; unknown keys are errors.
 
 mod controllers;
+mod hardware;
 mod reader;
 
 pub use controllers::{
     DEFAULT_DURATION, DEFAULT_SAMPLE_TIME, NEURONS, controller, sliding_presets, torque_limit_at,
 };
+pub use hardware::FILTER_ORDER;
 pub use reader::{Section, core_error, count, field_error, join, name_of, number, triple};
 
 use gc::{Vector3, Waveform};
@@ -172,6 +174,7 @@ pub const PLANT_KEYS: &[&str] = &[
     "substeps",
     "stepping",
     "max_step",
+    "actuator",
     "initial_angles",
     "initial_rates",
 ];
@@ -204,6 +207,7 @@ pub fn plant(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<PlantCon
             .map_err(|_| field_error(&join(path, "substeps"), "too large"))?,
         stepping: s.choice("stepping", STEPPING, d.stepping)?,
         max_step: s.float("max_step", d.max_step)?,
+        actuator: hardware::actuator(s.section("actuator", hardware::ACTUATOR_KEYS)?)?,
     };
     params.validate().map_err(|e| core_error(path, e))?;
     let initial = gc::PlantState {
@@ -319,6 +323,7 @@ pub const LOOP_KEYS: &[&str] = &[
     "reference",
     "disturbance",
     "noise",
+    "sensors",
     "sample_time",
     "duration",
     "reference_derivatives",
@@ -342,6 +347,7 @@ pub fn loop_params(
         reference: signal(s.raw("reference")?.as_ref(), &join(path, "reference"))?,
         disturbance: signal(s.raw("disturbance")?.as_ref(), &join(path, "disturbance"))?,
         noise: noise(s.section("noise", NOISE_KEYS)?)?,
+        sensors: hardware::sensors(s.section("sensors", hardware::SENSOR_KEYS)?)?,
         sample_time,
         reference_derivatives: s.choice(
             "reference_derivatives",

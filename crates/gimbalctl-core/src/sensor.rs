@@ -1,0 +1,492 @@
+//! The sensors between the platform and the controller: an encoder on the joint angles and a
+//! gyro on the rates, each with a bandwidth, a bias and its random walk, white noise given as a
+//! density, a quantization step and a delay in samples. The paper's controller sees the true
+//! state (plus the loop's noise); every part here is off by default, and then the measurement is
+//! what it was, bit for bit.
+//!
+//! Each sample `t_k`, for each channel and axis, from the true value `x_k`:
+//! 1. sensor dynamics: a first-order low-pass `ẏ = ω_c (x - y)` or a second-order one
+//!    `ÿ = ω_c² (x - y) - 2ζ ω_c ẏ` (`ω_c = 2π·bandwidth`), advanced from `t_{k-1}` exactly for an
+//!    input that moves linearly from `x_{k-1}` to `x_k` (first-order hold, exact for ramps; the
+//!    true state is continuous, so a held input would add half a sample of lag). The filter
+//!    starts settled at the first value;
+//! 2. plus the bias `b_k` (a random walk, `b_{k+1} = b_k + σ_b √h n_k`) and white noise
+//!    `σ_w/√h n_k` (`σ_w` the noise density, unit/√Hz, `σ_b` the bias instability's random walk,
+//!    unit/s/√Hz; the discrete standard deviations of the IMU noise model that data sheets and
+//!    calibration tools use), `n_k` standard normal draws of a seeded generator;
+//! 3. quantized to the nearest multiple of the step (`q·round(v/q)`, error at most `q/2`);
+//! 4. delayed by `delay` samples: the controller sees at `t_k` what the sensor read at
+//!    `t_{k-delay}` (the reading at `t_0` before that).
+
+use crate::Error;
+use crate::math::{Real, Vector3, ensure_non_negative, lit};
+use crate::signal::{NoiseKind, NoiseSource};
+use nalgebra::{Matrix2, Vector2};
+
+/// Longest delay a channel holds, samples (32 ms at 1 kHz).
+pub const MAX_DELAY: usize = 32;
+
+/// Order of a sensor's low-pass dynamics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FilterOrder {
+    /// `ẏ = ω_c (x - y)`: -3 dB at the bandwidth. Default.
+    #[default]
+    First,
+    /// `ÿ = ω_c² (x - y) - 2ζ ω_c ẏ`: -3 dB at the bandwidth for `ζ = 1/√2` (Butterworth).
+    Second,
+}
+
+/// One sensor channel, the same on each axis but for the per-axis vectors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChannelParams<T> {
+    /// Samples between a reading and the controller's use of it (≤ [`MAX_DELAY`]). Default 0.
+    pub delay: u32,
+    /// Quantization step per axis (an encoder's `2π / counts per revolution`), ≥ 0; 0: none.
+    /// Default 0.
+    pub quantization: Vector3<T>,
+    /// Initial bias per axis. Default 0.
+    pub bias: Vector3<T>,
+    /// Bias random walk per axis, unit/s/√Hz (≥ 0). Default 0.
+    pub bias_walk: Vector3<T>,
+    /// White noise density per axis, unit/√Hz (≥ 0). Default 0.
+    pub noise_density: Vector3<T>,
+    /// Low-pass bandwidth, Hz (≥ 0; 0: none). Default 0.
+    pub bandwidth: T,
+    /// Order of the low-pass. Default [`FilterOrder::First`].
+    pub filter_order: FilterOrder,
+    /// Damping ratio of a second-order low-pass (> 0). Default `1/√2`.
+    pub damping: T,
+}
+
+impl<T: Real> Default for ChannelParams<T> {
+    /// A perfect sensor.
+    fn default() -> Self {
+        Self {
+            delay: 0,
+            quantization: Vector3::zeros(),
+            bias: Vector3::zeros(),
+            bias_walk: Vector3::zeros(),
+            noise_density: Vector3::zeros(),
+            bandwidth: T::zero(),
+            filter_order: FilterOrder::First,
+            damping: lit(core::f64::consts::FRAC_1_SQRT_2),
+        }
+    }
+}
+
+impl<T: Real> ChannelParams<T> {
+    /// True when the channel changes what it measures.
+    pub fn is_on(&self) -> bool {
+        self.delay != 0
+            || self.bandwidth != T::zero()
+            || [
+                &self.quantization,
+                &self.bias,
+                &self.bias_walk,
+                &self.noise_density,
+            ]
+            .iter()
+            .any(|v| v.iter().any(|x| *x != T::zero()))
+    }
+
+    fn validate(&self, names: &ChannelNames) -> Result<(), Error> {
+        if self.delay as usize > MAX_DELAY {
+            return Err(Error::invalid(
+                names.delay,
+                "at most MAX_DELAY (32) samples",
+            ));
+        }
+        ensure_non_negative(&self.quantization, names.quantization)?;
+        ensure_non_negative(&self.bias_walk, names.bias_walk)?;
+        ensure_non_negative(&self.noise_density, names.noise_density)?;
+        if !self.bias.iter().all(|b| b.is_finite()) {
+            return Err(Error::invalid(names.bias, "finite"));
+        }
+        if !(self.bandwidth.is_finite() && self.bandwidth >= T::zero()) {
+            return Err(Error::invalid(names.bandwidth, "finite and >= 0 (Hz)"));
+        }
+        if !(self.damping.is_finite() && self.damping > T::zero()) {
+            return Err(Error::invalid(names.damping, "finite and > 0"));
+        }
+        Ok(())
+    }
+}
+
+/// The parameter names of one channel in errors.
+struct ChannelNames {
+    delay: &'static str,
+    quantization: &'static str,
+    bias: &'static str,
+    bias_walk: &'static str,
+    noise_density: &'static str,
+    bandwidth: &'static str,
+    damping: &'static str,
+}
+
+const ENCODER_NAMES: ChannelNames = ChannelNames {
+    delay: "sensors.encoder.delay",
+    quantization: "sensors.encoder.quantization",
+    bias: "sensors.encoder.bias",
+    bias_walk: "sensors.encoder.bias_walk",
+    noise_density: "sensors.encoder.noise_density",
+    bandwidth: "sensors.encoder.bandwidth",
+    damping: "sensors.encoder.damping",
+};
+
+const GYRO_NAMES: ChannelNames = ChannelNames {
+    delay: "sensors.gyro.delay",
+    quantization: "sensors.gyro.quantization",
+    bias: "sensors.gyro.bias",
+    bias_walk: "sensors.gyro.bias_walk",
+    noise_density: "sensors.gyro.noise_density",
+    bandwidth: "sensors.gyro.bandwidth",
+    damping: "sensors.gyro.damping",
+};
+
+/// The encoder (joint angles, rad) and the gyro (rates, rad/s) and the seed of their noise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorParams<T> {
+    /// The angle channel.
+    pub encoder: ChannelParams<T>,
+    /// The rate channel.
+    pub gyro: ChannelParams<T>,
+    /// Seed of the sensors' own generator (independent of the loop's noise seed); the same seed
+    /// gives the same readings bit for bit.
+    pub seed: u64,
+}
+
+impl<T: Real> Default for SensorParams<T> {
+    /// Perfect sensors.
+    fn default() -> Self {
+        Self {
+            encoder: ChannelParams::default(),
+            gyro: ChannelParams::default(),
+            seed: 0,
+        }
+    }
+}
+
+impl<T: Real> SensorParams<T> {
+    /// Validates both channels.
+    pub fn validate(&self) -> Result<(), Error> {
+        self.encoder.validate(&ENCODER_NAMES)?;
+        self.gyro.validate(&GYRO_NAMES)
+    }
+
+    /// True when either channel changes what it measures.
+    pub fn is_on(&self) -> bool {
+        self.encoder.is_on() || self.gyro.is_on()
+    }
+}
+
+/// A low-pass discretized for one sample time with a first-order-hold input:
+/// `s_k = Φ s_{k-1} + γ0 x_{k-1} + γ1 (x_k - x_{k-1})` for the state `s = (y, ẏ)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Discretized<T> {
+    phi: Matrix2<T>,
+    gamma0: Vector2<T>,
+    gamma1: Vector2<T>,
+}
+
+impl<T: Real> Discretized<T> {
+    /// The low-pass of `channel` at sample time `h`, or `None` without one. The coefficients
+    /// are computed in `f64` whatever `T` is (an `f32` loop keeps their accuracy); an error
+    /// naming `bandwidth` when they are not finite (a bandwidth near the largest float).
+    fn low_pass(
+        channel: &ChannelParams<T>,
+        h: T,
+        bandwidth: &'static str,
+    ) -> Result<Option<Self>, Error> {
+        if channel.bandwidth == T::zero() {
+            return Ok(None);
+        }
+        let to_f64 = |x: T| x.to_subset().unwrap_or(f64::NAN);
+        let (h, w) = (
+            to_f64(h),
+            core::f64::consts::TAU * to_f64(channel.bandwidth),
+        );
+        let (phi, gamma0, gamma1) = match channel.filter_order {
+            FilterOrder::First => first_order(w, h),
+            FilterOrder::Second => second_order(w, to_f64(channel.damping), h),
+        };
+        let coefficients = phi.iter().chain(gamma0.iter()).chain(gamma1.iter());
+        if !coefficients.clone().all(|c| c.is_finite()) {
+            return Err(Error::invalid(
+                bandwidth,
+                "small enough for finite filter coefficients at the sample time",
+            ));
+        }
+        Ok(Some(Self {
+            phi: phi.map(lit),
+            gamma0: gamma0.map(lit),
+            gamma1: gamma1.map(lit),
+        }))
+    }
+}
+
+/// `ẏ = w(x - y)` over `h` with a first-order-hold input: `Φ = e^{-wh}`, `γ0 = 1 - Φ`,
+/// `γ1 = 1 - (1 - Φ)/(wh)` (the derivative state unused).
+fn first_order(w: f64, h: f64) -> (Matrix2<f64>, Vector2<f64>, Vector2<f64>) {
+    let wh = w * h;
+    let rise = -(-wh).exp_m1();
+    (
+        Matrix2::new(1.0 - rise, 0.0, 0.0, 0.0),
+        Vector2::new(rise, 0.0),
+        Vector2::new(1.0 - rise / wh, 0.0),
+    )
+}
+
+/// `ÿ = w²(x - y) - 2ζw ẏ` over `h`, state `(y, ẏ)`, `A = [[0, 1], [-w², -2ζw]]`,
+/// `b = [0, w²]`: `Φ = e^{Ah}`, `Ψ = ∫₀ʰ e^{As} ds = A⁻¹(Φ - I)`, `γ0 = Ψ b`,
+/// `γ1 = A⁻¹(Ψ - hI) b / h` (the integral of `e^{A(h-s)} b s/h`). `e^{Ah}` by Sylvester's
+/// formula, `e^{μh}[C I + S (A - μI)]` with `μ = -ζw` and `q² = μ² - w²`: `C = cos qh`,
+/// `S = sin(qh)/q` for `ζ < 1`, `C = 1`, `S = h` for `ζ = 1`, and for `ζ > 1` from the two real
+/// exponentials `e^{(μ±q)h}`, both at most 1, so nothing overflows at any bandwidth.
+fn second_order(w: f64, zeta: f64, h: f64) -> (Matrix2<f64>, Vector2<f64>, Vector2<f64>) {
+    let a = Matrix2::new(0.0, 1.0, -w * w, -2.0 * zeta * w);
+    let b = Vector2::new(0.0, w * w);
+    let mu = -zeta * w;
+    let q2 = mu * mu - w * w;
+    let (c, s) = if q2 < 0.0 {
+        let q = (-q2).sqrt();
+        let (sin, cos) = (q * h).sin_cos();
+        let decay = (mu * h).exp();
+        (decay * cos, decay * sin / q)
+    } else if q2 == 0.0 {
+        let decay = (mu * h).exp();
+        (decay, decay * h)
+    } else {
+        let q = q2.sqrt();
+        let (slow, fast) = (((mu + q) * h).exp(), ((mu - q) * h).exp());
+        // sinh by the difference where the exponentials differ much, by exp_m1 where they do not.
+        let sinh = if 2.0 * q * h > 1.0 {
+            (slow - fast) / 2.0
+        } else {
+            fast * (2.0 * q * h).exp_m1() / 2.0
+        };
+        ((slow + fast) / 2.0, sinh / q)
+    };
+    let identity = Matrix2::identity();
+    let phi = identity * c + (a - identity * mu) * s;
+    // det A = w² > 0.
+    let a_inv = a.try_inverse().unwrap_or_else(Matrix2::zeros);
+    let psi = a_inv * (phi - identity);
+    (phi, psi * b, a_inv * (psi - identity * h) * b / h)
+}
+
+/// The readings of the last [`MAX_DELAY`] samples, newest last.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct DelayLine<T> {
+    readings: [Vector3<T>; MAX_DELAY],
+    /// Where the next reading goes.
+    next: usize,
+}
+
+impl<T: Real> DelayLine<T> {
+    fn new() -> Self {
+        Self {
+            readings: [Vector3::zeros(); MAX_DELAY],
+            next: 0,
+        }
+    }
+
+    /// The reading `delay` samples before `current` (`1 ≤ delay ≤ MAX_DELAY`, at least one
+    /// reading pushed).
+    fn before(&self, delay: usize) -> Vector3<T> {
+        self.readings[(self.next + MAX_DELAY - delay) % MAX_DELAY]
+    }
+
+    fn push(&mut self, reading: Vector3<T>, first: bool) {
+        if first {
+            // Before the first reading the sensor reads the first reading.
+            self.readings = [reading; MAX_DELAY];
+        }
+        self.readings[self.next] = reading;
+        self.next = (self.next + 1) % MAX_DELAY;
+    }
+}
+
+/// One channel's state between samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ChannelState<T> {
+    /// Filter output and its derivative.
+    filtered: [Vector3<T>; 2],
+    /// The true value at the last sample.
+    last_input: Vector3<T>,
+    bias: Vector3<T>,
+}
+
+/// One channel at one sample, before it is committed.
+#[derive(Debug, Clone, Copy)]
+struct ChannelReading<T> {
+    state: ChannelState<T>,
+    reading: Vector3<T>,
+    measured: Vector3<T>,
+}
+
+/// One channel: its parameters, discretization and state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Channel<T> {
+    params: ChannelParams<T>,
+    low_pass: Option<Discretized<T>>,
+    state: ChannelState<T>,
+    delay_line: DelayLine<T>,
+}
+
+impl<T: Real> Channel<T> {
+    fn new(params: ChannelParams<T>, h: T, names: &ChannelNames) -> Result<Self, Error> {
+        Ok(Self {
+            low_pass: Discretized::low_pass(&params, h, names.bandwidth)?,
+            state: ChannelState {
+                filtered: [Vector3::zeros(); 2],
+                last_input: Vector3::zeros(),
+                bias: params.bias,
+            },
+            delay_line: DelayLine::new(),
+            params,
+        })
+    }
+
+    fn read(
+        &self,
+        input: &Vector3<T>,
+        h: T,
+        first: bool,
+        noise: &mut NoiseSource,
+    ) -> ChannelReading<T> {
+        let p = &self.params;
+        let mut state = self.state;
+        let filtered = match (&self.low_pass, first) {
+            (None, _) => *input,
+            (Some(_), true) => {
+                state.filtered = [*input, Vector3::zeros()];
+                *input
+            }
+            (Some(d), false) => {
+                let [y, rate] = state.filtered;
+                let (from, step) = (state.last_input, input - state.last_input);
+                let row = |r: usize| {
+                    y * d.phi[(r, 0)]
+                        + rate * d.phi[(r, 1)]
+                        + from * d.gamma0[r]
+                        + step * d.gamma1[r]
+                };
+                state.filtered = [row(0), row(1)];
+                state.filtered[0]
+            }
+        };
+        state.last_input = *input;
+        let root_h = h.sqrt();
+        let white = Vector3::from_fn(|i, _| p.noise_density[i] / root_h * noise.sample::<T>());
+        let walk = Vector3::from_fn(|i, _| p.bias_walk[i] * root_h * noise.sample::<T>());
+        let biased = filtered + self.state.bias + white;
+        state.bias += walk;
+        let reading = Vector3::from_fn(|i, _| {
+            let q = p.quantization[i];
+            if q == T::zero() {
+                biased[i]
+            } else {
+                (biased[i] / q).round() * q
+            }
+        });
+        let measured = match p.delay as usize {
+            0 => reading,
+            _ if first => reading,
+            delay => self.delay_line.before(delay),
+        };
+        ChannelReading {
+            state,
+            reading,
+            measured,
+        }
+    }
+
+    fn commit(&mut self, reading: &ChannelReading<T>, first: bool) {
+        self.state = reading.state;
+        if self.params.delay != 0 {
+            self.delay_line.push(reading.reading, first);
+        }
+    }
+}
+
+/// What both channels measure at one sample, to be committed once the sample succeeds.
+#[derive(Debug, Clone)]
+pub struct SensorReading<T> {
+    encoder: ChannelReading<T>,
+    gyro: ChannelReading<T>,
+    noise: NoiseSource,
+}
+
+impl<T: Real> SensorReading<T> {
+    /// The measured angles and rates.
+    pub fn measured(&self) -> (Vector3<T>, Vector3<T>) {
+        (self.encoder.measured, self.gyro.measured)
+    }
+}
+
+/// The encoder and the gyro of a loop, with their state.
+#[derive(Debug, Clone)]
+pub struct Sensors<T> {
+    encoder: Channel<T>,
+    gyro: Channel<T>,
+    seed: u64,
+    noise: NoiseSource,
+    started: bool,
+}
+
+impl<T: Real> Sensors<T> {
+    /// The sensors of `params` sampled every `h` seconds (a checked step), after validating
+    /// `params` and their filters' coefficients at `h`.
+    pub fn new(params: &SensorParams<T>, h: T) -> Result<Self, Error> {
+        params.validate()?;
+        Ok(Self {
+            encoder: Channel::new(params.encoder, h, &ENCODER_NAMES)?,
+            gyro: Channel::new(params.gyro, h, &GYRO_NAMES)?,
+            seed: params.seed,
+            noise: NoiseSource::new(NoiseKind::Gaussian, params.seed),
+            started: false,
+        })
+    }
+
+    /// Back to before the first sample.
+    pub fn reset(&mut self) {
+        let restart = |c: &mut Channel<T>| {
+            c.state = ChannelState {
+                filtered: [Vector3::zeros(); 2],
+                last_input: Vector3::zeros(),
+                bias: c.params.bias,
+            };
+            c.delay_line = DelayLine::new();
+        };
+        restart(&mut self.encoder);
+        restart(&mut self.gyro);
+        self.noise = NoiseSource::new(NoiseKind::Gaussian, self.seed);
+        self.started = false;
+    }
+
+    /// What the sensors read from the true `angles` and `rates` at the next sample (`h` the
+    /// sample time), without changing them; [`Sensors::commit`] makes it so.
+    pub fn read(&self, angles: &Vector3<T>, rates: &Vector3<T>, h: T) -> SensorReading<T> {
+        let first = !self.started;
+        let mut noise = self.noise.clone();
+        let encoder = self.encoder.read(angles, h, first, &mut noise);
+        let gyro = self.gyro.read(rates, h, first, &mut noise);
+        SensorReading {
+            encoder,
+            gyro,
+            noise,
+        }
+    }
+
+    /// Takes `reading` (from [`Sensors::read`] on this state) as the sample's.
+    pub fn commit(&mut self, reading: SensorReading<T>) {
+        let first = !self.started;
+        self.encoder.commit(&reading.encoder, first);
+        self.gyro.commit(&reading.gyro, first);
+        self.noise = reading.noise;
+        self.started = true;
+    }
+}
+
+#[cfg(test)]
+mod tests;
