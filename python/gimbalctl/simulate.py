@@ -51,11 +51,16 @@ SIGNALS: dict[str, str] = {
     "reference_rate_used": "rad/s",
     "reference_acceleration_used": "rad/s²",
     "weight_norm": "N·m",
+    "motor_torque": "N·m",
 }
 
-#: Signals recorded unless ``record`` says otherwise: all but ``weight_norm`` (‖Ŵᵢ‖, the norm of
-#: each axis's network weights, eq. 34), which a long run asks for to watch the weights drift.
-DEFAULT_RECORD: tuple[str, ...] = tuple(name for name in SIGNALS if name != "weight_norm")
+#: Signals recorded only when ``record`` names them: ``weight_norm`` (‖Ŵᵢ‖, the norm of each
+#: axis's network weights, eq. 34), which a long run asks for to watch the weights drift, and
+#: ``motor_torque`` (what the motor driver of ``plant.actuator`` held over each sample; the
+#: command ``torque`` itself without one).
+OPTIONAL_RECORD: tuple[str, ...] = ("weight_norm", "motor_torque")
+#: Signals recorded unless ``record`` says otherwise: all but the optional ones.
+DEFAULT_RECORD: tuple[str, ...] = tuple(name for name in SIGNALS if name not in OPTIONAL_RECORD)
 
 
 @dataclass
@@ -172,6 +177,8 @@ def simulate(
     reference: Signal | None = None,
     disturbance: Signal | None = None,
     noise: Mapping[str, Any] | None = None,
+    sensors: Mapping[str, Any] | None = None,
+    actuator: Mapping[str, Any] | None = None,
     sample_time: float | None = None,
     substeps: int | None = None,
     duration: float | None = None,
@@ -186,7 +193,7 @@ def simulate(
     be left out if it has only one), a controller table or a controller object (any object with
     ``update``, :class:`gimbalctl.custom.ControllerObject`), or build the run from its parts.
     Keyword arguments left at ``None`` keep the scenario's value (or the core's default); the
-    others replace it whole (``substeps`` only that key of the plant table).
+    others replace it whole (``substeps`` and ``actuator`` only that key of the plant table).
 
     controller
         ``{"kind": "pid" | "smc" | "ftsmc" | "gftsmc" | "nnftsmc", ...}`` with its gains:
@@ -201,14 +208,25 @@ def simulate(
         ``initial_rates``, ``platform`` (inertias, ``g32``, ``h11``, ``h33``,
         ``disturbance_input``, ``gimbal_lock_margin``), ``friction`` (``max_static``,
         ``coulomb``, ``viscous``, ``stick_band``, ``stribeck``, ``form``, ``model``,
-        ``smoothing``).
+        ``smoothing``), ``actuator`` (below).
     reference, disturbance
         Signals, in rad and in N·m (rad/s² with ``disturbance_input = "acceleration"``):
         ``{"offset": c, "terms": [[amplitude, frequency_hz, phase_rad], ...], "window":
         {"start", "end", "offset", "terms"}}`` for all three axes, or a list of three such
         tables. Zero when absent.
     noise
-        ``{"angle_amplitude", "rate_amplitude", "kind": "uniform" | "gaussian", "seed"}``.
+        ``{"angle_amplitude", "rate_amplitude", "kind": "uniform" | "gaussian", "seed"}``, added
+        to what the sensors read.
+    sensors
+        ``{"encoder": {...}, "gyro": {...}, "seed"}`` (the loop's ``sensors`` table), each channel
+        with ``delay`` (samples, at most 32), ``quantization`` (or, for an encoder,
+        ``counts_per_revolution``), ``bias``, ``bias_walk`` (unit/s/√Hz), ``noise_density``
+        (unit/√Hz), ``bandwidth`` (Hz), ``filter_order`` (``"first"``, ``"second"``) and
+        ``damping``; perfect sensors when absent (docs/hardware.md).
+    actuator
+        The plant's ``actuator`` table: ``time_constant`` (s, the current loop's first-order
+        lag), ``slew_rate`` (N·m/s), ``ripple`` (``{"amplitude", "periods", "phase"}``, a torque
+        ``amplitude·sin(periods·θ + phase)`` per joint); none when absent.
     sample_time, substeps, duration
         Control sample time (s), plant integration steps per sample where the friction needs
         them (every sample with ``stepping = "fixed"``), run length (s).
@@ -231,7 +249,8 @@ def simulate(
     ``equivalent``, ``reaching``, ``compensation`` (the network's friction estimate),
     ``proportional``, ``integral``, ``derivative``, and the reference derivatives the controller
     used, ``reference_rate_used`` and ``reference_acceleration_used`` (units in
-    :data:`SIGNALS`), and ``weight_norm`` when asked for; ``saturated`` ``(3, n)``;
+    :data:`SIGNALS`), and ``weight_norm`` and ``motor_torque`` when asked for; ``saturated``
+    ``(3, n)``;
     ``stopped``, ``None`` or why the run ended early; and ``metrics`` over every sample run
     (``samples``). Raises :class:`ScenarioError` naming the field of an invalid table, and as
     its source the scenario's file, or ``arguments`` when the field came from the arguments here;
@@ -271,11 +290,15 @@ def simulate(
     if substeps is not None:
         plant_table["substeps"] = substeps
         given.append("plant.substeps")
+    if actuator is not None:
+        plant_table["actuator"] = actuator
+        given.append("plant.actuator")
     loop = dict(base.loop)
     for key, value in (
         ("reference", reference),
         ("disturbance", disturbance),
         ("noise", noise),
+        ("sensors", sensors),
         ("sample_time", sample_time),
         ("duration", duration),
     ):

@@ -37,8 +37,8 @@ pub use platform::{
 pub use rbf::{RbfNetwork, RbfParams};
 pub use sensor::{ChannelParams, FilterOrder, SensorParams, Sensors};
 pub use signal::{
-    AnchoredSignal, AxisSignal, NoiseKind, NoiseParams, NoiseSource, PreparedSignal, Signal3,
-    SineTerm, Waveform,
+    AnchoredSignal, AxisSignal, Chirp, NoiseKind, NoiseParams, NoiseSource, PreparedSignal,
+    Profile, Ramp, Signal3, SineTerm, Step, Sweep, Waveform,
 };
 pub use sliding::{ErrorReference, ReachingParams, SlidingMode, SlidingModeParams, SurfaceParams};
 pub use td::{

@@ -49,12 +49,13 @@ const STATE_SIGNALS: [&str; 9] = [
     "disturbance",
 ];
 
-/// Logged only when asked for: `‖Ŵᵢ‖`, the norm of each axis's network weights (eq. 34), zero
-/// without a network.
-const WEIGHT_NORM: &str = "weight_norm";
+/// Logged only when asked for: `weight_norm`, `‖Ŵᵢ‖`, the norm of each axis's network weights
+/// (eq. 34), zero without a network; `motor_torque`, the torque the motor driver held over the
+/// sample (the command itself without an actuator).
+const OPTIONAL_SIGNALS: [&str; 2] = ["weight_norm", "motor_torque"];
 
 /// Number of signals a run can record.
-pub const SIGNAL_COUNT: usize = STATE_SIGNALS.len() + OUTPUT_TERMS + 1;
+pub const SIGNAL_COUNT: usize = STATE_SIGNALS.len() + OUTPUT_TERMS + OPTIONAL_SIGNALS.len();
 
 /// Every signal a run can record, in the order of the returned dict.
 pub fn signal_names() -> [&'static str; SIGNAL_COUNT] {
@@ -62,7 +63,7 @@ pub fn signal_names() -> [&'static str; SIGNAL_COUNT] {
     std::array::from_fn(|j| match j {
         j if j < STATE_SIGNALS.len() => STATE_SIGNALS[j],
         j if j < STATE_SIGNALS.len() + OUTPUT_TERMS => terms[j - STATE_SIGNALS.len()].0,
-        _ => WEIGHT_NORM,
+        j => OPTIONAL_SIGNALS[j - STATE_SIGNALS.len() - OUTPUT_TERMS],
     })
 }
 
@@ -111,7 +112,8 @@ impl RecordOptions {
 }
 
 /// Reads `simulate`'s recording arguments: `record`, a list of names of [`signal_names`]
-/// (`None`: every signal but `weight_norm`; empty: metrics only), `record_every` ≥ 1 and the
+/// (`None`: every signal but the optional ones, `weight_norm` and `motor_torque`; empty:
+/// metrics only), `record_every` ≥ 1 and the
 /// metrics' `settling_time`.
 pub fn record_options(
     record: Option<&Bound<'_, PyAny>>,
@@ -120,7 +122,7 @@ pub fn record_options(
 ) -> PyResult<RecordOptions> {
     use crate::config::field_error;
     let names = signal_names();
-    let mut signals = names.map(|n| n != WEIGHT_NORM);
+    let mut signals = names.map(|n| !OPTIONAL_SIGNALS.contains(&n));
     if let Some(list) = record.filter(|r| !r.is_none()) {
         let known = || names.join(", ");
         if list.is_instance_of::<pyo3::types::PyString>() {
@@ -266,7 +268,8 @@ impl Recording {
             let value = |j: usize| match j.checked_sub(state.len()) {
                 None => state[j],
                 Some(term) if term < OUTPUT_TERMS => terms[term].1,
-                Some(_) => closed.controller().weight_norms(),
+                Some(OUTPUT_TERMS) => closed.controller().weight_norms(),
+                Some(_) => s.motor_torque,
             };
             for ((_, values), &j) in signals.iter_mut().zip(&selected) {
                 let v = value(j);

@@ -127,7 +127,19 @@ impl<T: Real> AnchoredSignal<'_, T> {
     /// The `order`-th time derivative at the anchor time (order 0 is the value); the same as
     /// [`PreparedSignal::derivative`] there, to rounding.
     pub fn derivative(&self, order: u32) -> Vector3<T> {
-        self.per_axis(|axis, anchor| anchor.derivative(axis, order))
+        let waves = self.per_axis(|axis, anchor| anchor.derivative(axis, order));
+        self.with_profiles(waves, self.time, order)
+    }
+
+    /// `values` plus each axis's profile at `time` (nothing is added without profiles).
+    fn with_profiles(&self, values: Vector3<T>, time: T, order: u32) -> Vector3<T> {
+        if !self.signal.profiled {
+            return values;
+        }
+        values
+            + self
+                .signal
+                .per_axis(|i| self.signal.signal.axes[i].profile.derivative(time, order))
     }
 
     /// The value at the anchor time.
@@ -146,13 +158,14 @@ impl<T: Real> AnchoredSignal<'_, T> {
         if offset == T::zero() {
             return self.value();
         }
-        self.per_axis(|axis, anchor| {
+        let waves = self.per_axis(|axis, anchor| {
             if axis.contains(time) == anchor.inside {
                 anchor.value_after(axis, offset, time)
             } else {
-                axis.derivative(time, 0)
+                axis.waveform(axis.contains(time)).derivative(time, 0)
             }
-        })
+        });
+        self.with_profiles(waves, time, 0)
     }
 }
 

@@ -2,8 +2,10 @@
 //! runs stay in Rust without allocation.
 
 mod anchor;
+mod profile;
 
 pub use anchor::AnchoredSignal;
+pub use profile::{Chirp, MAX_RAMPS, MAX_STEPS, Profile, Ramp, Step, Sweep};
 
 use crate::Error;
 use crate::math::{Real, Vector3, lit, magnitude_limit};
@@ -148,8 +150,9 @@ impl<T: Real> Waveform<T> {
     }
 }
 
-/// One axis of a signal: `inside` on the closed window `[start, end]`, `outside` elsewhere.
-/// With `start > end` the window is empty and the signal is `outside` everywhere.
+/// One axis of a signal: `inside` on the closed window `[start, end]`, `outside` elsewhere,
+/// plus a profile of steps, ramps and a chirp at all times. With `start > end` the window is
+/// empty and the waveform is `outside` everywhere.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxisSignal<T> {
     /// Signal outside the window.
@@ -160,17 +163,14 @@ pub struct AxisSignal<T> {
     pub start: T,
     /// Window end, s.
     pub end: T,
+    /// Steps, ramps and a chirp added at all times (empty by default).
+    pub profile: Profile<T>,
 }
 
 impl<T: Real> AxisSignal<T> {
     /// The same waveform at all times.
     pub fn always(waveform: Waveform<T>) -> Self {
-        Self {
-            outside: waveform,
-            inside: waveform,
-            start: T::one(),
-            end: T::zero(),
-        }
+        Self::windowed(waveform, waveform, T::one(), T::zero())
     }
 
     /// `inside` on `[start, end]`, `outside` elsewhere.
@@ -180,7 +180,14 @@ impl<T: Real> AxisSignal<T> {
             inside,
             start,
             end,
+            profile: Profile::empty(),
         }
+    }
+
+    /// This signal with `profile` added.
+    pub fn with_profile(mut self, profile: Profile<T>) -> Self {
+        self.profile = profile;
+        self
     }
 
     /// True when the window holds any time (`start ≤ end`).
@@ -188,12 +195,14 @@ impl<T: Real> AxisSignal<T> {
         self.start <= self.end
     }
 
-    /// True when a window edge, where the signal may jump, lies in `[from, to]`.
+    /// True when a window edge, where the signal may jump, or a jump or corner of the profile
+    /// lies in `[from, to]`.
     pub fn has_edge_in(&self, from: T, to: T) -> bool {
-        self.has_window()
+        (self.has_window()
             && [self.start, self.end]
                 .iter()
-                .any(|edge| from <= *edge && *edge <= to)
+                .any(|edge| from <= *edge && *edge <= to))
+            || self.profile.has_edge_in(from, to)
     }
 
     /// True when `t` lies in the closed window `[start, end]`.
@@ -206,9 +215,15 @@ impl<T: Real> AxisSignal<T> {
         if inside { &self.inside } else { &self.outside }
     }
 
-    /// The `order`-th time derivative at `t` (piecewise: the window edges are not smoothed).
+    /// The `order`-th time derivative at `t` (piecewise: the window edges are not smoothed;
+    /// the profile's as [`Profile::derivative`] says).
     pub fn derivative(&self, t: T, order: u32) -> T {
-        self.waveform(self.contains(t)).derivative(t, order)
+        let waveform = self.waveform(self.contains(t)).derivative(t, order);
+        if self.profile.is_empty() {
+            waveform
+        } else {
+            waveform + self.profile.derivative(t, order)
+        }
     }
 }
 
@@ -241,14 +256,18 @@ impl<T: Real> Signal3<T> {
     }
 
     /// The highest frequency of a sine term with a non-zero amplitude on any axis, inside or
-    /// outside the windows, Hz (0 for a constant signal).
+    /// outside the windows, or of a chirp, Hz (0 for a constant signal).
     pub fn highest_frequency(&self) -> T {
-        self.axes
+        let terms = self
+            .axes
             .iter()
             .flat_map(|axis| [&axis.outside, &axis.inside])
             .flat_map(|waveform| waveform.terms.iter())
             .filter(|term| term.amplitude != T::zero())
-            .fold(T::zero(), |highest, term| highest.max(term.frequency.abs()))
+            .fold(T::zero(), |highest, term| highest.max(term.frequency.abs()));
+        self.axes.iter().fold(terms, |highest, axis| {
+            highest.max(axis.profile.highest_frequency())
+        })
     }
 
     /// True when a window edge of any axis lies in `[from, to]`: the signal is smooth over
@@ -266,20 +285,19 @@ impl<T: Real> Signal3<T> {
     /// An upper bound of the `order`-th derivative's magnitude at any time on any axis, inside
     /// or outside the windows (an empty window's waveform counts nothing): never NaN, infinite
     /// when it overflows. It takes each term at its crest, so a term that never reaches it (0 Hz
-    /// with phase 0) still counts its amplitude.
+    /// with phase 0) still counts its amplitude; a profile adds its own bound.
     pub fn derivative_bound(&self, order: u32) -> T {
-        self.axes
-            .iter()
-            .flat_map(|axis| {
-                [
-                    Some(&axis.outside),
-                    axis.has_window().then_some(&axis.inside),
-                ]
-            })
-            .flatten()
-            .fold(T::zero(), |bound, waveform| {
-                bound.max(waveform.derivative_bound(order))
-            })
+        self.axes.iter().fold(T::zero(), |bound, axis| {
+            let waveforms = [
+                Some(&axis.outside),
+                axis.has_window().then_some(&axis.inside),
+            ];
+            let waveform = waveforms
+                .into_iter()
+                .flatten()
+                .fold(T::zero(), |b, w| b.max(w.derivative_bound(order)));
+            bound.max(waveform + axis.profile.derivative_bound(order))
+        })
     }
 
     /// Checks that every number is finite and every angular frequency within the magnitude
@@ -291,6 +309,7 @@ impl<T: Real> Signal3<T> {
             if !(axis.start.is_finite() && axis.end.is_finite()) {
                 return Err(Error::invalid(name, "finite window bounds"));
             }
+            axis.profile.validate(name)?;
         }
         Ok(())
     }
@@ -302,6 +321,8 @@ impl<T: Real> Signal3<T> {
 pub struct PreparedSignal<T> {
     signal: Signal3<T>,
     uniform: bool,
+    /// Some axis has a non-empty profile.
+    profiled: bool,
 }
 
 impl<T: Real> PreparedSignal<T> {
@@ -309,6 +330,7 @@ impl<T: Real> PreparedSignal<T> {
     pub fn new(signal: Signal3<T>) -> Self {
         Self {
             uniform: signal.is_uniform(),
+            profiled: signal.axes.iter().any(|axis| !axis.profile.is_empty()),
             signal,
         }
     }

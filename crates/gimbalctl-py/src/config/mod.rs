@@ -4,18 +4,18 @@
 mod controllers;
 mod hardware;
 mod reader;
+mod signals;
 
 pub use controllers::{
     DEFAULT_DURATION, DEFAULT_SAMPLE_TIME, NEURONS, controller, sliding_presets, torque_limit_at,
 };
 pub use hardware::FILTER_ORDER;
 pub use reader::{Section, core_error, count, field_error, join, name_of, number, triple};
+pub use signals::signal;
 
-use gc::{Vector3, Waveform};
+use gc::Vector3;
 use gimbalctl_core as gc;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
-use reader::as_rows;
 
 /// Most plant integration steps per control sample. The plant's fastest dynamics (friction
 /// sticking within `stick_band`, the 1 kHz control of section 5) are resolved with the default
@@ -231,75 +231,6 @@ pub fn plant(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<PlantCon
         ),
     })?;
     Ok(PlantConfig { params, initial })
-}
-
-const AXIS_KEYS: &[&str] = &["offset", "terms", "window"];
-const WINDOW_KEYS: &[&str] = &["start", "end", "offset", "terms"];
-
-fn waveform(s: &Section<'_>) -> PyResult<Waveform<f64>> {
-    let mut w = Waveform::constant(s.float("offset", 0.0)?);
-    if let Some(terms) = s.raw("terms")? {
-        let path = join(s.path(), "terms");
-        let message =
-            "must be a list of [amplitude, frequency_hz] or [amplitude, frequency_hz, phase_rad]";
-        let rows: Vec<Vec<f64>> = as_rows(&terms).ok_or_else(|| field_error(&path, message))?;
-        if rows.len() > gc::signal::MAX_TERMS {
-            return Err(field_error(
-                &path,
-                format!("at most {} terms", gc::signal::MAX_TERMS),
-            ));
-        }
-        for (i, row) in rows.iter().enumerate() {
-            let term = match row.as_slice() {
-                [a, f] => gc::SineTerm::new(*a, *f),
-                [a, f, phase] => gc::SineTerm {
-                    amplitude: *a,
-                    frequency: *f,
-                    phase: *phase,
-                },
-                _ => return Err(field_error(&path, message)),
-            };
-            w = w.with_term(i, term);
-        }
-    }
-    Ok(w)
-}
-
-fn axis_signal(object: &Bound<'_, PyAny>, path: &str) -> PyResult<gc::AxisSignal<f64>> {
-    let s = Section::new(object, path, AXIS_KEYS)?;
-    let outside = waveform(&s)?;
-    Ok(match s.section("window", WINDOW_KEYS)? {
-        None => gc::AxisSignal::always(outside),
-        Some(w) => {
-            let start = w.float("start", 0.0)?;
-            let end = w.float("end", 0.0)?;
-            if end < start {
-                return Err(field_error(&join(w.path(), "end"), "must be >= start"));
-            }
-            gc::AxisSignal::windowed(outside, waveform(&w)?, start, end)
-        }
-    })
-}
-
-/// A signal: one axis table used for all three axes, or a list of three.
-pub fn signal(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<gc::Signal3<f64>> {
-    let Some(object) = object else {
-        return Ok(gc::Signal3::zero());
-    };
-    if object.cast::<PyDict>().is_ok() {
-        return Ok(gc::Signal3::uniform(axis_signal(object, path)?));
-    }
-    let items: Vec<Bound<'_, PyAny>> = object
-        .extract()
-        .map_err(|_| field_error(path, "must be a table or a list of 3 tables"))?;
-    if items.len() != 3 {
-        return Err(field_error(path, "must be a table or a list of 3 tables"));
-    }
-    let mut axes = [gc::AxisSignal::always(Waveform::zero()); 3];
-    for (i, item) in items.iter().enumerate() {
-        axes[i] = axis_signal(item, &format!("{path}[{i}]"))?;
-    }
-    Ok(gc::Signal3 { axes })
 }
 
 const NOISE_KEYS: &[&str] = &["angle_amplitude", "rate_amplitude", "kind", "seed"];
