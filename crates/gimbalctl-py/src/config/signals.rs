@@ -88,6 +88,15 @@ fn profile(s: &Section<'_>) -> PyResult<gc::Profile<f64>> {
         };
     }
     if let Some(c) = s.section("chirp", CHIRP_KEYS)? {
+        for key in ["start_frequency", "end_frequency", "duration"] {
+            if c.raw(key)?.is_none() {
+                return Err(field_error(
+                    &join(c.path(), key),
+                    "is required for a chirp (start_frequency and end_frequency in Hz, \
+                     duration in s)",
+                ));
+            }
+        }
         let d = gc::Chirp::none();
         p.chirp = gc::Chirp {
             amplitude: c.float("amplitude", 1.0)?,
