@@ -34,7 +34,7 @@ def test_explicit_defaults_are_the_ideal_loop_bit_for_bit() -> None:
 
 
 def test_a_delay_is_the_reading_n_samples_late() -> None:
-    r = run(sensors={"encoder": {"delay": 2}, "gyro": {"delay": 5}})
+    r = run(sensors={"angle": {"delay": 2}, "rate": {"delay": 5}})
     for measured, true, delay in (("measured_angles", "angles", 2), ("measured_rates", "rates", 5)):
         late = np.maximum(np.arange(r.time.size) - delay, 0)
         np.testing.assert_array_equal(r.signals[measured], r.signals[true][:, late])
@@ -42,7 +42,7 @@ def test_a_delay_is_the_reading_n_samples_late() -> None:
 
 def test_an_encoder_reads_whole_counts() -> None:
     counts = 4096
-    r = run(sensors={"encoder": {"counts_per_revolution": counts}})
+    r = run(sensors={"angle": {"counts_per_revolution": counts}})
     step = 2 * np.pi / counts
     measured, true = r.signals["measured_angles"], r.signals["angles"]
     np.testing.assert_allclose(measured, np.round(true / step) * step, rtol=0, atol=1e-15)
@@ -57,7 +57,7 @@ def test_gyro_bandwidth_is_scipys_first_order_hold_discretization(
     order: str, damping: float | None
 ) -> None:
     bandwidth = 80.0
-    gyro: dict[str, Any] = {"bandwidth": bandwidth, "filter_order": order}
+    rate: dict[str, Any] = {"bandwidth": bandwidth, "filter_order": order}
     w = 2 * np.pi * bandwidth
     if order == "first":
         system = (np.array([[-w]]), np.array([[w]]), np.array([[1.0]]), np.array([[0.0]]))
@@ -66,7 +66,7 @@ def test_gyro_bandwidth_is_scipys_first_order_hold_discretization(
         zeta = float(damping or 0.0)
         a = np.array([[0.0, 1.0], [-w * w, -2 * zeta * w]])
         system = (a, np.array([[0.0], [w * w]]), np.array([[1.0, 0.0]]), np.array([[0.0]]))
-    r = run(sensors={"gyro": gyro})
+    r = run(sensors={"rate": gyro})
     discrete = signal.cont2discrete(system, H, method="foh")
     true, measured = r.signals["rates"], r.signals["measured_rates"]
     for axis in range(3):
@@ -107,15 +107,15 @@ def test_the_slew_limit_bounds_each_samples_change() -> None:
 
 
 def test_sensors_and_actuator_are_reproducible_and_named_in_errors(tmp_path: Path) -> None:
-    sensors = {"gyro": {"noise_density": 1e-3, "bias_walk": 1e-3, "bias": 0.01}, "seed": 4}
+    sensors = {"rate": {"noise_density": 1e-3, "bias_walk": 1e-3, "bias": 0.01}, "seed": 4}
     first, again = run(sensors=sensors), run(sensors=sensors)
     np.testing.assert_array_equal(first.signals["measured_rates"], again.signals["measured_rates"])
     other = run(sensors={**sensors, "seed": 5})
     assert not np.array_equal(other.signals["measured_rates"], first.signals["measured_rates"])
     cases = {
-        "loop.sensors.gyro.delay": {"sensors": {"gyro": {"delay": 33}}},
-        "loop.sensors.encoder.damping": {"sensors": {"encoder": {"damping": 0}}},
-        "loop.sensors.gyro.unknown": {"sensors": {"gyro": {"unknown": 1}}},
+        "loop.sensors.rate.delay": {"sensors": {"rate": {"delay": 33}}},
+        "loop.sensors.angle.damping": {"sensors": {"angle": {"damping": 0}}},
+        "loop.sensors.rate.unknown": {"sensors": {"rate": {"unknown": 1}}},
         "plant.actuator.slew_rate": {"actuator": {"slew_rate": -1}},
         "plant.actuator.ripple.phase": {"actuator": {"ripple": {"phase": float("nan")}}},
     }
@@ -124,9 +124,9 @@ def test_sensors_and_actuator_are_reproducible_and_named_in_errors(tmp_path: Pat
             run(**kwargs)
     scenario = tmp_path / "hardware.toml"
     scenario.write_text(
-        '[loop]\nduration = 0.1\n[loop.sensors.encoder]\ncounts_per_revolution = "many"\n'
+        '[loop]\nduration = 0.1\n[loop.sensors.angle]\ncounts_per_revolution = "many"\n'
         '[controllers.PID]\nkind = "pid"\n'
     )
     with pytest.raises(gimbalctl.ScenarioError) as error:
         gimbalctl.simulate(gimbalctl.load(scenario), "PID")
-    assert str(error.value).startswith(f"{scenario}: loop.sensors.encoder.counts_per_revolution")
+    assert str(error.value).startswith(f"{scenario}: loop.sensors.angle.counts_per_revolution")

@@ -218,8 +218,9 @@ def simulate(
         ``{"angle_amplitude", "rate_amplitude", "kind": "uniform" | "gaussian", "seed"}``, added
         to what the sensors read.
     sensors
-        ``{"encoder": {...}, "gyro": {...}, "seed"}`` (the loop's ``sensors`` table), each channel
-        with ``delay`` (samples, at most 32), ``quantization`` (or, for an encoder,
+        ``{"angle": {...}, "rate": {...}, "seed"}`` (the loop's ``sensors`` table: the angle
+        channel, an encoder or an attitude estimate, and the rate channel, a gyro), each channel
+        with ``delay`` (samples, at most 32), ``quantization`` (or, for an angle,
         ``counts_per_revolution``), ``bias``, ``bias_walk`` (unit/s/√Hz), ``noise_density``
         (unit/√Hz), ``bandwidth`` (Hz), ``filter_order`` (``"first"``, ``"second"``) and
         ``damping``; perfect sensors when absent (docs/hardware.md).

@@ -28,7 +28,7 @@ pub struct LoopParams<T> {
     pub disturbance: Signal3<T>,
     /// Measurement noise, added to what the sensors read.
     pub noise: NoiseParams<T>,
-    /// The encoder and the gyro between the plant and the controller. Default: perfect, the
+    /// The angle and rate sensors between the plant and the controller. Default: perfect, the
     /// measurement is the true state plus `noise`.
     pub sensors: SensorParams<T>,
     /// Control sample time, s (section 5: 1 kHz, 1e-3 s).

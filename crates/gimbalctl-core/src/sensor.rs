@@ -1,6 +1,7 @@
-//! The sensors between the platform and the controller: an encoder on the joint angles and a
-//! gyro on the rates, each with a bandwidth, a bias and its random walk, white noise given as a
-//! density, a quantization step and a delay in samples. The paper's controller sees the true
+//! The sensors between the platform and the controller: an angle channel (the encoders on the
+//! joints, or the attitude estimate of an IMU) and a rate channel (the gyro), each with a
+//! bandwidth, a bias and its random walk, white noise given as a density, a quantization step
+//! and a delay in samples. The paper's controller sees the true
 //! state (plus the loop's noise); every part here is off by default, and then the measurement is
 //! what it was, bit for bit.
 //!
@@ -123,33 +124,33 @@ struct ChannelNames {
     damping: &'static str,
 }
 
-const ENCODER_NAMES: ChannelNames = ChannelNames {
-    delay: "sensors.encoder.delay",
-    quantization: "sensors.encoder.quantization",
-    bias: "sensors.encoder.bias",
-    bias_walk: "sensors.encoder.bias_walk",
-    noise_density: "sensors.encoder.noise_density",
-    bandwidth: "sensors.encoder.bandwidth",
-    damping: "sensors.encoder.damping",
+const ANGLE_NAMES: ChannelNames = ChannelNames {
+    delay: "sensors.angle.delay",
+    quantization: "sensors.angle.quantization",
+    bias: "sensors.angle.bias",
+    bias_walk: "sensors.angle.bias_walk",
+    noise_density: "sensors.angle.noise_density",
+    bandwidth: "sensors.angle.bandwidth",
+    damping: "sensors.angle.damping",
 };
 
-const GYRO_NAMES: ChannelNames = ChannelNames {
-    delay: "sensors.gyro.delay",
-    quantization: "sensors.gyro.quantization",
-    bias: "sensors.gyro.bias",
-    bias_walk: "sensors.gyro.bias_walk",
-    noise_density: "sensors.gyro.noise_density",
-    bandwidth: "sensors.gyro.bandwidth",
-    damping: "sensors.gyro.damping",
+const RATE_NAMES: ChannelNames = ChannelNames {
+    delay: "sensors.rate.delay",
+    quantization: "sensors.rate.quantization",
+    bias: "sensors.rate.bias",
+    bias_walk: "sensors.rate.bias_walk",
+    noise_density: "sensors.rate.noise_density",
+    bandwidth: "sensors.rate.bandwidth",
+    damping: "sensors.rate.damping",
 };
 
-/// The encoder (joint angles, rad) and the gyro (rates, rad/s) and the seed of their noise.
+/// The angle channel (rad), the rate channel (rad/s) and the seed of their noise.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorParams<T> {
-    /// The angle channel.
-    pub encoder: ChannelParams<T>,
+    /// The angle channel (an encoder's quantization, an estimator's delay).
+    pub angle: ChannelParams<T>,
     /// The rate channel.
-    pub gyro: ChannelParams<T>,
+    pub rate: ChannelParams<T>,
     /// Seed of the sensors' own generator (independent of the loop's noise seed); the same seed
     /// gives the same readings bit for bit.
     pub seed: u64,
@@ -159,8 +160,8 @@ impl<T: Real> Default for SensorParams<T> {
     /// Perfect sensors.
     fn default() -> Self {
         Self {
-            encoder: ChannelParams::default(),
-            gyro: ChannelParams::default(),
+            angle: ChannelParams::default(),
+            rate: ChannelParams::default(),
             seed: 0,
         }
     }
@@ -169,13 +170,13 @@ impl<T: Real> Default for SensorParams<T> {
 impl<T: Real> SensorParams<T> {
     /// Validates both channels.
     pub fn validate(&self) -> Result<(), Error> {
-        self.encoder.validate(&ENCODER_NAMES)?;
-        self.gyro.validate(&GYRO_NAMES)
+        self.angle.validate(&ANGLE_NAMES)?;
+        self.rate.validate(&RATE_NAMES)
     }
 
     /// True when either channel changes what it measures.
     pub fn is_on(&self) -> bool {
-        self.encoder.is_on() || self.gyro.is_on()
+        self.angle.is_on() || self.rate.is_on()
     }
 }
 
@@ -412,23 +413,23 @@ impl<T: Real> Channel<T> {
 /// What both channels measure at one sample, to be committed once the sample succeeds.
 #[derive(Debug, Clone)]
 pub struct SensorReading<T> {
-    encoder: ChannelReading<T>,
-    gyro: ChannelReading<T>,
+    angle: ChannelReading<T>,
+    rate: ChannelReading<T>,
     noise: NoiseSource,
 }
 
 impl<T: Real> SensorReading<T> {
     /// The measured angles and rates.
     pub fn measured(&self) -> (Vector3<T>, Vector3<T>) {
-        (self.encoder.measured, self.gyro.measured)
+        (self.angle.measured, self.rate.measured)
     }
 }
 
-/// The encoder and the gyro of a loop, with their state.
+/// The angle and rate channels of a loop, with their state.
 #[derive(Debug, Clone)]
 pub struct Sensors<T> {
-    encoder: Channel<T>,
-    gyro: Channel<T>,
+    angle: Channel<T>,
+    rate: Channel<T>,
     seed: u64,
     noise: NoiseSource,
     started: bool,
@@ -440,8 +441,8 @@ impl<T: Real> Sensors<T> {
     pub fn new(params: &SensorParams<T>, h: T) -> Result<Self, Error> {
         params.validate()?;
         Ok(Self {
-            encoder: Channel::new(params.encoder, h, &ENCODER_NAMES)?,
-            gyro: Channel::new(params.gyro, h, &GYRO_NAMES)?,
+            angle: Channel::new(params.angle, h, &ANGLE_NAMES)?,
+            rate: Channel::new(params.rate, h, &RATE_NAMES)?,
             seed: params.seed,
             noise: NoiseSource::new(NoiseKind::Gaussian, params.seed),
             started: false,
@@ -458,8 +459,8 @@ impl<T: Real> Sensors<T> {
             };
             c.delay_line = DelayLine::new();
         };
-        restart(&mut self.encoder);
-        restart(&mut self.gyro);
+        restart(&mut self.angle);
+        restart(&mut self.rate);
         self.noise = NoiseSource::new(NoiseKind::Gaussian, self.seed);
         self.started = false;
     }
@@ -469,11 +470,11 @@ impl<T: Real> Sensors<T> {
     pub fn read(&self, angles: &Vector3<T>, rates: &Vector3<T>, h: T) -> SensorReading<T> {
         let first = !self.started;
         let mut noise = self.noise.clone();
-        let encoder = self.encoder.read(angles, h, first, &mut noise);
-        let gyro = self.gyro.read(rates, h, first, &mut noise);
+        let angle = self.angle.read(angles, h, first, &mut noise);
+        let rate = self.rate.read(rates, h, first, &mut noise);
         SensorReading {
-            encoder,
-            gyro,
+            angle,
+            rate,
             noise,
         }
     }
@@ -481,8 +482,8 @@ impl<T: Real> Sensors<T> {
     /// Takes `reading` (from [`Sensors::read`] on this state) as the sample's.
     pub fn commit(&mut self, reading: SensorReading<T>) {
         let first = !self.started;
-        self.encoder.commit(&reading.encoder, first);
-        self.gyro.commit(&reading.gyro, first);
+        self.angle.commit(&reading.angle, first);
+        self.rate.commit(&reading.rate, first);
         self.noise = reading.noise;
         self.started = true;
     }

@@ -118,7 +118,7 @@ fn default_runs_are_bit_for_bit_those_of_the_release() {
 #[test]
 fn the_fingerprint_sees_a_one_sample_sensor_delay() {
     let mut params = sine_tracking::<f64>();
-    params.sensors.gyro.delay = 1;
+    params.sensors.rate.delay = 1;
     let (_, controller) = all_controllers::<f64>().into_iter().next().unwrap();
     let mut closed = ClosedLoop::new(default_plant(), controller, params).unwrap();
     let delayed = fingerprint(&run(&mut closed, 5000));

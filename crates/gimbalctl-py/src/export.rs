@@ -88,8 +88,8 @@ fn sensors<'py>(py: Python<'py>, s: &gc::SensorParams<f64>) -> PyResult<Bound<'p
         Ok(d)
     };
     let d = PyDict::new(py);
-    d.set_item("encoder", channel(&s.encoder)?)?;
-    d.set_item("gyro", channel(&s.gyro)?)?;
+    d.set_item("angle", channel(&s.angle)?)?;
+    d.set_item("rate", channel(&s.rate)?)?;
     d.set_item("seed", s.seed)?;
     Ok(d)
 }

@@ -3,10 +3,10 @@ use core::f64::consts::TAU;
 
 const H: f64 = 1e-3;
 
-fn sensors(encoder: ChannelParams<f64>, gyro: ChannelParams<f64>) -> Sensors<f64> {
+fn sensors(angle: ChannelParams<f64>, rate: ChannelParams<f64>) -> Sensors<f64> {
     let params = SensorParams {
-        encoder,
-        gyro,
+        angle,
+        rate,
         seed: 7,
     };
     Sensors::new(&params, H).unwrap()
@@ -210,8 +210,8 @@ fn noise_and_bias_walk_have_their_stated_standard_deviations() {
     let (mut white_sq, mut end_sq, mut count) = (0.0, 0.0, 0.0);
     for seed in 0..200 {
         let params = SensorParams {
-            encoder: ChannelParams::default(),
-            gyro: channel,
+            angle: ChannelParams::default(),
+            rate: channel,
             seed,
         };
         let mut s = Sensors::new(&params, H).unwrap();
@@ -288,8 +288,8 @@ fn invalid_parameters_are_named() {
     let bad = |channel: ChannelParams<f64>| {
         Sensors::new(
             &SensorParams {
-                encoder: ChannelParams::default(),
-                gyro: channel,
+                angle: ChannelParams::default(),
+                rate: channel,
                 seed: 0,
             },
             H,
@@ -303,7 +303,7 @@ fn invalid_parameters_are_named() {
     assert_eq!(
         bad(too_long),
         Some(Error::invalid(
-            "sensors.gyro.delay",
+            "sensors.rate.delay",
             "at most MAX_DELAY (32) samples"
         ))
     );
@@ -314,7 +314,7 @@ fn invalid_parameters_are_named() {
     assert_eq!(
         bad(negative),
         Some(Error::invalid(
-            "sensors.gyro.quantization",
+            "sensors.rate.quantization",
             "finite and >= 0"
         ))
     );
@@ -327,7 +327,7 @@ fn invalid_parameters_are_named() {
         matches!(
             bad(huge),
             Some(Error::InvalidParameter {
-                name: "sensors.gyro.bandwidth",
+                name: "sensors.rate.bandwidth",
                 ..
             })
         ),
@@ -351,8 +351,8 @@ fn f32_sensors_follow_f64() {
     };
     let out64 = run_encoder(channel64, 300, |t| (20.0 * t).sin());
     let p32 = SensorParams {
-        encoder: channel32,
-        gyro: ChannelParams::default(),
+        angle: channel32,
+        rate: ChannelParams::default(),
         seed: 7,
     };
     let mut s = Sensors::<f32>::new(&p32, 1e-3).unwrap();

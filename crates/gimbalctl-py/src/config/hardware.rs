@@ -41,8 +41,8 @@ pub fn actuator(section: Option<Section<'_>>) -> PyResult<gc::ActuatorParams<f64
 }
 
 /// Keys of a sensors table.
-pub const SENSOR_KEYS: &[&str] = &["encoder", "gyro", "seed"];
-/// Keys of one sensor channel; `counts_per_revolution` is the encoder's alternative to
+pub const SENSOR_KEYS: &[&str] = &["angle", "rate", "seed"];
+/// Keys of one sensor channel; `counts_per_revolution` is an encoder's alternative to
 /// `quantization`.
 pub const CHANNEL_KEYS: &[&str] = &[
     "delay",
@@ -106,8 +106,8 @@ pub fn sensors(section: Option<Section<'_>>) -> PyResult<gc::SensorParams<f64>> 
     let d = gc::SensorParams::<f64>::default();
     let Some(s) = section else { return Ok(d) };
     let p = gc::SensorParams {
-        encoder: channel(s.section("encoder", CHANNEL_KEYS)?)?,
-        gyro: channel(s.section("gyro", CHANNEL_KEYS)?)?,
+        angle: channel(s.section("angle", CHANNEL_KEYS)?)?,
+        rate: channel(s.section("rate", CHANNEL_KEYS)?)?,
         seed: s.uint("seed", d.seed)?,
     };
     let loop_path = s.path().strip_suffix(".sensors").unwrap_or(s.path());
