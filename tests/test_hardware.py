@@ -57,7 +57,7 @@ def test_gyro_bandwidth_is_scipys_first_order_hold_discretization(
     order: str, damping: float | None
 ) -> None:
     bandwidth = 80.0
-    rate: dict[str, Any] = {"bandwidth": bandwidth, "filter_order": order}
+    gyro: dict[str, Any] = {"bandwidth": bandwidth, "filter_order": order}
     w = 2 * np.pi * bandwidth
     if order == "first":
         system = (np.array([[-w]]), np.array([[w]]), np.array([[1.0]]), np.array([[0.0]]))

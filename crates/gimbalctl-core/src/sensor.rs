@@ -472,11 +472,7 @@ impl<T: Real> Sensors<T> {
         let mut noise = self.noise.clone();
         let angle = self.angle.read(angles, h, first, &mut noise);
         let rate = self.rate.read(rates, h, first, &mut noise);
-        SensorReading {
-            angle,
-            rate,
-            noise,
-        }
+        SensorReading { angle, rate, noise }
     }
 
     /// Takes `reading` (from [`Sensors::read`] on this state) as the sample's.
