@@ -168,6 +168,14 @@ class Plant:
     def step(
         self, torque: _Vec3, dt: float, *, t: float = 0.0, disturbance: _Vec3 = ...
     ) -> _F64: ...
+    def derivative(
+        self,
+        torque: _Vec3,
+        *,
+        disturbance: _Vec3 = ...,
+        base_rate: _Vec3 = ...,
+        base_acceleration: _Vec3 = ...,
+    ) -> tuple[_F64, _F64, _F64]: ...
     @property
     def angles(self) -> _F64: ...
     @property

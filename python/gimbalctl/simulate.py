@@ -52,13 +52,24 @@ SIGNALS: dict[str, str] = {
     "reference_acceleration_used": "rad/s²",
     "weight_norm": "N·m",
     "motor_torque": "N·m",
+    "joint_angles": "rad",
+    "joint_rates": "rad/s",
+    "base_angles": "rad",
 }
 
 #: Signals recorded only when ``record`` names them: ``weight_norm`` (‖Ŵᵢ‖, the norm of each
 #: axis's network weights, eq. 34), which a long run asks for to watch the weights drift, and
 #: ``motor_torque`` (what the motor driver of ``plant.actuator`` held over each sample; the
-#: command ``torque`` itself without one).
-OPTIONAL_RECORD: tuple[str, ...] = ("weight_norm", "motor_torque")
+#: command ``torque`` itself without one), and with a moving base (``base_motion``) the
+#: ``joint_angles`` and ``joint_rates`` of the plant and the ``base_angles``; ``angles`` and
+#: ``rates`` are then the platform's inertial attitude, the joint state on a still base.
+OPTIONAL_RECORD: tuple[str, ...] = (
+    "weight_norm",
+    "motor_torque",
+    "joint_angles",
+    "joint_rates",
+    "base_angles",
+)
 #: Signals recorded unless ``record`` says otherwise: all but the optional ones.
 DEFAULT_RECORD: tuple[str, ...] = tuple(name for name in SIGNALS if name not in OPTIONAL_RECORD)
 
@@ -176,6 +187,7 @@ def simulate(
     plant: Mapping[str, Any] | None = None,
     reference: Signal | None = None,
     disturbance: Signal | None = None,
+    base_motion: Signal | None = None,
     noise: Mapping[str, Any] | None = None,
     sensors: Mapping[str, Any] | None = None,
     actuator: Mapping[str, Any] | None = None,
@@ -205,15 +217,19 @@ def simulate(
         ``integrator`` (``"rk4"``, ``"euler"``), ``substeps``, ``stepping`` (``"adaptive"``:
         one step of at most ``max_step`` s where the friction is smooth, ``substeps`` where it is
         not; ``"fixed"``: ``substeps`` on every sample), ``max_step``, ``initial_angles``,
-        ``initial_rates``, ``platform`` (inertias, ``g32``, ``h11``, ``h33``,
+        ``initial_rates``, ``model`` (``"paper"``, eqs. 3-10; ``"rigid_body"``, the chain of
+        three rigid frames, docs/model.md), ``platform`` (inertias, ``g32``, ``h11``, ``h33``,
         ``disturbance_input``, ``gimbal_lock_margin``), ``friction`` (``max_static``,
         ``coulomb``, ``viscous``, ``stick_band``, ``stribeck``, ``form``, ``model``,
         ``smoothing``), ``actuator`` (below).
-    reference, disturbance
-        Signals, in rad and in N·m (rad/s² with ``disturbance_input = "acceleration"``):
-        ``{"offset": c, "terms": [[amplitude, frequency_hz, phase_rad], ...], "window":
-        {"start", "end", "offset", "terms"}}`` for all three axes, or a list of three such
-        tables. Zero when absent.
+    reference, disturbance, base_motion
+        Signals, in rad, in N·m (rad/s² with ``disturbance_input = "acceleration"``) and in rad
+        (the base's attitude ``[roll, pitch, yaw]``, felt by a ``plant.model = "rigid_body"``
+        only): ``{"offset": c, "terms": [[amplitude, frequency_hz, phase_rad], ...], "window":
+        {"start", "end", "offset", "terms"}, "steps": [[time_s, height], ...], "ramps":
+        [[start_s, end_s, slope], ...], "chirp": {"amplitude", "start_frequency",
+        "end_frequency", "start", "duration", "sweep": "linear" | "logarithmic"}}`` for all
+        three axes, or a list of three such tables. Zero when absent.
     noise
         ``{"angle_amplitude", "rate_amplitude", "kind": "uniform" | "gaussian", "seed"}``, added
         to what the sensors read.
@@ -298,6 +314,7 @@ def simulate(
     for key, value in (
         ("reference", reference),
         ("disturbance", disturbance),
+        ("base_motion", base_motion),
         ("noise", noise),
         ("sensors", sensors),
         ("sample_time", sample_time),

@@ -3,7 +3,8 @@
 use crate::Error;
 use crate::controller::{ControlOutput, Controller, Measurement, Reference};
 use crate::math::{Real, Vector3, ensure_control_step, lit, magnitude_limit};
-use crate::plant::{Plant, PlantState};
+use crate::plant::attitude::base_motion;
+use crate::plant::{Plant, PlantInputs, PlantModel, PlantState};
 use crate::sensor::{SensorParams, Sensors};
 use crate::signal::{
     AxisSignal, NoiseParams, NoiseSource, PreparedSignal, Signal3, SineTerm, Waveform,
@@ -26,6 +27,10 @@ pub struct LoopParams<T> {
     pub reference: Signal3<T>,
     /// External disturbance `d_t(t)` (read as the plant's `disturbance_input` says).
     pub disturbance: Signal3<T>,
+    /// The base's (the vehicle's) attitude `[roll, pitch, yaw]` (rad, the chain's angles,
+    /// [`crate::plant::attitude`]), whose derivatives give its rate and acceleration; only a
+    /// [`PlantModel::RigidBody`] plant has a base. Zero by default.
+    pub base_motion: Signal3<T>,
     /// Measurement noise, added to what the sensors read.
     pub noise: NoiseParams<T>,
     /// The angle and rate sensors between the plant and the controller. Default: perfect, the
@@ -68,6 +73,7 @@ impl<T: Real> LoopParams<T> {
         Self {
             reference,
             disturbance,
+            base_motion: Signal3::zero(),
             noise: NoiseParams::default(),
             sensors: SensorParams::default(),
             sample_time: lit(1e-3),
@@ -95,6 +101,13 @@ impl<T: Real> LoopParams<T> {
                 "|offset| + sum of |amplitude| <= 6.7e153 (f32: 9.2e18)",
             ));
         }
+        self.base_motion.validate("base_motion")?;
+        if (0..=2).any(|order| self.base_motion.derivative_bound(order) > limit) {
+            return Err(Error::invalid(
+                "base_motion",
+                "|offset| + sum of |amplitude| <= 6.7e153 (f32: 9.2e18), and sum of |amplitude| (2 pi frequency)^k too for k = 1, 2",
+            ));
+        }
         self.noise.validate()?;
         ensure_control_step(self.sample_time, "sample_time")
             .map_err(|_| Error::invalid("sample_time", "finite, > 0 and <= MAX_STEP (1 s)"))?;
@@ -113,8 +126,13 @@ pub struct Sample<T> {
     pub reference: Vector3<T>,
     /// Exact `ẋd(t_k)`, rad/s.
     pub reference_rate: Vector3<T>,
-    /// True plant state at `t_k`.
+    /// True plant state at `t_k`: joint angles and rates.
     pub state: PlantState<T>,
+    /// The platform's inertial attitude and its angle rates at `t_k`, what the tracking error is
+    /// taken on: the joint state itself on a still base.
+    pub attitude: PlantState<T>,
+    /// The base's attitude at `t_k` (zero on a still base), rad.
+    pub base_angles: Vector3<T>,
     /// Measured state (what the sensors read, plus the noise).
     pub measurement: Measurement<T>,
     /// The controller's output, commanded over `[t_k, t_k + dt)`.
@@ -139,6 +157,8 @@ pub struct ClosedLoop<T: Real, C> {
     noise: NoiseSource,
     /// The sensors, when they change what the controller sees.
     sensors: Option<Sensors<T>>,
+    /// The base's attitude, when it moves.
+    base: Option<PreparedSignal<T>>,
     index: u64,
     /// The disturbance has a term too fast for a coarse plant step
     /// ([`crate::PlantParams::coarse_steps_resolve`]).
@@ -155,15 +175,25 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         } else {
             None
         };
-        let fast_disturbance = !plant
-            .params()
-            .coarse_steps_resolve(params.disturbance.highest_frequency());
+        let moving = params.base_motion != Signal3::zero();
+        if moving && plant.params().model != PlantModel::RigidBody {
+            return Err(Error::invalid(
+                "base_motion",
+                "zero unless the plant's model is rigid_body (the paper's model has no base)",
+            ));
+        }
+        let fastest = params
+            .disturbance
+            .highest_frequency()
+            .max(params.base_motion.highest_frequency());
+        let fast_disturbance = !plant.params().coarse_steps_resolve(fastest);
         Ok(Self {
             fast_disturbance,
             plant,
             controller,
             reference: PreparedSignal::new(params.reference),
             disturbance: PreparedSignal::new(params.disturbance),
+            base: moving.then(|| PreparedSignal::new(params.base_motion)),
             params,
             noise,
             sensors,
@@ -214,13 +244,25 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         let dt = p.sample_time;
         let mut noise = self.noise.clone();
         let state = *self.plant.state();
+        let (attitude, base_angles) = match &self.base {
+            None => (state, Vector3::zeros()),
+            Some(base) => {
+                let angles = base.value(t);
+                let rate =
+                    base_motion(&angles, &base.derivative(t, 1), &base.derivative(t, 2)).rate;
+                (
+                    self.plant.params().attitude(&state, &angles, &rate)?,
+                    angles,
+                )
+            }
+        };
         let reading = self
             .sensors
             .as_ref()
-            .map(|sensors| sensors.read(&state.angles, &state.rates, dt));
+            .map(|sensors| sensors.read(&attitude.angles, &attitude.rates, dt));
         let (angles, rates) = reading
             .as_ref()
-            .map_or((state.angles, state.rates), |r| r.measured());
+            .map_or((attitude.angles, attitude.rates), |r| r.measured());
         let measurement = Measurement {
             angles: angles + noise.sample3(p.noise.angle_amplitude),
             rates: rates + noise.sample3(p.noise.rate_amplitude),
@@ -247,18 +289,34 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
                 return Err(e);
             }
         };
-        let smooth = !(self.fast_disturbance || self.disturbance.has_edge_in(t, t + dt));
+        let jumps = self.disturbance.has_edge_in(t, t + dt)
+            || self.base.as_ref().is_some_and(|b| b.has_edge_in(t, t + dt));
+        let smooth = !(self.fast_disturbance || jumps);
         let disturbance = self.disturbance.anchored(t);
-        let friction = self
-            .plant
-            .step_with(
+        let stepped = match &self.base {
+            None => self.plant.step_with(
                 &output.torque,
                 t,
                 dt,
                 |time| disturbance.value_at(time),
                 smooth,
-            )
-            .inspect_err(|_| self.controller = before)?;
+            ),
+            Some(base) => self.plant.step_driven(
+                &output.torque,
+                t,
+                dt,
+                |time| PlantInputs {
+                    disturbance: disturbance.value_at(time),
+                    base: base_motion(
+                        &base.value(time),
+                        &base.derivative(time, 1),
+                        &base.derivative(time, 2),
+                    ),
+                },
+                smooth,
+            ),
+        };
+        let friction = stepped.inspect_err(|_| self.controller = before)?;
         self.noise = noise;
         if let (Some(sensors), Some(reading)) = (self.sensors.as_mut(), reading) {
             sensors.commit(reading);
@@ -269,6 +327,8 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             reference: reference_angles,
             reference_rate,
             state,
+            attitude,
+            base_angles,
             measurement,
             output,
             motor_torque: *self.plant.motor_torque(),

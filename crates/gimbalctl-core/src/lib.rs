@@ -30,7 +30,10 @@ pub use friction::{FrictionModel, FrictionParams, StribeckForm};
 pub use math::{Axis, Matrix3, Real, Vector3};
 pub use metrics::{MetricsAccumulator, RunMetrics};
 pub use pid::{DerivativeOn, Pid, PidParams};
-pub use plant::{COARSE_PERIODS, Derivative, Integrator, Plant, PlantParams, PlantState, Stepping};
+pub use plant::{
+    BaseMotion, COARSE_PERIODS, Derivative, Integrator, Plant, PlantInputs, PlantModel,
+    PlantParams, PlantState, Stepping,
+};
 pub use platform::{
     DisturbanceInput, Dynamics, Frame, G32Reading, H11Reading, H33Reading, PlatformParams,
 };

@@ -294,10 +294,10 @@ impl<T: Real> PlatformParams<T> {
 /// Sines and cosines of roll and pitch, computed once per state.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Trig<T> {
-    s_r: T,
-    c_r: T,
-    s_p: T,
-    c_p: T,
+    pub(crate) s_r: T,
+    pub(crate) c_r: T,
+    pub(crate) s_p: T,
+    pub(crate) c_p: T,
 }
 
 impl<T: Real> Trig<T> {
@@ -307,7 +307,7 @@ impl<T: Real> Trig<T> {
         Self { s_r, c_r, s_p, c_p }
     }
 
-    fn is_finite(&self) -> bool {
+    pub(crate) fn is_finite(&self) -> bool {
         self.s_r.is_finite() && self.c_r.is_finite() && self.s_p.is_finite() && self.c_p.is_finite()
     }
 

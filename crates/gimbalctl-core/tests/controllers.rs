@@ -48,6 +48,7 @@ fn reaching_law_matches_closed_form<T: Real>() {
     let lp = LoopParams {
         reference: Signal3::zero(),
         disturbance: Signal3::zero(),
+        base_motion: Signal3::zero(),
         noise: NoiseParams::default(),
         sensors: SensorParams::default(),
         sample_time: lit(dt),

@@ -212,11 +212,11 @@ impl Batch {
         for _ in 0..self.samples {
             match closed.step() {
                 Ok(s) => {
-                    let error = s.state.angles - s.reference;
+                    let error = s.attitude.angles - s.reference;
                     within &= error.amax() <= self.error_bound;
                     metrics.add(s.time, &error, &s.output.torque, &s.output.saturated);
                     if let Some(t) = &mut trajectory {
-                        t.angles.push(s.state.angles);
+                        t.angles.push(s.attitude.angles);
                         t.torque.push(s.output.torque);
                     }
                     if !within && self.stop_when_unbounded {

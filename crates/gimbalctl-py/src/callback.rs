@@ -308,7 +308,7 @@ pub(crate) fn simulate_object<'py>(
     let options = crate::record::record_options(record, record_every, settling_time)?;
     let plant_config = config::plant(plant, "plant")?;
     let (loop_params, samples) = config::loop_params(r#loop, "loop")?;
-    config::check_plant_steps(samples, plant_config.params.substeps, "loop", "plant")?;
+    config::check_run(samples, &loop_params, &plant_config.params, "loop", "plant")?;
     crate::record::check_recording(samples, &options, "loop")?;
     let object = PythonController::new(controller, read_torque_limit(torque_limit)?)?;
     let model = gc::Plant::new(plant_config.params, plant_config.initial).map_err(to_py_err)?;

@@ -47,6 +47,7 @@ fn plant<'py>(py: Python<'py>, p: &gc::PlantParams<f64>) -> PyResult<Bound<'py, 
     friction.set_item("model", name_of(config::FRICTION_MODEL, f.model))?;
     friction.set_item("smoothing", f.smoothing)?;
     let d = PyDict::new(py);
+    d.set_item("model", name_of(config::PLANT_MODEL, p.model))?;
     d.set_item("platform", platform(py, &p.platform)?)?;
     d.set_item("friction", friction)?;
     d.set_item("integrator", name_of(config::INTEGRATOR, p.integrator))?;

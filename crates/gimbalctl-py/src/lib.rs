@@ -173,7 +173,7 @@ mod _core {
         let plant_config = config::plant(plant, "plant")?;
         let controller = config::controller(controller, "controller")?;
         let (loop_params, samples) = config::loop_params(r#loop, "loop")?;
-        config::check_plant_steps(samples, plant_config.params.substeps, "loop", "plant")?;
+        config::check_run(samples, &loop_params, &plant_config.params, "loop", "plant")?;
         super::record::check_recording(samples, &options, "loop")?;
         let model = gc::Plant::new(plant_config.params, plant_config.initial).map_err(to_py_err)?;
         let mut closed = gc::ClosedLoop::new(model, controller, loop_params).map_err(to_py_err)?;
@@ -227,7 +227,7 @@ mod _core {
         let plant_config = config::plant(plant, "plant")?;
         let controller = config::controller(controller, "controller")?;
         let (loop_params, samples) = config::loop_params(r#loop, "loop")?;
-        config::check_plant_steps(samples, plant_config.params.substeps, "loop", "plant")?;
+        config::check_run(samples, &loop_params, &plant_config.params, "loop", "plant")?;
         let perturbations = config::perturbations(perturbations)?;
         // Angles and torques: two 3-vectors per sample and run.
         let trajectory_bytes = runs * samples as u64 * 2 * size_of::<Vector3<f64>>() as u64;
@@ -321,7 +321,13 @@ mod _core {
             let loop_path = config::join(path, "loop");
             let (loop_params, samples) = config::loop_params(loop_table, &loop_path)?;
             let plant_path = config::join(path, "plant");
-            config::check_plant_steps(samples, plant.params.substeps, &loop_path, &plant_path)?;
+            config::check_run(
+                samples,
+                &loop_params,
+                &plant.params,
+                &loop_path,
+                &plant_path,
+            )?;
             Ok(Variant {
                 plant: plant.params,
                 initial: plant.initial,

@@ -36,7 +36,8 @@ pub fn output_terms(out: &ControlOutput<f64>) -> [(&'static str, Vector3<f64>); 
 }
 
 /// The per-axis signals a [`Recording`] can log besides the controller's [`output_terms`]
-/// (`error` is `angles - reference`, the paper's e of eq. 17).
+/// (`error` is `angles - reference`, the paper's e of eq. 17; `angles` and `rates` are the
+/// platform's inertial attitude, the joint state on a still base).
 const STATE_SIGNALS: [&str; 9] = [
     "reference",
     "reference_rate",
@@ -51,8 +52,16 @@ const STATE_SIGNALS: [&str; 9] = [
 
 /// Logged only when asked for: `weight_norm`, `‖Ŵᵢ‖`, the norm of each axis's network weights
 /// (eq. 34), zero without a network; `motor_torque`, the torque the motor driver held over the
-/// sample (the command itself without an actuator).
-const OPTIONAL_SIGNALS: [&str; 2] = ["weight_norm", "motor_torque"];
+/// sample (the command itself without an actuator); `joint_angles` and `joint_rates`, the plant's
+/// own state (the `angles` and `rates` on a still base, where those are the platform's inertial
+/// attitude); `base_angles`, the base's attitude.
+const OPTIONAL_SIGNALS: [&str; 5] = [
+    "weight_norm",
+    "motor_torque",
+    "joint_angles",
+    "joint_rates",
+    "base_angles",
+];
 
 /// Number of signals a run can record.
 pub const SIGNAL_COUNT: usize = STATE_SIGNALS.len() + OUTPUT_TERMS + OPTIONAL_SIGNALS.len();
@@ -245,7 +254,7 @@ impl Recording {
                     break;
                 }
             };
-            let error = s.state.angles - s.reference;
+            let error = s.attitude.angles - s.reference;
             metrics.add(s.time, &error, &s.output.torque, &s.output.saturated);
             if capacity == 0 || k % options.every != 0 {
                 continue;
@@ -257,8 +266,8 @@ impl Recording {
             let state: [Vector3<f64>; STATE_SIGNALS.len()] = [
                 s.reference,
                 s.reference_rate,
-                s.state.angles,
-                s.state.rates,
+                s.attitude.angles,
+                s.attitude.rates,
                 s.measurement.angles,
                 s.measurement.rates,
                 error,
@@ -269,7 +278,12 @@ impl Recording {
                 None => state[j],
                 Some(term) if term < OUTPUT_TERMS => terms[term].1,
                 Some(OUTPUT_TERMS) => closed.controller().weight_norms(),
-                Some(_) => s.motor_torque,
+                Some(j) => match j - OUTPUT_TERMS {
+                    1 => s.motor_torque,
+                    2 => s.state.angles,
+                    3 => s.state.rates,
+                    _ => s.base_angles,
+                },
             };
             for ((_, values), &j) in signals.iter_mut().zip(&selected) {
                 let v = value(j);

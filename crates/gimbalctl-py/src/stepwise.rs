@@ -250,6 +250,39 @@ impl PyPlant {
         Ok(friction.as_slice().to_vec().into_pyarray(py))
     }
 
+    /// The state's time derivative now under `torque` held, a constant `disturbance`, and the
+    /// base turning at `base_rate` with `base_acceleration` (rad/s, rad/s², base axes; only a
+    /// `rigid_body` plant feels them): `(angle rates, accelerations, friction)`.
+    #[pyo3(signature = (torque, *, disturbance=[0.0; 3], base_rate=[0.0; 3], base_acceleration=[0.0; 3]))]
+    #[allow(clippy::type_complexity)]
+    fn derivative<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = arg_torque)] torque: [f64; 3],
+        #[pyo3(from_py_with = arg_disturbance)] disturbance: [f64; 3],
+        #[pyo3(from_py_with = arg_base_rate)] base_rate: [f64; 3],
+        #[pyo3(from_py_with = arg_base_acceleration)] base_acceleration: [f64; 3],
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+    )> {
+        let inputs = gc::PlantInputs {
+            disturbance: vector3(disturbance),
+            base: gc::BaseMotion {
+                rate: vector3(base_rate),
+                acceleration: vector3(base_acceleration),
+            },
+        };
+        let d = self
+            .inner
+            .params()
+            .derivative_driven(self.inner.state(), &vector3(torque), &inputs)
+            .map_err(to_py_err)?;
+        let array = |v: gc::Vector3<f64>| v.as_slice().to_vec().into_pyarray(py);
+        Ok((array(d.angles), array(d.rates), array(d.friction)))
+    }
+
     /// Current angles, rad.
     #[getter]
     fn angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {

@@ -1,12 +1,13 @@
 //! The state derivative of eq. (10) with the friction of eqs. (1)-(2), and the stick solve that
 //! finds which axes static friction holds.
 
-use super::{PlantParams, PlantState};
+use super::rigid::{Chain, PlantInputs};
+use super::{PlantModel, PlantParams, PlantState};
 use crate::Error;
 use crate::actuator::with_ripple;
 use crate::friction::{FrictionModel, FrictionParams};
 use crate::math::{Axis, Matrix3, Real, Vector3, all_finite, ensure_finite, sign};
-use crate::platform::{Frame, Trig};
+use crate::platform::{DisturbanceInput, Frame, Trig};
 
 /// Time derivative of the state and the friction that produced it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,6 +22,64 @@ pub struct Derivative<T> {
     pub held: [bool; 3],
 }
 
+/// The dynamics at one state: the paper's G and H (eq. 10), or the rigid chain's mass matrix
+/// and bias torque (`M q̈ + c = T_M (+ d_t) - δ`).
+enum Inertia<T> {
+    Paper(Frame<T>),
+    RigidBody {
+        mass: Matrix3<T>,
+        inverse: Matrix3<T>,
+        bias: Vector3<T>,
+    },
+}
+
+impl<T: Real> Inertia<T> {
+    /// `T_M (+ d_t)` in torque space.
+    fn applied(
+        &self,
+        torque: &Vector3<T>,
+        disturbance: &Vector3<T>,
+        input: DisturbanceInput,
+    ) -> Vector3<T> {
+        match (self, input) {
+            (Self::Paper(frame), _) => frame.applied_torque(torque, disturbance, input),
+            (Self::RigidBody { mass, .. }, DisturbanceInput::Acceleration) => {
+                torque + mass * disturbance
+            }
+            (Self::RigidBody { .. }, DisturbanceInput::Torque) => torque + disturbance,
+        }
+    }
+
+    /// The net torque that is not friction: `applied - H x2`, or `applied - c`.
+    fn free_torque(&self, applied: &Vector3<T>, rates: &Vector3<T>) -> Vector3<T> {
+        match self {
+            Self::Paper(frame) => applied - frame.h * rates,
+            Self::RigidBody { bias, .. } => applied - bias,
+        }
+    }
+
+    /// `G⁻¹` or `M⁻¹`.
+    fn inverse(&self) -> Matrix3<T> {
+        match self {
+            Self::Paper(frame) => frame.inverse(),
+            Self::RigidBody { inverse, .. } => *inverse,
+        }
+    }
+
+    /// The joint accelerations under `applied` and `friction`.
+    fn acceleration(
+        &self,
+        rates: &Vector3<T>,
+        applied: &Vector3<T>,
+        friction: &Vector3<T>,
+    ) -> Vector3<T> {
+        match self {
+            Self::Paper(frame) => frame.net_acceleration(rates, applied, friction),
+            Self::RigidBody { inverse, bias, .. } => inverse * (applied - friction - bias),
+        }
+    }
+}
+
 /// Friction on every axis and which axes static friction holds, given the dynamics.
 ///
 /// `candidates` are the axes to which eq. (1) may apply. For each of them the "driving force" of
@@ -30,7 +89,7 @@ pub struct Derivative<T> {
 /// slips with `Fm` against it, and the others are solved again (at most three passes).
 fn friction_torque<T: Real>(
     friction: &FrictionParams<T>,
-    frame: &Frame<T>,
+    inertia: &Inertia<T>,
     rates: &Vector3<T>,
     applied: &Vector3<T>,
     candidates: [bool; 3],
@@ -52,8 +111,8 @@ fn friction_torque<T: Real>(
         return (delta, held);
     }
     // Net non-friction generalised torque; ẋ2 = B (f - δ).
-    let f = applied - frame.h * rates;
-    let b = frame.inverse();
+    let f = inertia.free_torque(applied, rates);
+    let b = inertia.inverse();
     let bf = b * f;
     for _ in 0..3 {
         if !held.iter().any(|h| *h) {
@@ -114,11 +173,26 @@ impl<T: Real> PlantParams<T> {
         torque: &Vector3<T>,
         disturbance: &Vector3<T>,
     ) -> Result<Derivative<T>, Error> {
+        self.derivative_driven(state, torque, &PlantInputs::still(*disturbance))
+    }
+
+    /// [`PlantParams::derivative`] with the base's motion as well (felt by
+    /// [`PlantModel::RigidBody`] only).
+    pub fn derivative_driven(
+        &self,
+        state: &PlantState<T>,
+        torque: &Vector3<T>,
+        inputs: &PlantInputs<T>,
+    ) -> Result<Derivative<T>, Error> {
         ensure_finite(state.angles, "angles")?;
         ensure_finite(*torque, "torque")?;
-        ensure_finite(*disturbance, "disturbance")?;
-        let derivative =
-            self.derivative_at(state, &Trig::new(&state.angles), torque, disturbance)?;
+        ensure_finite(inputs.disturbance, "disturbance")?;
+        if !inputs.is_finite() {
+            return Err(Error::NonFinite {
+                name: "base motion",
+            });
+        }
+        let derivative = self.derivative_at(state, &Trig::new(&state.angles), torque, inputs)?;
         ensure_finite(derivative.friction, "friction")?;
         ensure_finite(derivative.rates, "acceleration")?;
         Ok(derivative)
@@ -130,11 +204,50 @@ impl<T: Real> PlantParams<T> {
         state: &PlantState<T>,
         trig: &Trig<T>,
         torque: &Vector3<T>,
-        disturbance: &Vector3<T>,
+        inputs: &PlantInputs<T>,
     ) -> Result<Derivative<T>, Error> {
         let candidates = state.rates.map(|r| self.friction.in_stick_band(r));
         let candidates = [candidates.x, candidates.y, candidates.z];
-        self.derivative_with(state, trig, torque, disturbance, candidates)
+        self.derivative_with(state, trig, torque, inputs, candidates)
+    }
+
+    /// The dynamics of the model at one state.
+    fn inertia(
+        &self,
+        state: &PlantState<T>,
+        trig: &Trig<T>,
+        inputs: &PlantInputs<T>,
+    ) -> Result<Inertia<T>, Error> {
+        match self.model {
+            PlantModel::Paper => Ok(Inertia::Paper(
+                self.platform.frame_from(trig, &state.rates)?,
+            )),
+            PlantModel::RigidBody => {
+                ensure_finite(state.rates, "rates")?;
+                if !trig.is_finite() {
+                    return Err(Error::NonFinite { name: "angles" });
+                }
+                // The same limit as the paper's model: the controllers' G is singular there,
+                // and the attitude the loop measures is taken in the same angles.
+                if trig.c_r.abs() < self.platform.gimbal_lock_margin {
+                    return Err(Error::GimbalLock);
+                }
+                let chain = Chain::new(&self.platform, trig, state.angles.z);
+                let mass = chain.mass_matrix();
+                let inverse = mass
+                    .cholesky()
+                    .map(|c| c.inverse())
+                    .filter(all_finite)
+                    .ok_or(Error::NonFinite {
+                        name: "mass matrix",
+                    })?;
+                Ok(Inertia::RigidBody {
+                    mass,
+                    inverse,
+                    bias: chain.bias(&state.rates, &inputs.base),
+                })
+            }
+        }
     }
 
     pub(super) fn derivative_with(
@@ -142,17 +255,17 @@ impl<T: Real> PlantParams<T> {
         state: &PlantState<T>,
         trig: &Trig<T>,
         torque: &Vector3<T>,
-        disturbance: &Vector3<T>,
+        inputs: &PlantInputs<T>,
         candidates: [bool; 3],
     ) -> Result<Derivative<T>, Error> {
-        // Torque and disturbance are checked by the callers (`derivative`, `Plant::step`).
-        let frame = self.platform.frame_from(trig, &state.rates)?;
+        // Torque and inputs are checked by the callers (`derivative`, `Plant::step`).
+        let inertia = self.inertia(state, trig, inputs)?;
         let input = self.platform.disturbance_input;
         let motor = with_ripple(&self.actuator, torque, &state.angles);
-        let applied = frame.applied_torque(&motor, disturbance, input);
+        let applied = inertia.applied(&motor, &inputs.disturbance, input);
         let (friction, held) =
-            friction_torque(&self.friction, &frame, &state.rates, &applied, candidates);
-        let mut rates = frame.net_acceleration(&state.rates, &applied, &friction);
+            friction_torque(&self.friction, &inertia, &state.rates, &applied, candidates);
+        let mut rates = inertia.acceleration(&state.rates, &applied, &friction);
         for i in 0..3 {
             if held[i] {
                 rates[i] = T::zero();

@@ -1,15 +1,29 @@
 //! The simulated plant: platform dynamics (eq. 10) with friction (eqs. 1-2), integrated with
 //! the motor torque held over each control sample, in coarse or fine steps (`Stepping`).
 
+pub mod attitude;
 mod derivative;
+mod rigid;
 
 pub use derivative::Derivative;
+pub use rigid::{BaseMotion, PlantInputs};
 
 use crate::Error;
 use crate::actuator::{ActuatorParams, ActuatorState};
 use crate::friction::{FrictionModel, FrictionParams};
 use crate::math::{Real, Vector3, all_finite, ensure_finite, ensure_step, lit, sign};
 use crate::platform::{PlatformParams, Trig};
+
+/// Which dynamics the plant integrates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PlantModel {
+    /// Eqs. (3)-(10) of the paper, G(θ) and H(θ, θ̇), on a still base. Default.
+    #[default]
+    Paper,
+    /// The three frames as a chain of rigid bodies with their full inertias, on a base that
+    /// may turn (module `rigid`, docs/model.md): each motor carries the frames inboard of it.
+    RigidBody,
+}
 
 /// Fixed-step integration method of the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -54,6 +68,8 @@ pub const COARSE_PERIODS: f64 = 50.0;
 /// Everything that defines the simulated plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantParams<T> {
+    /// Which dynamics: the paper's (default) or the rigid chain's.
+    pub model: PlantModel,
     /// The true platform (inertias and model readings).
     pub platform: PlatformParams<T>,
     /// The true friction.
@@ -77,6 +93,7 @@ pub struct PlantParams<T> {
 impl<T: Real> Default for PlantParams<T> {
     fn default() -> Self {
         Self {
+            model: PlantModel::Paper,
             platform: PlatformParams::default(),
             friction: FrictionParams::default(),
             integrator: Integrator::Rk4,
@@ -162,14 +179,27 @@ fn crosses_gimbal_lock<T: Real>(from: T, to: T) -> bool {
     lock_index(from) != lock_index(to)
 }
 
+/// `inputs` when every value is finite: an error naming the disturbance or the base motion
+/// otherwise.
+fn checked<T: Real>(inputs: PlantInputs<T>) -> Result<PlantInputs<T>, Error> {
+    ensure_finite(inputs.disturbance, "disturbance")?;
+    if inputs.is_finite() {
+        Ok(inputs)
+    } else {
+        Err(Error::NonFinite {
+            name: "base motion",
+        })
+    }
+}
+
 /// The outcome of one integrator sub-step.
 struct SubStep<T> {
     /// State at the end.
     state: PlantState<T>,
     /// Friction at the start.
     friction: Vector3<T>,
-    /// Disturbance at the end (the start of the next sub-step).
-    end_disturbance: Vector3<T>,
+    /// Inputs at the end (the start of the next sub-step).
+    end_inputs: PlantInputs<T>,
     /// Per axis, the smallest `rate · sgn(start rate)` over the stages and the end: at least the
     /// smooth rate when the axis stayed on one slip branch throughout.
     branch_margin: Vector3<T>,
@@ -275,6 +305,27 @@ impl<T: Real> Plant<T> {
         disturbance: F,
         smooth_disturbance: bool,
     ) -> Result<Vector3<T>, Error> {
+        self.step_driven(
+            torque,
+            t,
+            dt,
+            |time| PlantInputs::still(disturbance(time)),
+            smooth_disturbance,
+        )
+    }
+
+    /// [`Plant::step_with`] with the base's motion as well as the disturbance, both evaluated
+    /// as `inputs(time)` at every stage (only [`PlantModel::RigidBody`] feels the base); with
+    /// `smooth_inputs` false (a jump within the sample, or a term too fast for a coarse step)
+    /// the sample takes the fine sub-steps.
+    pub fn step_driven<F: Fn(T) -> PlantInputs<T>>(
+        &mut self,
+        torque: &Vector3<T>,
+        t: T,
+        dt: T,
+        inputs: F,
+        smooth_inputs: bool,
+    ) -> Result<Vector3<T>, Error> {
         ensure_step(dt, "dt")?;
         ensure_finite(*torque, "torque")?;
         let (held, actuator) = if self.params.actuator.shapes_command() {
@@ -283,12 +334,12 @@ impl<T: Real> Plant<T> {
             (*torque, self.actuator)
         };
         let torque = &ensure_finite(held, "torque")?;
-        // The disturbance at the end of a sub-step is the one at the start of the next.
-        let start_disturbance = ensure_finite(disturbance(t), "disturbance")?;
-        if smooth_disturbance
+        // The inputs at the end of a sub-step are those at the start of the next.
+        let start_inputs = checked(inputs(t))?;
+        if smooth_inputs
             && let Some(steps) = self.params.coarse_steps(dt)
             && let Some((state, friction)) =
-                self.smooth_sample(torque, t, dt, steps, &start_disturbance, &disturbance)
+                self.smooth_sample(torque, t, dt, steps, &start_inputs, &inputs)
         {
             // One smooth branch throughout: no rate crossed zero, and none will seem to.
             self.state = state;
@@ -296,7 +347,7 @@ impl<T: Real> Plant<T> {
             self.commit_motor(held, actuator);
             return Ok(friction);
         }
-        let fine = self.fine_sample(torque, t, dt, start_disturbance, &disturbance)?;
+        let fine = self.fine_sample(torque, t, dt, start_inputs, &inputs)?;
         self.state = fine.state;
         self.previous_rates = fine.last_rates;
         self.commit_motor(held, actuator);
@@ -312,19 +363,19 @@ impl<T: Real> Plant<T> {
     /// (see [`Stepping::Adaptive`]): the end state and the friction at the start, or `None`.
     /// Anything else (a stage at gimbal lock, a value that overflows) is also `None`: the fine
     /// path then decides, and reports it if it is real.
-    fn smooth_sample<F: Fn(T) -> Vector3<T>>(
+    fn smooth_sample<F: Fn(T) -> PlantInputs<T>>(
         &self,
         torque: &Vector3<T>,
         t: T,
         dt: T,
         steps: u32,
-        start_disturbance: &Vector3<T>,
-        disturbance: &F,
+        start_inputs: &PlantInputs<T>,
+        inputs: &F,
     ) -> Option<(PlantState<T>, Vector3<T>)> {
         let smooth = self.params.smooth_rate();
         let h = dt / lit(f64::from(steps));
         let mut state = self.state;
-        let mut start = *start_disturbance;
+        let mut start = *start_inputs;
         let mut first_friction = None;
         for k in 0..steps {
             if state.rates.iter().any(|r| r.abs() < smooth) {
@@ -332,7 +383,7 @@ impl<T: Real> Plant<T> {
             }
             let time = t + h * lit(f64::from(k));
             let step = self
-                .integrate(&state, torque, time, h, &start, disturbance)
+                .integrate(&state, torque, time, h, &start, inputs)
                 .ok()?;
             if step.branch_margin.iter().any(|m| *m < smooth)
                 || !(all_finite(&step.state.angles) && all_finite(&step.state.rates))
@@ -341,7 +392,7 @@ impl<T: Real> Plant<T> {
                 return None;
             }
             first_friction.get_or_insert(step.friction);
-            start = step.end_disturbance;
+            start = step.end_inputs;
             state = step.state;
         }
         let friction = first_friction.unwrap_or_else(Vector3::zeros);
@@ -349,13 +400,13 @@ impl<T: Real> Plant<T> {
     }
 
     /// A sample in `substeps` steps with the stick events of [`FrictionModel::StickSlip`].
-    fn fine_sample<F: Fn(T) -> Vector3<T>>(
+    fn fine_sample<F: Fn(T) -> PlantInputs<T>>(
         &self,
         torque: &Vector3<T>,
         t: T,
         dt: T,
-        mut start_disturbance: Vector3<T>,
-        disturbance: &F,
+        mut start_inputs: PlantInputs<T>,
+        inputs: &F,
     ) -> Result<FineSample<T>, Error> {
         let h = dt / nalgebra::convert::<f64, T>(f64::from(self.params.substeps));
         let mut state = self.state;
@@ -364,16 +415,16 @@ impl<T: Real> Plant<T> {
         for k in 0..self.params.substeps {
             let time = t + h * nalgebra::convert::<f64, T>(f64::from(k));
             if self.params.friction.model == FrictionModel::StickSlip {
-                self.stick(&mut state, &previous_rates, torque, &start_disturbance)?;
+                self.stick(&mut state, &previous_rates, torque, &start_inputs)?;
             }
             previous_rates = state.rates;
             let SubStep {
                 state: next,
                 friction,
-                end_disturbance,
+                end_inputs,
                 ..
-            } = self.integrate(&state, torque, time, h, &start_disturbance, disturbance)?;
-            start_disturbance = end_disturbance;
+            } = self.integrate(&state, torque, time, h, &start_inputs, inputs)?;
+            start_inputs = end_inputs;
             if !(all_finite(&next.angles) && all_finite(&next.rates)) {
                 return Err(Error::NonFinite {
                     name: "plant state",
@@ -400,7 +451,7 @@ impl<T: Real> Plant<T> {
         state: &mut PlantState<T>,
         previous_rates: &Vector3<T>,
         torque: &Vector3<T>,
-        disturbance: &Vector3<T>,
+        inputs: &PlantInputs<T>,
     ) -> Result<(), Error> {
         let band = self.params.friction.stick_band;
         let candidates: [bool; 3] = core::array::from_fn(|i| {
@@ -412,7 +463,7 @@ impl<T: Real> Plant<T> {
                 state,
                 &Trig::new(&state.angles),
                 torque,
-                disturbance,
+                inputs,
                 candidates,
             )?;
             for i in 0..3 {
@@ -424,15 +475,15 @@ impl<T: Real> Plant<T> {
         Ok(())
     }
 
-    /// One integrator step of `h` from `time`, where the disturbance is `start_disturbance`.
-    fn integrate<F: Fn(T) -> Vector3<T>>(
+    /// One integrator step of `h` from `time`, where the inputs are `start_inputs`.
+    fn integrate<F: Fn(T) -> PlantInputs<T>>(
         &self,
         state: &PlantState<T>,
         torque: &Vector3<T>,
         time: T,
         h: T,
-        start_disturbance: &Vector3<T>,
-        disturbance: &F,
+        start_inputs: &PlantInputs<T>,
+        inputs: &F,
     ) -> Result<SubStep<T>, Error> {
         let p = &self.params;
         let advance = |s: &PlantState<T>, d: &Derivative<T>, f: T| PlantState {
@@ -440,8 +491,8 @@ impl<T: Real> Plant<T> {
             rates: s.rates + d.rates * f,
         };
         let base = Trig::new(&state.angles);
-        let k1 = p.derivative_at(state, &base, torque, start_disturbance)?;
-        let end_disturbance = ensure_finite(disturbance(time + h), "disturbance")?;
+        let k1 = p.derivative_at(state, &base, torque, start_inputs)?;
+        let end_inputs = checked(inputs(time + h))?;
         // A stage `state + f·k`, with the trig of its angles shifted from the sub-step start.
         let stage = |k: &Derivative<T>, f: T| {
             let next = advance(state, k, f);
@@ -463,19 +514,19 @@ impl<T: Real> Plant<T> {
                     branch_margin: margin(&[&next.rates]),
                     state: next,
                     friction: k1.friction,
-                    end_disturbance,
+                    end_inputs,
                 })
             }
             Integrator::Rk4 => {
                 let two: T = nalgebra::convert(2.0);
                 let half = h / two;
-                let mid = ensure_finite(disturbance(time + half), "disturbance")?;
+                let mid = checked(inputs(time + half))?;
                 let (s2, t2) = stage(&k1, half);
                 let k2 = p.derivative_at(&s2, &t2, torque, &mid)?;
                 let (s3, t3) = stage(&k2, half);
                 let k3 = p.derivative_at(&s3, &t3, torque, &mid)?;
                 let (s4, t4) = stage(&k3, h);
-                let k4 = p.derivative_at(&s4, &t4, torque, &end_disturbance)?;
+                let k4 = p.derivative_at(&s4, &t4, torque, &end_inputs)?;
                 let sixth = h / nalgebra::convert(6.0);
                 let next = PlantState {
                     angles: state.angles
@@ -487,7 +538,7 @@ impl<T: Real> Plant<T> {
                     branch_margin: margin(&[&s2.rates, &s3.rates, &s4.rates, &next.rates]),
                     state: next,
                     friction: k1.friction,
-                    end_disturbance,
+                    end_inputs,
                 })
             }
         }

@@ -40,6 +40,7 @@ pub fn loop_params<T: Real>(reference: Signal3<T>, disturbance: Signal3<T>) -> L
     LoopParams {
         reference,
         disturbance,
+        base_motion: Signal3::zero(),
         noise: NoiseParams::default(),
         sensors: SensorParams::default(),
         sample_time: lit(SAMPLE_TIME),

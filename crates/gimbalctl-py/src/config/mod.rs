@@ -166,8 +166,15 @@ pub struct PlantConfig {
     pub initial: gc::PlantState<f64>,
 }
 
+/// Names of [`gc::PlantModel`] in scenario files.
+pub const PLANT_MODEL: &[(&str, gc::PlantModel)] = &[
+    ("paper", gc::PlantModel::Paper),
+    ("rigid_body", gc::PlantModel::RigidBody),
+];
+
 /// Keys of the plant table.
 pub const PLANT_KEYS: &[&str] = &[
+    "model",
     "platform",
     "friction",
     "integrator",
@@ -200,6 +207,7 @@ pub fn plant(object: Option<&Bound<'_, PyAny>>, path: &str) -> PyResult<PlantCon
         ));
     }
     let params = gc::PlantParams {
+        model: s.choice("model", PLANT_MODEL, d.model)?,
         platform: platform(s.section("platform", PLATFORM_KEYS)?)?,
         friction: friction(s.section("friction", FRICTION_KEYS)?)?,
         integrator: s.choice("integrator", INTEGRATOR, d.integrator)?,
@@ -253,6 +261,7 @@ pub fn noise(section: Option<Section<'_>>) -> PyResult<gc::NoiseParams<f64>> {
 pub const LOOP_KEYS: &[&str] = &[
     "reference",
     "disturbance",
+    "base_motion",
     "noise",
     "sensors",
     "sample_time",
@@ -277,6 +286,7 @@ pub fn loop_params(
     let params = gc::LoopParams {
         reference: signal(s.raw("reference")?.as_ref(), &join(path, "reference"))?,
         disturbance: signal(s.raw("disturbance")?.as_ref(), &join(path, "disturbance"))?,
+        base_motion: signal(s.raw("base_motion")?.as_ref(), &join(path, "base_motion"))?,
         noise: noise(s.section("noise", NOISE_KEYS)?)?,
         sensors: hardware::sensors(s.section("sensors", hardware::SENSOR_KEYS)?)?,
         sample_time,
@@ -314,14 +324,17 @@ fn short(x: f64) -> String {
     }
 }
 
-/// Checks that a run of `samples` samples of `substeps` plant steps each stays within
-/// [`MAX_PLANT_STEPS`] (`loop_path`, `plant_path`: where the two came from).
-pub fn check_plant_steps(
+/// Checks what the loop and the plant ask of each other before a run (`loop_path`,
+/// `plant_path`: where the two came from): `samples` samples of the plant's substeps stay
+/// within [`MAX_PLANT_STEPS`], and a moving base has a plant that feels it.
+pub fn check_run(
     samples: usize,
-    substeps: u32,
+    loop_params: &gc::LoopParams<f64>,
+    plant: &gc::PlantParams<f64>,
     loop_path: &str,
     plant_path: &str,
 ) -> PyResult<()> {
+    let substeps = plant.substeps;
     let steps = samples as u64 * u64::from(substeps);
     if steps > MAX_PLANT_STEPS {
         return Err(field_error(
@@ -331,6 +344,15 @@ pub fn check_plant_steps(
                  {MAX_PLANT_STEPS} per run (MAX_PLANT_STEPS): shorten the duration, raise the \
                  sample time or lower the substeps",
                 join(plant_path, "substeps")
+            ),
+        ));
+    }
+    if loop_params.base_motion != gc::Signal3::zero() && plant.model != gc::PlantModel::RigidBody {
+        return Err(field_error(
+            &join(loop_path, "base_motion"),
+            format!(
+                "needs {} = \"rigid_body\": the paper's model has no base",
+                join(plant_path, "model")
             ),
         ));
     }
