@@ -53,7 +53,8 @@ def add_parsers(verbs: Any, scenario_help: str) -> None:
     bode.add_argument(
         "--input",
         default="reference",
-        help="where the sine enters: reference or disturbance (default reference)",
+        help="where the sine enters: reference, disturbance or base (the base's attitude, on a "
+        "rigid_body plant: the isolation) (default reference)",
     )
     bode.add_argument(
         "--frequencies",
@@ -146,7 +147,7 @@ def main(args: argparse.Namespace) -> int:
         options["duration"] = positive_option("--duration", args.duration, "s")
         return _step(scenario, labels, options, stem)
     options["frequencies"] = _frequencies(args.frequencies)
-    options["excitation"] = _choice("--input", args.input, ("reference", "disturbance"))
+    options["excitation"] = _choice("--input", args.input, ("reference", "disturbance", "base"))
     try:
         return _bode(scenario, labels, options, stem)
     except ScenarioError as error:

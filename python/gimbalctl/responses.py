@@ -6,8 +6,10 @@
   (rise time from 10 % to 90 % of the steady-state value, settling time to within 2 % of it),
   and the steady-state error.
 - :func:`frequency_response`: a sine of ``amplitude`` at each frequency excites one axis, either
-  as its reference (closed-loop gain and phase from reference to angle) or as its disturbance
-  torque (from disturbance to error, rad/(N·m)); after the transient, gain and phase are fitted
+  as its reference (closed-loop gain and phase from reference to angle), as its disturbance
+  torque (from disturbance to error, rad/(N·m)) or as the base's attitude on that axis (from
+  base motion to the platform's attitude error, rad/rad: the isolation of a stabilizer, on a
+  ``rigid_body`` plant); after the transient, gain and phase are fitted
   by least squares over whole periods (:func:`fit_sine`). Friction makes the loop nonlinear, so
   both depend on the amplitude, which the result states; the fit's residual says how far the
   response is from a sine.
@@ -56,10 +58,10 @@ STEP_INFO: dict[str, str] = {
 #: move at all (static friction above the excitation) shows here rather than as -inf.
 GAIN_FLOOR_DB = -200.0
 
-#: Default excitation amplitudes of :func:`frequency_response`: 0.05 rad on the reference, and
+#: Default excitation amplitudes of :func:`frequency_response`: 0.05 rad on the reference,
 #: 0.5 N·m on the disturbance (the attitude-locking disturbance; above the 0.06 N·m of static
-#: friction, which holds an axis still under a smaller one).
-AMPLITUDES = {"reference": 0.05, "disturbance": 0.5}
+#: friction, which holds an axis still under a smaller one), and 2° (0.0349 rad) of base motion.
+AMPLITUDES = {"reference": 0.05, "disturbance": 0.5, "base": 0.0349}
 
 #: Default excitation frequencies of :func:`frequency_response`, Hz: 0.1 to 20 Hz, 12 points.
 FREQUENCIES = tuple(float(f) for f in np.round(np.logspace(-1, math.log10(20.0), 12), 4))
@@ -224,15 +226,15 @@ def fit_sine(time: npt.ArrayLike, signal: npt.ArrayLike, frequency: float) -> di
     }
 
 
-Excitation = Literal["reference", "disturbance"]
+Excitation = Literal["reference", "disturbance", "base"]
 
 
 @dataclass
 class FrequencyResponse:
     """Gain and phase of one axis at each excitation frequency.
 
-    ``frequencies`` in Hz; ``gain`` in rad/rad (reference → angle) or rad/(N·m) (disturbance →
-    error); ``phase`` in rad, unwrapped over the frequencies; ``residual`` as in
+    ``frequencies`` in Hz; ``gain`` in rad/rad (reference → angle, base → error) or rad/(N·m)
+    (disturbance → error); ``phase`` in rad, unwrapped over the frequencies; ``residual`` as in
     :func:`fit_sine`. Measured with a sine of ``amplitude`` (rad or N·m) on ``excitation``.
     """
 
@@ -260,7 +262,7 @@ class FrequencyResponse:
     @property
     def unit(self) -> str:
         """Unit of the gain."""
-        return "rad/rad" if self.excitation == "reference" else "rad/(N·m)"
+        return "rad/(N·m)" if self.excitation == "disturbance" else "rad/rad"
 
 
 def frequency_response(
@@ -278,15 +280,17 @@ def frequency_response(
     plant: Mapping[str, Any] | None = None,
 ) -> FrequencyResponse:
     """One run per frequency ``f`` (Hz): ``amplitude·sin(2πf·t)`` as the reference of ``axis``
-    (``excitation="reference"``, rad; the output is the angle) or as its disturbance
+    (``excitation="reference"``, rad; the output is the angle), as its disturbance
     (``"disturbance"``, N·m as the scenario's plant reads it, reference 0; the output is the
-    error); ``amplitude`` defaults to :data:`AMPLITUDES`. The other axes' references are 0,
+    error) or as the base's attitude about it (``"base"``, rad, reference 0, on a plant with
+    ``model = "rigid_body"``; the output is the platform's inertial attitude error);
+    ``amplitude`` defaults to :data:`AMPLITUDES`. The other axes' references are 0,
     their disturbances and the noise off. Each run lasts ``max(settle_periods / f,
     settle_time)`` s plus ``measure_periods / f`` s, and the fit takes the samples of those last
     ``measure_periods`` whole periods. Frequencies must lie below half the sample rate."""
     index = axis_index(axis)
     if excitation not in AMPLITUDES:
-        raise ScenarioError("arguments", "excitation: must be reference or disturbance")
+        raise ScenarioError("arguments", "excitation: must be reference, disturbance or base")
     amplitude = _positive("amplitude", AMPLITUDES[excitation] if amplitude is None else amplitude)
     for name, count in (("settle_periods", settle_periods), ("measure_periods", measure_periods)):
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
@@ -315,6 +319,7 @@ def frequency_response(
             plant=plant,
             reference=signal if excitation == "reference" else {},
             disturbance=signal if excitation == "disturbance" else {},
+            base_motion=signal if excitation == "base" else {},
             noise={},
             duration=max(settle_periods / f, settle_time) + measure,
             torque_limit=torque_limit,
@@ -365,7 +370,7 @@ def plot_bode(responses: Sequence[FrequencyResponse]) -> tuple[Figure, Any]:
         phase_ax.semilogx(r.frequencies, r.phase_deg, "o-", ms=3, lw=1.0, label=r.label)
     if responses:
         first = responses[0]
-        unit = "rad" if first.excitation == "reference" else "N·m"
+        unit = "N·m" if first.excitation == "disturbance" else "rad"
         output = "angle" if first.excitation == "reference" else "error"
         gain_ax.set_title(
             f"{first.excitation} → {output} on {AXES[first.axis]}, "

@@ -22,61 +22,93 @@ pub struct Derivative<T> {
     pub held: [bool; 3],
 }
 
-/// The dynamics at one state: the paper's G and H (eq. 10), or the rigid chain's mass matrix
-/// and bias torque (`M q̈ + c = T_M (+ d_t) - δ`).
-enum Inertia<T> {
-    Paper(Frame<T>),
-    RigidBody {
-        mass: Matrix3<T>,
-        inverse: Matrix3<T>,
-        bias: Vector3<T>,
-    },
-}
-
-impl<T: Real> Inertia<T> {
+/// The dynamics at one state, as the friction solve and the acceleration need them: the
+/// paper's [`Frame`] (G and H of eq. 10) or the rigid chain's [`RigidFrame`]. Each model's
+/// derivative is compiled on its own, so the paper's is what it was before the rigid body.
+trait Dynamics<T: Real> {
     /// `T_M (+ d_t)` in torque space.
     fn applied(
         &self,
         torque: &Vector3<T>,
         disturbance: &Vector3<T>,
         input: DisturbanceInput,
-    ) -> Vector3<T> {
-        match (self, input) {
-            (Self::Paper(frame), _) => frame.applied_torque(torque, disturbance, input),
-            (Self::RigidBody { mass, .. }, DisturbanceInput::Acceleration) => {
-                torque + mass * disturbance
-            }
-            (Self::RigidBody { .. }, DisturbanceInput::Torque) => torque + disturbance,
-        }
-    }
-
+    ) -> Vector3<T>;
     /// The net torque that is not friction: `applied - H x2`, or `applied - c`.
-    fn free_torque(&self, applied: &Vector3<T>, rates: &Vector3<T>) -> Vector3<T> {
-        match self {
-            Self::Paper(frame) => applied - frame.h * rates,
-            Self::RigidBody { bias, .. } => applied - bias,
-        }
-    }
-
+    fn free_torque(&self, applied: &Vector3<T>, rates: &Vector3<T>) -> Vector3<T>;
     /// `G⁻¹` or `M⁻¹`.
-    fn inverse(&self) -> Matrix3<T> {
-        match self {
-            Self::Paper(frame) => frame.inverse(),
-            Self::RigidBody { inverse, .. } => *inverse,
-        }
-    }
-
+    fn inverse(&self) -> Matrix3<T>;
     /// The joint accelerations under `applied` and `friction`.
     fn acceleration(
         &self,
         rates: &Vector3<T>,
         applied: &Vector3<T>,
         friction: &Vector3<T>,
+    ) -> Vector3<T>;
+}
+
+impl<T: Real> Dynamics<T> for Frame<T> {
+    fn applied(
+        &self,
+        torque: &Vector3<T>,
+        disturbance: &Vector3<T>,
+        input: DisturbanceInput,
     ) -> Vector3<T> {
-        match self {
-            Self::Paper(frame) => frame.net_acceleration(rates, applied, friction),
-            Self::RigidBody { inverse, bias, .. } => inverse * (applied - friction - bias),
+        self.applied_torque(torque, disturbance, input)
+    }
+
+    fn free_torque(&self, applied: &Vector3<T>, rates: &Vector3<T>) -> Vector3<T> {
+        applied - self.h * rates
+    }
+
+    fn inverse(&self) -> Matrix3<T> {
+        Frame::inverse(self)
+    }
+
+    fn acceleration(
+        &self,
+        rates: &Vector3<T>,
+        applied: &Vector3<T>,
+        friction: &Vector3<T>,
+    ) -> Vector3<T> {
+        self.net_acceleration(rates, applied, friction)
+    }
+}
+
+/// The rigid chain at one state: `M q̈ + c = T_M (+ d_t) - δ`.
+struct RigidFrame<T> {
+    mass: Matrix3<T>,
+    inverse: Matrix3<T>,
+    bias: Vector3<T>,
+}
+
+impl<T: Real> Dynamics<T> for RigidFrame<T> {
+    fn applied(
+        &self,
+        torque: &Vector3<T>,
+        disturbance: &Vector3<T>,
+        input: DisturbanceInput,
+    ) -> Vector3<T> {
+        match input {
+            DisturbanceInput::Acceleration => torque + self.mass * disturbance,
+            DisturbanceInput::Torque => torque + disturbance,
         }
+    }
+
+    fn free_torque(&self, applied: &Vector3<T>, _rates: &Vector3<T>) -> Vector3<T> {
+        applied - self.bias
+    }
+
+    fn inverse(&self) -> Matrix3<T> {
+        self.inverse
+    }
+
+    fn acceleration(
+        &self,
+        _rates: &Vector3<T>,
+        applied: &Vector3<T>,
+        friction: &Vector3<T>,
+    ) -> Vector3<T> {
+        self.inverse * (applied - friction - self.bias)
     }
 }
 
@@ -89,7 +121,7 @@ impl<T: Real> Inertia<T> {
 /// slips with `Fm` against it, and the others are solved again (at most three passes).
 fn friction_torque<T: Real>(
     friction: &FrictionParams<T>,
-    inertia: &Inertia<T>,
+    inertia: &impl Dynamics<T>,
     rates: &Vector3<T>,
     applied: &Vector3<T>,
     candidates: [bool; 3],
@@ -211,43 +243,36 @@ impl<T: Real> PlantParams<T> {
         self.derivative_with(state, trig, torque, inputs, candidates)
     }
 
-    /// The dynamics of the model at one state.
-    fn inertia(
+    /// The rigid chain's dynamics at one state.
+    fn rigid_frame(
         &self,
         state: &PlantState<T>,
         trig: &Trig<T>,
         inputs: &PlantInputs<T>,
-    ) -> Result<Inertia<T>, Error> {
-        match self.model {
-            PlantModel::Paper => Ok(Inertia::Paper(
-                self.platform.frame_from(trig, &state.rates)?,
-            )),
-            PlantModel::RigidBody => {
-                ensure_finite(state.rates, "rates")?;
-                if !trig.is_finite() {
-                    return Err(Error::NonFinite { name: "angles" });
-                }
-                // The same limit as the paper's model: the controllers' G is singular there,
-                // and the attitude the loop measures is taken in the same angles.
-                if trig.c_r.abs() < self.platform.gimbal_lock_margin {
-                    return Err(Error::GimbalLock);
-                }
-                let chain = Chain::new(&self.platform, trig, state.angles.z);
-                let mass = chain.mass_matrix();
-                let inverse = mass
-                    .cholesky()
-                    .map(|c| c.inverse())
-                    .filter(all_finite)
-                    .ok_or(Error::NonFinite {
-                        name: "mass matrix",
-                    })?;
-                Ok(Inertia::RigidBody {
-                    mass,
-                    inverse,
-                    bias: chain.bias(&state.rates, &inputs.base),
-                })
-            }
+    ) -> Result<RigidFrame<T>, Error> {
+        ensure_finite(state.rates, "rates")?;
+        if !trig.is_finite() {
+            return Err(Error::NonFinite { name: "angles" });
         }
+        // The same limit as the paper's model: the controllers' G is singular there, and the
+        // attitude the loop measures is taken in the same angles.
+        if trig.c_r.abs() < self.platform.gimbal_lock_margin {
+            return Err(Error::GimbalLock);
+        }
+        let chain = Chain::new(&self.platform, trig, state.angles.z);
+        let mass = chain.mass_matrix();
+        let inverse = mass
+            .cholesky()
+            .map(|c| c.inverse())
+            .filter(all_finite)
+            .ok_or(Error::NonFinite {
+                name: "mass matrix",
+            })?;
+        Ok(RigidFrame {
+            mass,
+            inverse,
+            bias: chain.bias(&state.rates, &inputs.base),
+        })
     }
 
     pub(super) fn derivative_with(
@@ -259,23 +284,42 @@ impl<T: Real> PlantParams<T> {
         candidates: [bool; 3],
     ) -> Result<Derivative<T>, Error> {
         // Torque and inputs are checked by the callers (`derivative`, `Plant::step`).
-        let inertia = self.inertia(state, trig, inputs)?;
+        match self.model {
+            PlantModel::Paper => {
+                let frame = self.platform.frame_from(trig, &state.rates)?;
+                Ok(self.derivative_in(&frame, state, torque, &inputs.disturbance, candidates))
+            }
+            PlantModel::RigidBody => {
+                let frame = self.rigid_frame(state, trig, inputs)?;
+                Ok(self.derivative_in(&frame, state, torque, &inputs.disturbance, candidates))
+            }
+        }
+    }
+
+    fn derivative_in(
+        &self,
+        inertia: &impl Dynamics<T>,
+        state: &PlantState<T>,
+        torque: &Vector3<T>,
+        disturbance: &Vector3<T>,
+        candidates: [bool; 3],
+    ) -> Derivative<T> {
         let input = self.platform.disturbance_input;
         let motor = with_ripple(&self.actuator, torque, &state.angles);
-        let applied = inertia.applied(&motor, &inputs.disturbance, input);
+        let applied = inertia.applied(&motor, disturbance, input);
         let (friction, held) =
-            friction_torque(&self.friction, &inertia, &state.rates, &applied, candidates);
+            friction_torque(&self.friction, inertia, &state.rates, &applied, candidates);
         let mut rates = inertia.acceleration(&state.rates, &applied, &friction);
         for i in 0..3 {
             if held[i] {
                 rates[i] = T::zero();
             }
         }
-        Ok(Derivative {
+        Derivative {
             angles: state.rates,
             rates,
             friction,
             held,
-        })
+        }
     }
 }
