@@ -11,7 +11,7 @@ STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
 PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "cma>=4" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1" "control>=0.10" "pandas>=2"
 
-.PHONY: all setup test test-rust test-firmware test-python test-wheel lint reproduce tune front bench firmware soak mutants coverage clean
+.PHONY: all setup test test-rust test-firmware test-python test-wheel lint reproduce tune vehicle front bench firmware soak mutants coverage clean
 
 all: test
 
@@ -92,6 +92,13 @@ tune: setup
 	MPLBACKEND=Agg $(BIN)/gimbalctl tune scenarios/sine_tracking.toml $(TUNE_OPTIONS) --out tune \
 	    --warm-start target/previous_tuned.toml --scenario-out $(TUNED)
 	cp tune/*_convergence.png docs/
+	$(MAKE) vehicle
+
+# The held-out vehicle scenario (python/gimbalctl/scenarios/vehicle_base_motion.toml): the tuned
+# controllers on the rigid chain, on a swaying base, with the sensors of gimbalctl.vehicle.
+vehicle: setup
+	$(BIN)/python -c "from gimbalctl import load, vehicle; from gimbalctl.scenario import \
+	    bundled_dir; vehicle.write_scenario(load('$(TUNED)'), bundled_dir() / vehicle.SHIPPED_FILE)"
 
 # The fronts of the shipped tuned controllers (docs/front.{csv,md,png}): best error against the
 # torque-variation budget, with and without sensor noise; the CSV also beside the tuned scenario,

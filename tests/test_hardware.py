@@ -130,3 +130,33 @@ def test_sensors_and_actuator_are_reproducible_and_named_in_errors(tmp_path: Pat
     with pytest.raises(gimbalctl.ScenarioError) as error:
         gimbalctl.simulate(gimbalctl.load(scenario), "PID")
     assert str(error.value).startswith(f"{scenario}: loop.sensors.angle.counts_per_revolution")
+
+
+def test_the_shipped_vehicle_scenario_is_made_from_the_tuned_controllers() -> None:
+    from gimbalctl import vehicle
+    from gimbalctl.scenario import bundled_dir
+
+    shipped = gimbalctl.load(vehicle.SHIPPED_FILE.removesuffix(".toml"))
+    made = vehicle.vehicle_scenario(gimbalctl.load("sine_tracking_tuned"))
+    assert (shipped.plant, shipped.loop, shipped.controllers) == (
+        made.plant,
+        made.loop,
+        made.controllers,
+    ), f"run `make vehicle`: {bundled_dir() / vehicle.SHIPPED_FILE} is stale"
+    assert shipped.plant["model"] == "rigid_body" and shipped.loop["sensors"] == vehicle.SENSORS
+
+
+def test_the_vehicle_study_measures_every_tuned_controller() -> None:
+    from gimbalctl import vehicle
+
+    tuned = gimbalctl.load("sine_tracking_tuned")
+    result = vehicle.study(tuned, duration=0.5)
+    assert set(result["rigid_body"]) == set(result["isolation"]) == set(tuned.controllers)
+    for label, held_out in result["base_motion"].items():
+        for case in ("ideal", "shipped"):
+            assert held_out[case]["stopped"] is None, label
+            assert all(0 < v < 10 for v in held_out[case]["rms_deg"]), (label, held_out)
+        gains = [g for axis in result["isolation"][label].values() for g in axis["gain_db"]]
+        assert all(g is not None and -120 < g < 20 for g in gains), (label, gains)
+    text = "\n".join(vehicle.markdown_lines(result))
+    assert text.count("\n| NNFTSMC |") == 3 and "0.5 s" in text

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import paper, paper_fit, report_front
+from . import paper, paper_fit, report_front, vehicle
 from .comparison import COMPARISONS, FAILS, HOLDS, NO_VERDICT, TIE
 from .metrics import DESCRIPTIONS
 from .report_figures import caption
@@ -308,6 +308,7 @@ def render(report: Report) -> str:
         "(276.1214, 22.1856), most likely a copy error in the paper.",
         *_held_out_section(report),
         *report_front.section(),
+        *_vehicle_section(report),
         "",
         "## Sensitivity to the open readings",
         "",
@@ -386,6 +387,24 @@ def render(report: Report) -> str:
     for name, path in report.figures.items():
         lines += [f"### {name}", "", f"![{name}]({path})", "", f"*{caption(name)}*", ""]
     return "\n".join(lines) + "\n"
+
+
+def _vehicle_section(report: Report) -> list[str]:
+    """The tuned controllers on the rigid chain and on a moving vehicle (:mod:`gimbalctl.vehicle`)."""
+    if not report.vehicle:
+        return []
+    return [
+        "",
+        "## Beyond the paper's plant: the rigid chain, a moving vehicle, real sensors",
+        "",
+        "The paper's eqs. (3)-(10) leave out the inertia each motor carries (docs/model.md); "
+        '`plant.model = "rigid_body"` is the chain of three rigid frames, on a base that may '
+        f"turn. The held-out scenario `{vehicle.SHIPPED_FILE}` puts it on a swaying vehicle "
+        "with the sensors and motor driver of `gimbalctl.vehicle` (representative numbers, "
+        "sources there). No controller was tuned on any of this.",
+        "",
+        *vehicle.markdown_lines(report.vehicle),
+    ]
 
 
 def _held_out_section(report: Report) -> list[str]:

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _core, baselines, metrics, paper, paper_fit
+from . import _core, baselines, metrics, paper, paper_fit, vehicle
 from .comparison import (
     HOLDS,
     PAPER_GAINS,
@@ -171,6 +171,7 @@ class Report:
     sensitivity: list[dict[str, Any]] = field(default_factory=list)
     convergence: dict[str, Any] = field(default_factory=dict)
     figures: dict[str, str] = field(default_factory=dict)
+    vehicle: dict[str, Any] = field(default_factory=dict)
     seconds: float = 0.0
 
     @property
@@ -377,6 +378,7 @@ def results_json(report: Report) -> dict[str, Any]:
         "convergence": report.convergence,
         "paper_fit": report.paper_fit.to_json() if report.paper_fit else None,
         "figures": report.figures,
+        "vehicle": report.vehicle,
         "seconds": report.seconds,
     }
 
@@ -467,6 +469,7 @@ def reproduce(
         {name: with_controllers(s, every) for name, s in closed.items()}, progress
     )
     report.paper_fit = paper_fit.search(first["sine_tracking"], first["attitude_locking"])
+    report.vehicle = vehicle.study(tuned, duration)
     report.figures = figures(report, out)
     for name, suffix in (("paper gains", ""), ("all tuned", "_tuned")):
         for experiment, runs in report.comparisons[name].items():
