@@ -3,6 +3,8 @@ scipy's chirp."""
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -101,3 +103,14 @@ def test_bad_profiles_are_named(table: dict[str, Any], message: str) -> None:
     with pytest.raises(gimbalctl.ScenarioError) as error:
         reference_of(table)
     assert str(error.value).startswith(f"arguments: {message}"), error.value
+
+
+def test_the_hardware_docs_toml_example_runs(tmp_path: Path) -> None:
+    text = (Path(__file__).resolve().parents[1] / "docs" / "hardware.md").read_text("utf-8")
+    (block,) = re.findall(r"```toml\n(.*?)```", text, flags=re.S)
+    path = tmp_path / "example.toml"
+    path.write_text(block + '\n[controllers.PID]\nkind = "pid"\n[loop]\nduration = 3.0\n')
+    result = gimbalctl.simulate(gimbalctl.load(path), "PID", record=("reference", "disturbance"))
+    assert result.stopped is None
+    np.testing.assert_array_equal(result.reference[0, [999, 1000, 2500]], [0.0, 0.1, 0.0])
+    assert np.abs(result.disturbance[0]).max() > 0.4 and np.all(result.disturbance[1:] == 0)

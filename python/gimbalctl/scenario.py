@@ -3,11 +3,13 @@
 A scenario has four tables, each passed to the Rust core as it is:
 
 ``[plant]``
-    ``platform`` (inertias, model readings), ``friction``, ``integrator``, ``substeps``,
+    ``model`` (``paper`` or ``rigid_body``, docs/model.md), ``platform`` (inertias, model
+    readings), ``friction``, ``actuator`` (docs/hardware.md), ``integrator``, ``substeps``,
     ``initial_angles``, ``initial_rates``.
 ``[loop]``
-    ``reference``, ``disturbance`` (signals), ``noise``, ``sample_time``, ``duration``,
-    ``reference_derivatives``, and ``torque_limit`` (N·m, a number or three): the actuators'
+    ``reference``, ``disturbance``, ``base_motion`` (signals), ``noise``, ``sensors``
+    (docs/hardware.md), ``sample_time``, ``duration``, ``reference_derivatives``, and
+    ``torque_limit`` (N·m, a number or three): the actuators'
     limit, applied to every controller when the scenario is built (a controller's own, smaller
     limit stays; :meth:`Scenario.with_torque_limit`). It is the one loop key the core never
     sees.
@@ -21,7 +23,7 @@ A scenario has four tables, each passed to the Rust core as it is:
     optional record of how the controllers were tuned (written by ``gimbalctl tune``).
 
 A signal is ``{offset, terms = [[amplitude, frequency_hz(, phase_rad)], ...], window = {start,
-end, offset, terms}}`` for all three axes, or a list of three such tables. Every field is checked
+end, offset, terms}, steps, ramps, chirp}`` for all three axes, or a list of three such tables. Every field is checked
 when the scenario is loaded; mistakes raise :class:`ScenarioError` naming the file, the field and
 what is allowed. Sizes are bounded before anything runs: ``_core.MAX_SUBSTEPS`` (1000) plant
 steps per sample, ``_core.MAX_SAMPLES`` (10⁷) samples and ``_core.MAX_PLANT_STEPS`` (10⁸) plant
