@@ -181,7 +181,7 @@ def test_bad_step_arguments_are_one_line_errors(kwargs: dict[str, Any], says: st
         ({"frequencies": [600.0]}, "frequencies: must be below half the sample rate, 500 Hz"),
         ({"frequencies": []}, "frequencies: must hold at least one frequency"),
         ({"frequencies": [0.0]}, "frequencies[]: must be a finite number > 0"),
-        ({"excitation": "noise"}, "excitation: must be reference or disturbance"),
+        ({"excitation": "noise"}, "excitation: must be reference, disturbance or base"),
         ({"measure_periods": 0}, "measure_periods: must be an integer >= 1"),
         ({"settle_time": -1.0}, "settle_time: must be a finite number >= 0"),
     ],
