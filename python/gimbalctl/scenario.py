@@ -27,8 +27,8 @@ end, offset, terms}, steps, ramps, chirp}`` for all three axes, or a list of thr
 Every field is checked when the scenario is loaded; mistakes raise :class:`ScenarioError` naming
 the file, the field and what is allowed. Sizes are bounded before anything runs:
 ``_core.MAX_SUBSTEPS`` (1000) plant steps per sample, ``_core.MAX_SAMPLES`` (10⁷) samples and
-``_core.MAX_PLANT_STEPS`` (10⁸) plant steps per run, ``_core.MAX_RECORDING_BYTES`` (2 GiB) for a recorded run, ``_core.MAX_RUNS``
-(10⁶) runs per batch call and per Monte Carlo controller.
+``_core.MAX_PLANT_STEPS`` (10⁸) plant steps per run, ``_core.MAX_RECORDING_BYTES`` (2 GiB) for
+a recorded run, ``_core.MAX_RUNS`` (10⁶) runs per batch call and per Monte Carlo controller.
 """
 
 from __future__ import annotations
