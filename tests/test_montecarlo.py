@@ -243,3 +243,26 @@ def test_montecarlo_command_says_why_it_failed_and_when_runs_are_identical(tmp_p
         [*command[:-2], "montecarlo", "--help"], capture_output=True, text=True, check=True
     ).stdout
     assert "replaces that key of the file's" in " ".join(helptext.split())
+
+
+def test_base_motion_and_driver_perturbations_on_the_vehicle() -> None:
+    from gimbalctl import vehicle
+
+    scenario = gimbalctl.load(vehicle.SHIPPED_FILE.removesuffix(".toml"))
+    scenario = scenario.with_changes(loop={"duration": 0.5})
+    widths = {**WIDTHS, "base_motion": 0.5, "actuator_time_constant": 0.4}
+    swept = sweep(scenario, "SMC", 6, seed=2, perturbations=widths)
+    names = swept.factor_names
+    base = swept.factors[:, names.index("base_motion")]
+    lags = swept.factors[:, names.index("time_constant_roll") :][:, :3]
+    assert np.all(np.abs(base - 1) <= 0.5) and np.ptp(base) > 0.1
+    assert np.all(np.abs(lags - 1) <= 0.4) and np.ptp(lags) > 0.1
+    # The new factors are drawn after the others: the others are what they were without them.
+    before = sweep(scenario, "SMC", 6, seed=2, perturbations=WIDTHS)
+    np.testing.assert_array_equal(swept.factors[:, :28], before.factors[:, :28])
+    # A run with more base motion has a larger attitude error, other factors being equal.
+    rms = swept.metrics["rms"].sum(axis=1)
+    still = sweep(scenario, "SMC", 6, seed=2, perturbations={"base_motion": 0.9})
+    order = np.argsort(still.factors[:, names.index("base_motion")])
+    assert np.all(np.diff(still.metrics["rms"].sum(axis=1)[order]) > 0)
+    assert np.all(np.isfinite(rms))

@@ -112,7 +112,8 @@ def _parser() -> argparse.ArgumentParser:
         default=[],
         metavar="KEY=WIDTH",
         help="relative half-width, e.g. inertia=0.2 or max_static=0.5 (repeatable); "
-        "keys: inertia, max_static, coulomb, viscous, disturbance, nominal_inertia. Each "
+        "keys: inertia, max_static, coulomb, viscous, disturbance, nominal_inertia, base_motion, "
+        "actuator_time_constant. Each "
         "replaces that key of the file's [montecarlo.perturbations]; the file's other keys stay "
         "(pass KEY=0 to turn one off)",
     )

@@ -137,8 +137,9 @@ def sweep(
     cores). With an executor (or a ``dask.distributed.Client``) every chunk is submitted to it
     and the results are gathered in order. ``progress(done, runs)`` is called after each chunk.
     ``perturbations`` holds relative half-widths of uniform factors ``1 + U(-w, w)``: ``inertia``,
-    ``max_static``, ``coulomb``, ``viscous``, ``disturbance``, ``nominal_inertia``, and
-    ``noise_seed`` (bool: every run its own noise seed, default true).
+    ``max_static``, ``coulomb``, ``viscous``, ``disturbance``, ``nominal_inertia``,
+    ``base_motion`` (one scale on the base's motion), ``actuator_time_constant`` (per joint), and
+    ``noise_seed`` (bool: every run its own noise and sensor seeds, default true).
 
     Runs that stop early (gimbal lock, a rejected value) get NaN metrics and a
     ``RuntimeWarning`` names how many stopped and why the first did.

@@ -22,7 +22,12 @@ pub struct Perturbations {
     pub disturbance: f64,
     /// The controller's nominal inertias (model mismatch), independently of the plant's.
     pub nominal_inertia: f64,
-    /// Whether every run gets its own noise seed (derived from `seed` and the run index).
+    /// One scale on the whole base-motion signal.
+    pub base_motion: f64,
+    /// The motor driver's current-loop time constant per joint.
+    pub actuator_time_constant: f64,
+    /// Whether every run gets its own noise seed and sensor seed (derived from `seed` and the
+    /// run index).
     pub vary_noise_seed: bool,
 }
 
@@ -82,7 +87,7 @@ pub struct Trajectory {
 }
 
 /// Number of factors drawn per run.
-pub const FACTORS: usize = 9 + 3 + 3 + 3 + 1 + 9;
+pub const FACTORS: usize = 9 + 3 + 3 + 3 + 1 + 9 + 1 + 3;
 
 /// Names of the factors, for the Python side.
 pub const FACTOR_NAMES: [&str; FACTORS] = [
@@ -114,6 +119,10 @@ pub const FACTOR_NAMES: [&str; FACTORS] = [
     "nominal_JYxx",
     "nominal_JYyy",
     "nominal_JYzz",
+    "base_motion",
+    "time_constant_roll",
+    "time_constant_pitch",
+    "time_constant_yaw",
 ];
 
 struct Draw {
@@ -139,6 +148,14 @@ fn scale_signal(signal: &Signal3<f64>, factor: f64) -> Signal3<f64> {
                 term.amplitude *= factor;
             }
         }
+        let profile = &mut axis.profile;
+        for step in &mut profile.steps {
+            step.height *= factor;
+        }
+        for ramp in &mut profile.ramps {
+            ramp.slope *= factor;
+        }
+        profile.chirp.amplitude *= factor;
     }
     out
 }
@@ -174,6 +191,11 @@ impl Batch {
         for f in &mut factors[19..28] {
             *f = draw.factor(p.nominal_inertia);
         }
+        // Drawn after the others, so that sweeps without them draw what they drew before.
+        factors[28] = draw.factor(p.base_motion);
+        for f in &mut factors[29..32] {
+            *f = draw.factor(p.actuator_time_constant);
+        }
 
         let mut plant = self.plant;
         scale_inertia(&mut plant.platform, &factors[0..9]);
@@ -184,6 +206,11 @@ impl Batch {
             .component_mul(&fc)
             .inf(&friction.max_static);
         friction.viscous = friction.viscous.component_mul(&kv);
+        plant.actuator.time_constant = plant.actuator.time_constant.component_mul(&Vector3::new(
+            factors[29],
+            factors[30],
+            factors[31],
+        ));
         let controller = match self.controller {
             gc::AnyController::SlidingMode(c) if p.nominal_inertia > 0.0 => {
                 let mut params = *c.params();
@@ -194,11 +221,14 @@ impl Batch {
         };
         let mut loop_params = self.loop_params;
         loop_params.disturbance = scale_signal(&loop_params.disturbance, factors[18]);
+        loop_params.base_motion = scale_signal(&loop_params.base_motion, factors[28]);
         if p.vary_noise_seed {
             loop_params.noise.seed = self
                 .seed
                 .wrapping_mul(0x9E37_79B9_7F4A_7C15)
                 .wrapping_add(index);
+            // Another stream than the loop's noise (a sensor-free run never reads it).
+            loop_params.sensors.seed = loop_params.noise.seed.rotate_left(32) ^ 0x5EED;
         }
         let model = gc::Plant::new(plant, self.initial)?;
         let mut closed = ClosedLoop::new(model, controller, loop_params)?;

@@ -185,8 +185,9 @@ mod _core {
     /// spread over `threads` threads (0: all cores) with the GIL released.
     ///
     /// `perturbations` holds relative half-widths of uniform factors `1 + U(-w, w)`: `inertia`,
-    /// `max_static`, `coulomb`, `viscous`, `disturbance`, `nominal_inertia` (model mismatch), and
-    /// `noise_seed` (bool, default true: every run its own noise seed). Run `i` draws from a
+    /// `max_static`, `coulomb`, `viscous`, `disturbance`, `nominal_inertia` (model mismatch),
+    /// `base_motion`, `actuator_time_constant`, and `noise_seed` (bool, default true: every run
+    /// its own noise and sensor seeds). Run `i` draws from a
     /// generator seeded by `(seed, i)`: the same seed gives the same results bit for bit however
     /// the runs are split. Returns per-run metrics `(runs, 3)`, `bounded` and `stopped` per run, the
     /// drawn `factors` `(runs, k)` with `factor_names`, and with `trajectories=True` the

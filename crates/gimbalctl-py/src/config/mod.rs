@@ -366,6 +366,8 @@ const PERTURBATION_KEYS: &[&str] = &[
     "viscous",
     "disturbance",
     "nominal_inertia",
+    "base_motion",
+    "actuator_time_constant",
     "noise_seed",
 ];
 
@@ -394,6 +396,8 @@ pub fn perturbations(object: Option<&Bound<'_, PyAny>>) -> PyResult<crate::batch
     p.viscous = width("viscous")?;
     p.disturbance = width("disturbance")?;
     p.nominal_inertia = width("nominal_inertia")?;
+    p.base_motion = width("base_motion")?;
+    p.actuator_time_constant = width("actuator_time_constant")?;
     if let Some(v) = s.raw("noise_seed")? {
         p.vary_noise_seed = v
             .extract()
