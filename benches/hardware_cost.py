@@ -1,5 +1,5 @@
 """What the model parts beyond the paper cost: the default 5 s sine-tracking run of the tuned
-NNFTSMC (1 kHz, metrics only, ``gimbalctl._core.simulate``) against the same run with the
+SMC (1 kHz, metrics only, ``gimbalctl._core.simulate``) against the same run with the
 sensors and motor driver of ``gimbalctl.vehicle``, on the rigid chain, on the rigid chain with
 the vehicle's base motion, and with all of them. Best of N, every round running every case once.
 
@@ -25,7 +25,7 @@ def cases() -> dict[str, tuple[dict[str, Any], dict[str, Any], dict[str, Any]]]:
     loop = dict(tuned.loop)
     loop.pop("torque_limit", None)
     plant = dict(tuned.plant)
-    table = baselines.resolve(tuned.controllers["NNFTSMC"], plant, loop)
+    table = baselines.resolve(tuned.controllers["SMC"], plant, loop)
     rigid = {**plant, "model": "rigid_body"}
     moving = {**loop, "base_motion": vehicle.BASE_MOTION}
     return {

@@ -22,7 +22,7 @@
 use crate::Error;
 use crate::math::{Real, Vector3, ensure_non_negative, lit};
 use crate::signal::{NoiseKind, NoiseSource};
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::{ComplexField as F, Matrix2, Vector2};
 
 /// Longest delay a channel holds, samples (32 ms at 1 kHz).
 pub const MAX_DELAY: usize = 32;
@@ -229,7 +229,7 @@ impl<T: Real> Discretized<T> {
 /// `γ1 = 1 - (1 - Φ)/(wh)` (the derivative state unused).
 fn first_order(w: f64, h: f64) -> (Matrix2<f64>, Vector2<f64>, Vector2<f64>) {
     let wh = w * h;
-    let rise = -(-wh).exp_m1();
+    let rise = -F::exp_m1(-wh);
     (
         Matrix2::new(1.0 - rise, 0.0, 0.0, 0.0),
         Vector2::new(rise, 0.0),
@@ -249,21 +249,21 @@ fn second_order(w: f64, zeta: f64, h: f64) -> (Matrix2<f64>, Vector2<f64>, Vecto
     let mu = -zeta * w;
     let q2 = mu * mu - w * w;
     let (c, s) = if q2 < 0.0 {
-        let q = (-q2).sqrt();
-        let (sin, cos) = (q * h).sin_cos();
-        let decay = (mu * h).exp();
+        let q = F::sqrt(-q2);
+        let (sin, cos) = F::sin_cos(q * h);
+        let decay = F::exp(mu * h);
         (decay * cos, decay * sin / q)
     } else if q2 == 0.0 {
-        let decay = (mu * h).exp();
+        let decay = F::exp(mu * h);
         (decay, decay * h)
     } else {
-        let q = q2.sqrt();
-        let (slow, fast) = (((mu + q) * h).exp(), ((mu - q) * h).exp());
+        let q = F::sqrt(q2);
+        let (slow, fast) = (F::exp((mu + q) * h), F::exp((mu - q) * h));
         // sinh by the difference where the exponentials differ much, by exp_m1 where they do not.
         let sinh = if 2.0 * q * h > 1.0 {
             (slow - fast) / 2.0
         } else {
-            fast * (2.0 * q * h).exp_m1() / 2.0
+            fast * F::exp_m1(2.0 * q * h) / 2.0
         };
         ((slow + fast) / 2.0, sinh / q)
     };
