@@ -118,6 +118,7 @@ bench: setup
 	$(BIN)/python benches/instructions.py
 	MPLBACKEND=Agg $(BIN)/python benches/python_vs_numpy.py
 	$(BIN)/python benches/callback_cost.py
+	$(BIN)/python benches/hardware_cost.py
 	$(MAKE) firmware
 
 # The f32 NNFTSMC update built for a Cortex-M4F and counted under QEMU (benches/firmware). Needs
