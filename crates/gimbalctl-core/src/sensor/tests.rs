@@ -12,31 +12,36 @@ fn sensors(angle: ChannelParams<f64>, rate: ChannelParams<f64>) -> Sensors<f64> 
     Sensors::new(&params, H).unwrap()
 }
 
-/// Runs the encoder channel on `input(t_k)` (the gyro sees zero) and returns what it measured.
+/// Runs the angle channel on `input(t_k)` (the rate channel sees zero) and gives `visit` each
+/// sample's index and what the channel measured (no allocation: the core's tests build
+/// without std).
 fn run_encoder(
     channel: ChannelParams<f64>,
     samples: usize,
     input: impl Fn(f64) -> f64,
-) -> Vec<f64> {
+    mut visit: impl FnMut(usize, f64),
+) {
     let mut s = sensors(channel, ChannelParams::default());
-    (0..samples)
-        .map(|k| {
-            let x = input(H * k as f64);
-            let reading = s.read(&Vector3::repeat(x), &Vector3::zeros(), H);
-            let measured = reading.measured().0;
-            s.commit(reading);
-            measured.x
-        })
-        .collect()
+    for k in 0..samples {
+        let x = input(H * k as f64);
+        let reading = s.read(&Vector3::repeat(x), &Vector3::zeros(), H);
+        let measured = reading.measured().0;
+        s.commit(reading);
+        visit(k, measured.x);
+    }
 }
 
 #[test]
 fn a_perfect_sensor_reads_the_input_bit_for_bit() {
     assert!(!SensorParams::<f64>::default().is_on());
-    let out = run_encoder(ChannelParams::default(), 50, |t| (3.0 * t).sin() + 1e-17);
-    for (k, y) in out.iter().enumerate() {
-        assert_eq!(*y, (3.0 * (H * k as f64)).sin() + 1e-17);
-    }
+    run_encoder(
+        ChannelParams::default(),
+        50,
+        |t| (3.0 * t).sin() + 1e-17,
+        |k, y| {
+            assert_eq!(y, (3.0 * (H * k as f64)).sin() + 1e-17);
+        },
+    );
 }
 
 #[test]
@@ -47,12 +52,11 @@ fn a_delay_of_n_samples_is_the_input_n_samples_late() {
             ..Default::default()
         };
         let input = |t: f64| 0.2 + (7.0 * t).sin();
-        let out = run_encoder(channel, 200, input);
-        for (k, y) in out.iter().enumerate() {
+        run_encoder(channel, 200, input, |k, y| {
             // Before the first reading, the sensor reads the first reading.
             let late = k.saturating_sub(delay as usize);
-            assert_eq!(*y, input(H * late as f64), "delay {delay}, sample {k}");
-        }
+            assert_eq!(y, input(H * late as f64), "delay {delay}, sample {k}");
+        });
     }
 }
 
@@ -64,9 +68,8 @@ fn quantization_rounds_to_the_step_within_half_a_step() {
         ..Default::default()
     };
     let input = |t: f64| 0.3 * (2.0 * t).sin();
-    let out = run_encoder(channel, 2000, input);
     let mut worst: f64 = 0.0;
-    for (k, y) in out.iter().enumerate() {
+    run_encoder(channel, 2000, input, |k, y| {
         let error = y - input(H * k as f64);
         assert!(error.abs() <= q / 2.0 * (1.0 + 1e-12), "{k}: {error}");
         assert!(
@@ -74,7 +77,7 @@ fn quantization_rounds_to_the_step_within_half_a_step() {
             "{k}: not a multiple"
         );
         worst = worst.max(error.abs());
-    }
+    });
     assert!(
         worst > 0.45 * q,
         "the bound is reached, not vacuous: {worst}"
@@ -87,13 +90,19 @@ fn quantization_rounds_to_the_step_within_half_a_step() {
 fn gain_at(channel: ChannelParams<f64>, frequency: f64) -> f64 {
     let period = (1.0 / frequency / H).round() as usize;
     let samples = 20 * period;
-    let out = run_encoder(channel, samples, |t| (TAU * frequency * t).sin());
     let (mut sin, mut cos) = (0.0, 0.0);
-    for (k, y) in out.iter().enumerate().skip(samples - 10 * period) {
-        let phase = TAU * frequency * H * k as f64;
-        sin += y * phase.sin();
-        cos += y * phase.cos();
-    }
+    run_encoder(
+        channel,
+        samples,
+        |t| (TAU * frequency * t).sin(),
+        |k, y| {
+            if k >= samples - 10 * period {
+                let phase = TAU * frequency * H * k as f64;
+                sin += y * phase.sin();
+                cos += y * phase.cos();
+            }
+        },
+    );
     2.0 / (10 * period) as f64 * (sin * sin + cos * cos).sqrt()
 }
 
@@ -139,12 +148,16 @@ fn first_order_lag_follows_a_ramp_exactly() {
         bandwidth: fc,
         ..Default::default()
     };
-    let out = run_encoder(channel, 500, |t| r * t);
-    for (k, y) in out.iter().enumerate() {
-        let t = H * k as f64;
-        let expected = r * (t - (1.0 - (-w * t).exp()) / w);
-        assert!((y - expected).abs() < 1e-14, "{k}: {y} against {expected}");
-    }
+    run_encoder(
+        channel,
+        500,
+        |t| r * t,
+        |k, y| {
+            let t = H * k as f64;
+            let expected = r * (t - (1.0 - (-w * t).exp()) / w);
+            assert!((y - expected).abs() < 1e-14, "{k}: {y} against {expected}");
+        },
+    );
 }
 
 #[test]
@@ -266,17 +279,16 @@ fn reset_and_uncommitted_reads_leave_the_sensors_as_they_were() {
     };
     let mut s = sensors(channel, channel);
     let run = |s: &mut Sensors<f64>| {
-        (0..20)
-            .map(|k| {
-                let x = Vector3::repeat(0.01 * k as f64);
-                // A read that is never committed changes nothing.
-                let _ = s.read(&(x * 3.0), &x, H);
-                let reading = s.read(&x, &x, H);
-                let out = reading.measured();
-                s.commit(reading);
-                out
-            })
-            .collect::<Vec<_>>()
+        let mut out = [(Vector3::zeros(), Vector3::zeros()); 20];
+        for (k, slot) in out.iter_mut().enumerate() {
+            let x = Vector3::repeat(0.01 * k as f64);
+            // A read that is never committed changes nothing.
+            let _ = s.read(&(x * 3.0), &x, H);
+            let reading = s.read(&x, &x, H);
+            *slot = reading.measured();
+            s.commit(reading);
+        }
+        out
     };
     let first = run(&mut s);
     s.reset();
@@ -349,21 +361,25 @@ fn f32_sensors_follow_f64() {
         filter_order: FilterOrder::Second,
         ..Default::default()
     };
-    let out64 = run_encoder(channel64, 300, |t| (20.0 * t).sin());
     let p32 = SensorParams {
         angle: channel32,
         rate: ChannelParams::default(),
         seed: 7,
     };
     let mut s = Sensors::<f32>::new(&p32, 1e-3).unwrap();
-    for (k, y64) in out64.iter().enumerate() {
-        let x = (20.0 * H * k as f64).sin() as f32;
-        let reading = s.read(&Vector3::repeat(x), &Vector3::zeros(), 1e-3);
-        let y32 = reading.measured().0.x;
-        s.commit(reading);
-        assert!(
-            (f64::from(y32) - y64).abs() < 1e-5,
-            "{k}: {y32} against {y64}"
-        );
-    }
+    run_encoder(
+        channel64,
+        300,
+        |t| (20.0 * t).sin(),
+        |k, y64| {
+            let x = (20.0 * (H * k as f64)).sin() as f32;
+            let reading = s.read(&Vector3::repeat(x), &Vector3::zeros(), 1e-3);
+            let y32 = reading.measured().0.x;
+            s.commit(reading);
+            assert!(
+                (f64::from(y32) - y64).abs() < 1e-5,
+                "{k}: {y32} against {y64}"
+            );
+        },
+    );
 }
