@@ -299,10 +299,15 @@ def validate(scenario: Scenario) -> None:
     """Checks every table against the core (types, ranges, unknown keys, size limits) without
     running it: the plant, then the loop (the controllers' ``bandwidth`` rule reads it), then the
     controllers."""
+    from . import series
+
+    loop = series.resolve(scenario.loop, scenario.source, series.folder_of(scenario.source))
     try:
         _core.derivative([0.0] * 3, [0.0] * 3, [0.0] * 3, plant=scenario.plant)
-        # Zero runs of a batch read and check every plant and loop field (sizes included).
-        _core.batch({"kind": "pid"}, scenario.loop, plant=scenario.plant, runs=0)
+        # Zero runs of a batch read and check every plant and loop field (sizes included); a
+        # batch takes no recorded signal, which the run below checks.
+        unrecorded = {key: value for key, value in loop.items() if key != "series"}
+        _core.batch({"kind": "pid"}, unrecorded, plant=scenario.plant, runs=0)
     except ValueError as error:
         raise ScenarioError(scenario.source, str(error)) from None
     for label, table in scenario.controllers.items():
@@ -313,7 +318,7 @@ def validate(scenario: Scenario) -> None:
             raise ScenarioError(scenario.source, message) from None
     try:
         # A zero-length run still reads and checks every loop field.
-        probe = _merge(scenario.loop, {"duration": scenario.sample_time})
+        probe = {**loop, "duration": scenario.sample_time}
         _core.simulate({"kind": "pid"}, probe, plant=scenario.plant)
     except ValueError as error:
         raise ScenarioError(scenario.source, str(error)) from None

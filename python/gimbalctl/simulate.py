@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core, baselines, custom
+from . import series as recorded
 from .errors import ScenarioError
 from .scenario import Scenario, limited, torque_limits
 
@@ -188,6 +189,7 @@ def simulate(
     reference: Signal | None = None,
     disturbance: Signal | None = None,
     base_motion: Signal | None = None,
+    series: Mapping[str, Any] | None = None,
     noise: Mapping[str, Any] | None = None,
     sensors: Mapping[str, Any] | None = None,
     actuator: Mapping[str, Any] | None = None,
@@ -230,6 +232,10 @@ def simulate(
         [[start_s, end_s, slope], ...], "chirp": {"amplitude", "start_frequency",
         "end_frequency", "start", "duration", "sweep": "linear" | "logarithmic"}}`` for all
         three axes, or a list of three such tables. Zero when absent.
+    series
+        Recorded signals added to those: ``{"reference" | "disturbance" | "base_motion":
+        {"path", "time", "columns", "interpolation"}}`` (a CSV or NPZ file, relative to the
+        scenario's folder) or ``{"time": array, "values": array}`` (:mod:`gimbalctl.series`).
     noise
         ``{"angle_amplitude", "rate_amplitude", "kind": "uniform" | "gaussian", "seed"}``, added
         to what the sensors read.
@@ -315,6 +321,7 @@ def simulate(
         ("reference", reference),
         ("disturbance", disturbance),
         ("base_motion", base_motion),
+        ("series", series),
         ("noise", noise),
         ("sensors", sensors),
         ("sample_time", sample_time),
@@ -330,6 +337,8 @@ def simulate(
         "settling_time": settling_time,
     }
     limit = torque_limits(torque_limit, "arguments", "torque_limit")
+    series_source = "arguments" if series is not None or scenario is None else base.source
+    loop = recorded.resolve(loop, series_source, recorded.folder_of(base.source))
     try:
         if controller_object is not None:
             raw = custom.run(controller_object, loop, plant_table, limit, recording)

@@ -7,7 +7,8 @@ use crate::plant::attitude::base_motion;
 use crate::plant::{Plant, PlantInputs, PlantModel, PlantState};
 use crate::sensor::{SensorParams, Sensors};
 use crate::signal::{
-    AxisSignal, NoiseParams, NoiseSource, PreparedSignal, Signal3, SineTerm, Waveform,
+    AxisSignal, NoiseParams, NoiseSource, PreparedSignal, Recorded, Series, Signal3, SineTerm,
+    Waveform,
 };
 
 /// Where the controller's reference derivatives come from.
@@ -239,22 +240,47 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
     /// sensors, controller, plant and time are stepped as copies and committed only when all
     /// succeed.
     pub fn step(&mut self) -> Result<Sample<T>, Error> {
+        self.step_recorded(&Recorded::none())
+    }
+
+    /// [`ClosedLoop::step`] with recorded signals added to the reference, the disturbance and
+    /// the base's attitude ([`Series`]; the derivatives of a series are those of its
+    /// interpolant). A recorded base motion needs a [`PlantModel::RigidBody`] plant
+    /// ([`Error::InvalidParameter`] naming `series.base_motion` otherwise); a sample that
+    /// holds a sample of a recorded disturbance or base motion takes the plant's fine steps.
+    pub fn step_recorded(&mut self, recorded: &Recorded<'_, T>) -> Result<Sample<T>, Error> {
         let p = &self.params;
         let t = self.time();
         let dt = p.sample_time;
+        if recorded.base_motion.is_some() && self.plant.params().model != PlantModel::RigidBody {
+            return Err(Error::invalid(
+                "series.base_motion",
+                "none unless the plant's model is rigid_body (the paper's model has no base)",
+            ));
+        }
         let mut noise = self.noise.clone();
         let state = *self.plant.state();
-        let (attitude, base_angles) = match &self.base {
-            None => (state, Vector3::zeros()),
-            Some(base) => {
-                let angles = base.value(t);
-                let rate =
-                    base_motion(&angles, &base.derivative(t, 1), &base.derivative(t, 2)).rate;
-                (
-                    self.plant.params().attitude(&state, &angles, &rate)?,
-                    angles,
-                )
-            }
+        let base = &self.base;
+        // The base's attitude and its derivatives: the signal's plus the recording's.
+        let base_at = |time: T, order: u32| {
+            let signal = base
+                .as_ref()
+                .map_or_else(Vector3::zeros, |b| b.derivative(time, order));
+            recorded
+                .base_motion
+                .as_ref()
+                .map_or(signal, |s| signal + s.derivative(time, order))
+        };
+        let moving = base.is_some() || recorded.base_motion.is_some();
+        let (attitude, base_angles) = if moving {
+            let angles = base_at(t, 0);
+            let rate = base_motion(&angles, &base_at(t, 1), &base_at(t, 2)).rate;
+            (
+                self.plant.params().attitude(&state, &angles, &rate)?,
+                angles,
+            )
+        } else {
+            (state, Vector3::zeros())
         };
         let reading = self
             .sensors
@@ -269,14 +295,23 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         };
         // One `sin_cos` per sine term and sample; the plant's stages shift from these.
         let reference_at = self.reference.anchored(t);
-        let reference_angles = reference_at.value();
-        let reference_rate = reference_at.derivative(1);
+        let mut reference_angles = reference_at.value();
+        let mut reference_rate = reference_at.derivative(1);
+        if let Some(series) = &recorded.reference {
+            reference_angles += series.value(t);
+            reference_rate += series.derivative(t, 1);
+        }
         let reference = match p.reference_derivatives {
             ReferenceDerivatives::Controller => Reference::angles(reference_angles),
             ReferenceDerivatives::Exact => Reference::with_derivatives(
                 reference_angles,
                 reference_rate,
-                reference_at.derivative(2),
+                recorded
+                    .reference
+                    .as_ref()
+                    .map_or(reference_at.derivative(2), |s| {
+                        reference_at.derivative(2) + s.derivative(t, 2)
+                    }),
             ),
         };
         // The controller steps in place and is restored from a copy if the sample fails; a
@@ -289,32 +324,36 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
                 return Err(e);
             }
         };
+        let knots = |series: &Option<Series<'_, T>>| {
+            series.as_ref().is_some_and(|s| s.has_sample_in(t, t + dt))
+        };
         let jumps = self.disturbance.has_edge_in(t, t + dt)
-            || self.base.as_ref().is_some_and(|b| b.has_edge_in(t, t + dt));
+            || self.base.as_ref().is_some_and(|b| b.has_edge_in(t, t + dt))
+            || knots(&recorded.disturbance)
+            || knots(&recorded.base_motion);
         let smooth = !(self.fast_disturbance || jumps);
         let disturbance = self.disturbance.anchored(t);
-        let stepped = match &self.base {
-            None => self.plant.step_with(
-                &output.torque,
-                t,
-                dt,
-                |time| disturbance.value_at(time),
-                smooth,
-            ),
-            Some(base) => self.plant.step_driven(
+        let disturbance_at = |time: T| {
+            let value = disturbance.value_at(time);
+            recorded
+                .disturbance
+                .as_ref()
+                .map_or(value, |s| value + s.value(time))
+        };
+        let stepped = if moving {
+            self.plant.step_driven(
                 &output.torque,
                 t,
                 dt,
                 |time| PlantInputs {
-                    disturbance: disturbance.value_at(time),
-                    base: base_motion(
-                        &base.value(time),
-                        &base.derivative(time, 1),
-                        &base.derivative(time, 2),
-                    ),
+                    disturbance: disturbance_at(time),
+                    base: base_motion(&base_at(time, 0), &base_at(time, 1), &base_at(time, 2)),
                 },
                 smooth,
-            ),
+            )
+        } else {
+            self.plant
+                .step_with(&output.torque, t, dt, disturbance_at, smooth)
         };
         let friction = stepped.inspect_err(|_| self.controller = before)?;
         self.noise = noise;
@@ -333,7 +372,7 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             output,
             motor_torque: *self.plant.motor_torque(),
             friction,
-            disturbance: disturbance.value(),
+            disturbance: disturbance_at(t),
         })
     }
 }

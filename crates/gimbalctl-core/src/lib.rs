@@ -40,8 +40,8 @@ pub use platform::{
 pub use rbf::{RbfNetwork, RbfParams};
 pub use sensor::{ChannelParams, FilterOrder, SensorParams, Sensors};
 pub use signal::{
-    AnchoredSignal, AxisSignal, Chirp, NoiseKind, NoiseParams, NoiseSource, PreparedSignal,
-    Profile, Ramp, Signal3, SineTerm, Step, Sweep, Waveform,
+    AnchoredSignal, AxisSignal, Chirp, Interpolation, NoiseKind, NoiseParams, NoiseSource,
+    PreparedSignal, Profile, Ramp, Recorded, Series, Signal3, SineTerm, Step, Sweep, Waveform,
 };
 pub use sliding::{ErrorReference, ReachingParams, SlidingMode, SlidingModeParams, SurfaceParams};
 pub use td::{

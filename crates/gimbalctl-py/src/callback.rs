@@ -309,6 +309,9 @@ pub(crate) fn simulate_object<'py>(
     let plant_config = config::plant(plant, "plant")?;
     let (loop_params, samples) = config::loop_params(r#loop, "loop")?;
     config::check_run(samples, &loop_params, &plant_config.params, "loop", "plant")?;
+    let series = config::recorded(r#loop, "loop")?;
+    series.check(&plant_config.params, "loop", "plant")?;
+    let recorded = series.recorded()?;
     crate::record::check_recording(samples, &options, "loop")?;
     let object = PythonController::new(controller, read_torque_limit(torque_limit)?)?;
     let model = gc::Plant::new(plant_config.params, plant_config.initial).map_err(to_py_err)?;
@@ -317,10 +320,10 @@ pub(crate) fn simulate_object<'py>(
     closed.reset();
     let reset_failure = object.take_failure();
     let (recording, end) = if reset_failure.is_some() {
-        (Recording::run(&mut closed, 0, &options), 0.0)
+        (Recording::run(&mut closed, 0, &options, &recorded), 0.0)
     } else {
-        py.detach(move || {
-            let recording = Recording::run(&mut closed, samples, &options);
+        py.detach(|| {
+            let recording = Recording::run(&mut closed, samples, &options, &recorded);
             (recording, closed.time())
         })
     };

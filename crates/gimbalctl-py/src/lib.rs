@@ -174,10 +174,13 @@ mod _core {
         let controller = config::controller(controller, "controller")?;
         let (loop_params, samples) = config::loop_params(r#loop, "loop")?;
         config::check_run(samples, &loop_params, &plant_config.params, "loop", "plant")?;
+        let series = config::recorded(r#loop, "loop")?;
+        series.check(&plant_config.params, "loop", "plant")?;
+        let recorded = series.recorded()?;
         super::record::check_recording(samples, &options, "loop")?;
         let model = gc::Plant::new(plant_config.params, plant_config.initial).map_err(to_py_err)?;
         let mut closed = gc::ClosedLoop::new(model, controller, loop_params).map_err(to_py_err)?;
-        let recording = py.detach(move || Recording::run(&mut closed, samples, &options));
+        let recording = py.detach(|| Recording::run(&mut closed, samples, &options, &recorded));
         into_dict(py, recording)
     }
 
@@ -229,6 +232,7 @@ mod _core {
         let controller = config::controller(controller, "controller")?;
         let (loop_params, samples) = config::loop_params(r#loop, "loop")?;
         config::check_run(samples, &loop_params, &plant_config.params, "loop", "plant")?;
+        config::refuse_recorded(r#loop, "loop")?;
         let perturbations = config::perturbations(perturbations)?;
         // Angles and torques: two 3-vectors per sample and run.
         let trajectory_bytes = runs * samples as u64 * 2 * size_of::<Vector3<f64>>() as u64;
@@ -321,6 +325,7 @@ mod _core {
             let plant = config::plant(plant_table, &config::join(path, "plant"))?;
             let loop_path = config::join(path, "loop");
             let (loop_params, samples) = config::loop_params(loop_table, &loop_path)?;
+            config::refuse_recorded(loop_table, &loop_path)?;
             let plant_path = config::join(path, "plant");
             config::check_run(
                 samples,

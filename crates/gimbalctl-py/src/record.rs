@@ -233,6 +233,7 @@ impl Recording {
         closed: &mut ClosedLoop<f64, C>,
         samples: usize,
         options: &RecordOptions,
+        recorded: &gc::Recorded<'_, f64>,
     ) -> Self {
         let capacity = options.kept(samples);
         let selected: Vec<usize> = (0..SIGNAL_COUNT).filter(|&j| options.signals[j]).collect();
@@ -247,7 +248,7 @@ impl Recording {
         let mut metrics = gc::MetricsAccumulator::new(options.settling_time);
         let mut stopped = None;
         for k in 0..samples {
-            let s = match closed.step() {
+            let s = match closed.step_recorded(recorded) {
                 Ok(s) => s,
                 Err(e) => {
                     stopped = Some(format!("t = {:.6} s: {e}", closed.time()));

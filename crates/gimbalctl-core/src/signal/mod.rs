@@ -3,9 +3,11 @@
 
 mod anchor;
 mod profile;
+mod series;
 
 pub use anchor::AnchoredSignal;
 pub use profile::{Chirp, MAX_RAMPS, MAX_STEPS, Profile, Ramp, Step, Sweep};
+pub use series::{Interpolation, Recorded, Series};
 
 use crate::Error;
 use crate::math::{Real, Vector3, lit, magnitude_limit};

@@ -4,6 +4,7 @@
 mod controllers;
 mod hardware;
 mod reader;
+mod series;
 mod signals;
 
 pub use controllers::{
@@ -11,6 +12,7 @@ pub use controllers::{
 };
 pub use hardware::FILTER_ORDER;
 pub use reader::{Section, core_error, count, field_error, join, name_of, number, triple};
+pub use series::{recorded, refuse_recorded};
 pub use signals::signal;
 
 use gc::Vector3;
@@ -264,6 +266,7 @@ pub const LOOP_KEYS: &[&str] = &[
     "base_motion",
     "noise",
     "sensors",
+    "series",
     "sample_time",
     "duration",
     "reference_derivatives",
