@@ -176,16 +176,24 @@ impl<T: Real> ActuatorParams<T> {
 }
 
 /// The ripple of `params` at `angles` added to `torque`, or `torque` itself when there is none.
+#[inline(always)]
 pub(crate) fn with_ripple<T: Real>(
     params: &ActuatorParams<T>,
     torque: &Vector3<T>,
     angles: &Vector3<T>,
 ) -> Vector3<T> {
     if params.ripple.is_on() {
-        torque + params.ripple.torque(angles)
+        rippled(&params.ripple, torque, angles)
     } else {
         *torque
     }
+}
+
+/// `torque` plus the ripple, out of line: the plant's derivative stays small without one.
+#[cold]
+#[inline(never)]
+fn rippled<T: Real>(ripple: &Ripple<T>, torque: &Vector3<T>, angles: &Vector3<T>) -> Vector3<T> {
+    torque + ripple.torque(angles)
 }
 
 #[cfg(test)]

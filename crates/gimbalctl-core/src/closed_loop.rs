@@ -240,7 +240,7 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
     /// sensors, controller, plant and time are stepped as copies and committed only when all
     /// succeed.
     pub fn step(&mut self) -> Result<Sample<T>, Error> {
-        self.step_recorded(&Recorded::none())
+        self.sample(None)
     }
 
     /// [`ClosedLoop::step`] with recorded signals added to the reference, the disturbance and
@@ -249,10 +249,25 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
     /// ([`Error::InvalidParameter`] naming `series.base_motion` otherwise); a sample that
     /// holds a sample of a recorded disturbance or base motion takes the plant's fine steps.
     pub fn step_recorded(&mut self, recorded: &Recorded<'_, T>) -> Result<Sample<T>, Error> {
+        self.sample(Some(recorded))
+    }
+
+    /// One sample, with or without recorded signals: inlined into [`ClosedLoop::step`] with
+    /// `None`, where every branch on them folds away and the loop is what it was before them.
+    #[inline(always)]
+    fn sample(&mut self, recorded: Option<&Recorded<'_, T>>) -> Result<Sample<T>, Error> {
+        let (reference_series, disturbance_series, base_series) = match recorded {
+            None => (None, None, None),
+            Some(r) => (
+                r.reference.as_ref(),
+                r.disturbance.as_ref(),
+                r.base_motion.as_ref(),
+            ),
+        };
         let p = &self.params;
         let t = self.time();
         let dt = p.sample_time;
-        if recorded.base_motion.is_some() && self.plant.params().model != PlantModel::RigidBody {
+        if base_series.is_some() && self.plant.params().model != PlantModel::RigidBody {
             return Err(Error::invalid(
                 "series.base_motion",
                 "none unless the plant's model is rigid_body (the paper's model has no base)",
@@ -266,12 +281,9 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             let signal = base
                 .as_ref()
                 .map_or_else(Vector3::zeros, |b| b.derivative(time, order));
-            recorded
-                .base_motion
-                .as_ref()
-                .map_or(signal, |s| signal + s.derivative(time, order))
+            base_series.map_or(signal, |s| signal + s.derivative(time, order))
         };
-        let moving = base.is_some() || recorded.base_motion.is_some();
+        let moving = base.is_some() || base_series.is_some();
         let (attitude, base_angles) = if moving {
             let angles = base_at(t, 0);
             let rate = base_motion(&angles, &base_at(t, 1), &base_at(t, 2)).rate;
@@ -297,7 +309,7 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         let reference_at = self.reference.anchored(t);
         let mut reference_angles = reference_at.value();
         let mut reference_rate = reference_at.derivative(1);
-        if let Some(series) = &recorded.reference {
+        if let Some(series) = reference_series {
             reference_angles += series.value(t);
             reference_rate += series.derivative(t, 1);
         }
@@ -306,12 +318,9 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
             ReferenceDerivatives::Exact => Reference::with_derivatives(
                 reference_angles,
                 reference_rate,
-                recorded
-                    .reference
-                    .as_ref()
-                    .map_or(reference_at.derivative(2), |s| {
-                        reference_at.derivative(2) + s.derivative(t, 2)
-                    }),
+                reference_series.map_or(reference_at.derivative(2), |s| {
+                    reference_at.derivative(2) + s.derivative(t, 2)
+                }),
             ),
         };
         // The controller steps in place and is restored from a copy if the sample fails; a
@@ -324,21 +333,17 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
                 return Err(e);
             }
         };
-        let knots = |series: &Option<Series<'_, T>>| {
-            series.as_ref().is_some_and(|s| s.has_sample_in(t, t + dt))
-        };
+        let knots =
+            |series: Option<&Series<'_, T>>| series.is_some_and(|s| s.has_sample_in(t, t + dt));
         let jumps = self.disturbance.has_edge_in(t, t + dt)
             || self.base.as_ref().is_some_and(|b| b.has_edge_in(t, t + dt))
-            || knots(&recorded.disturbance)
-            || knots(&recorded.base_motion);
+            || knots(disturbance_series)
+            || knots(base_series);
         let smooth = !(self.fast_disturbance || jumps);
         let disturbance = self.disturbance.anchored(t);
         let disturbance_at = |time: T| {
             let value = disturbance.value_at(time);
-            recorded
-                .disturbance
-                .as_ref()
-                .map_or(value, |s| value + s.value(time))
+            disturbance_series.map_or(value, |s| value + s.value(time))
         };
         let stepped = if moving {
             self.plant.step_driven(

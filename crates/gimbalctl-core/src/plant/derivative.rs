@@ -1,7 +1,7 @@
 //! The state derivative of eq. (10) with the friction of eqs. (1)-(2), and the stick solve that
 //! finds which axes static friction holds.
 
-use super::rigid::{Chain, PlantInputs};
+use super::rigid::{Chain, PlantInputs, StageInputs};
 use super::{PlantModel, PlantParams, PlantState};
 use crate::Error;
 use crate::actuator::with_ripple;
@@ -119,6 +119,7 @@ impl<T: Real> Dynamics<T> for RigidFrame<T> {
 /// torque (motor, disturbance, velocity coupling and the other axes' friction): for an uncoupled
 /// axis that is exactly its net non-friction torque. An axis whose holding torque exceeds `Fm`
 /// slips with `Fm` against it, and the others are solved again (at most three passes).
+#[inline(always)]
 fn friction_torque<T: Real>(
     friction: &FrictionParams<T>,
     inertia: &impl Dynamics<T>,
@@ -127,14 +128,15 @@ fn friction_torque<T: Real>(
     candidates: [bool; 3],
 ) -> (Vector3<T>, [bool; 3]) {
     // Candidate axes get their friction from the stick branch below; only the others slip.
-    let mut delta = Vector3::from(Axis::ALL.map(|axis| {
+    let mut delta = Vector3::zeros();
+    for axis in Axis::ALL {
         let i = axis.index();
-        match friction.model {
+        delta[i] = match friction.model {
             FrictionModel::Smooth => friction.smooth(axis, rates[i]),
             _ if candidates[i] => T::zero(),
             _ => friction.slip(axis, rates[i]),
-        }
-    }));
+        };
+    }
     let mut held = candidates;
     if friction.model == FrictionModel::Smooth {
         return (delta, [false; 3]);
@@ -218,12 +220,7 @@ impl<T: Real> PlantParams<T> {
     ) -> Result<Derivative<T>, Error> {
         ensure_finite(state.angles, "angles")?;
         ensure_finite(*torque, "torque")?;
-        ensure_finite(inputs.disturbance, "disturbance")?;
-        if !inputs.is_finite() {
-            return Err(Error::NonFinite {
-                name: "base motion",
-            });
-        }
+        let inputs = &inputs.checked()?;
         let derivative = self.derivative_at(state, &Trig::new(&state.angles), torque, inputs)?;
         ensure_finite(derivative.friction, "friction")?;
         ensure_finite(derivative.rates, "acceleration")?;
@@ -236,7 +233,7 @@ impl<T: Real> PlantParams<T> {
         state: &PlantState<T>,
         trig: &Trig<T>,
         torque: &Vector3<T>,
-        inputs: &PlantInputs<T>,
+        inputs: &impl StageInputs<T>,
     ) -> Result<Derivative<T>, Error> {
         let candidates = state.rates.map(|r| self.friction.in_stick_band(r));
         let candidates = [candidates.x, candidates.y, candidates.z];
@@ -248,7 +245,7 @@ impl<T: Real> PlantParams<T> {
         &self,
         state: &PlantState<T>,
         trig: &Trig<T>,
-        inputs: &PlantInputs<T>,
+        inputs: &impl StageInputs<T>,
     ) -> Result<RigidFrame<T>, Error> {
         ensure_finite(state.rates, "rates")?;
         if !trig.is_finite() {
@@ -271,7 +268,7 @@ impl<T: Real> PlantParams<T> {
         Ok(RigidFrame {
             mass,
             inverse,
-            bias: chain.bias(&state.rates, &inputs.base),
+            bias: chain.bias(&state.rates, &inputs.base()),
         })
     }
 
@@ -280,22 +277,33 @@ impl<T: Real> PlantParams<T> {
         state: &PlantState<T>,
         trig: &Trig<T>,
         torque: &Vector3<T>,
-        inputs: &PlantInputs<T>,
+        inputs: &impl StageInputs<T>,
         candidates: [bool; 3],
     ) -> Result<Derivative<T>, Error> {
         // Torque and inputs are checked by the callers (`derivative`, `Plant::step`).
-        match self.model {
-            PlantModel::Paper => {
-                let frame = self.platform.frame_from(trig, &state.rates)?;
-                Ok(self.derivative_in(&frame, state, torque, &inputs.disturbance, candidates))
-            }
-            PlantModel::RigidBody => {
-                let frame = self.rigid_frame(state, trig, inputs)?;
-                Ok(self.derivative_in(&frame, state, torque, &inputs.disturbance, candidates))
-            }
+        if self.model == PlantModel::RigidBody {
+            return self.derivative_rigid(state, trig, torque, inputs, candidates);
         }
+        let frame = self.platform.frame_from(trig, &state.rates)?;
+        Ok(self.derivative_in(&frame, state, torque, inputs.disturbance(), candidates))
     }
 
+    /// [`PlantParams::derivative_with`] of the rigid chain, out of line: the paper's model, the
+    /// default, keeps the code it had before the chain existed.
+    #[inline(never)]
+    fn derivative_rigid(
+        &self,
+        state: &PlantState<T>,
+        trig: &Trig<T>,
+        torque: &Vector3<T>,
+        inputs: &impl StageInputs<T>,
+        candidates: [bool; 3],
+    ) -> Result<Derivative<T>, Error> {
+        let frame = self.rigid_frame(state, trig, inputs)?;
+        Ok(self.derivative_in(&frame, state, torque, inputs.disturbance(), candidates))
+    }
+
+    #[inline(always)]
     fn derivative_in(
         &self,
         inertia: &impl Dynamics<T>,

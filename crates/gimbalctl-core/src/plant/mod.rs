@@ -6,6 +6,7 @@ mod derivative;
 mod rigid;
 
 pub use derivative::Derivative;
+use rigid::StageInputs;
 pub use rigid::{BaseMotion, PlantInputs};
 
 use crate::Error;
@@ -179,27 +180,14 @@ fn crosses_gimbal_lock<T: Real>(from: T, to: T) -> bool {
     lock_index(from) != lock_index(to)
 }
 
-/// `inputs` when every value is finite: an error naming the disturbance or the base motion
-/// otherwise.
-fn checked<T: Real>(inputs: PlantInputs<T>) -> Result<PlantInputs<T>, Error> {
-    ensure_finite(inputs.disturbance, "disturbance")?;
-    if inputs.is_finite() {
-        Ok(inputs)
-    } else {
-        Err(Error::NonFinite {
-            name: "base motion",
-        })
-    }
-}
-
 /// The outcome of one integrator sub-step.
-struct SubStep<T> {
+struct SubStep<T, I> {
     /// State at the end.
     state: PlantState<T>,
     /// Friction at the start.
     friction: Vector3<T>,
     /// Inputs at the end (the start of the next sub-step).
-    end_inputs: PlantInputs<T>,
+    end_inputs: I,
     /// Per axis, the smallest `rate · sgn(start rate)` over the stages and the end: at least the
     /// smooth rate when the axis stayed on one slip branch throughout.
     branch_margin: Vector3<T>,
@@ -305,13 +293,7 @@ impl<T: Real> Plant<T> {
         disturbance: F,
         smooth_disturbance: bool,
     ) -> Result<Vector3<T>, Error> {
-        self.step_driven(
-            torque,
-            t,
-            dt,
-            |time| PlantInputs::still(disturbance(time)),
-            smooth_disturbance,
-        )
+        self.step_inputs(torque, t, dt, disturbance, smooth_disturbance)
     }
 
     /// [`Plant::step_with`] with the base's motion as well as the disturbance, both evaluated
@@ -326,6 +308,17 @@ impl<T: Real> Plant<T> {
         inputs: F,
         smooth_inputs: bool,
     ) -> Result<Vector3<T>, Error> {
+        self.step_inputs(torque, t, dt, inputs, smooth_inputs)
+    }
+
+    fn step_inputs<I: StageInputs<T>, F: Fn(T) -> I>(
+        &mut self,
+        torque: &Vector3<T>,
+        t: T,
+        dt: T,
+        inputs: F,
+        smooth_inputs: bool,
+    ) -> Result<Vector3<T>, Error> {
         ensure_step(dt, "dt")?;
         ensure_finite(*torque, "torque")?;
         let (held, actuator) = if self.params.actuator.shapes_command() {
@@ -333,9 +326,9 @@ impl<T: Real> Plant<T> {
         } else {
             (*torque, self.actuator)
         };
-        let torque = &ensure_finite(held, "torque")?;
+        let torque = &ensure_finite(held, "motor torque")?;
         // The inputs at the end of a sub-step are those at the start of the next.
-        let start_inputs = checked(inputs(t))?;
+        let start_inputs = inputs(t).checked()?;
         if smooth_inputs
             && let Some(steps) = self.params.coarse_steps(dt)
             && let Some((state, friction)) =
@@ -363,13 +356,13 @@ impl<T: Real> Plant<T> {
     /// (see [`Stepping::Adaptive`]): the end state and the friction at the start, or `None`.
     /// Anything else (a stage at gimbal lock, a value that overflows) is also `None`: the fine
     /// path then decides, and reports it if it is real.
-    fn smooth_sample<F: Fn(T) -> PlantInputs<T>>(
+    fn smooth_sample<I: StageInputs<T>, F: Fn(T) -> I>(
         &self,
         torque: &Vector3<T>,
         t: T,
         dt: T,
         steps: u32,
-        start_inputs: &PlantInputs<T>,
+        start_inputs: &I,
         inputs: &F,
     ) -> Option<(PlantState<T>, Vector3<T>)> {
         let smooth = self.params.smooth_rate();
@@ -400,12 +393,12 @@ impl<T: Real> Plant<T> {
     }
 
     /// A sample in `substeps` steps with the stick events of [`FrictionModel::StickSlip`].
-    fn fine_sample<F: Fn(T) -> PlantInputs<T>>(
+    fn fine_sample<I: StageInputs<T>, F: Fn(T) -> I>(
         &self,
         torque: &Vector3<T>,
         t: T,
         dt: T,
-        mut start_inputs: PlantInputs<T>,
+        mut start_inputs: I,
         inputs: &F,
     ) -> Result<FineSample<T>, Error> {
         let h = dt / nalgebra::convert::<f64, T>(f64::from(self.params.substeps));
@@ -451,7 +444,7 @@ impl<T: Real> Plant<T> {
         state: &mut PlantState<T>,
         previous_rates: &Vector3<T>,
         torque: &Vector3<T>,
-        inputs: &PlantInputs<T>,
+        inputs: &impl StageInputs<T>,
     ) -> Result<(), Error> {
         let band = self.params.friction.stick_band;
         let candidates: [bool; 3] = core::array::from_fn(|i| {
@@ -476,15 +469,15 @@ impl<T: Real> Plant<T> {
     }
 
     /// One integrator step of `h` from `time`, where the inputs are `start_inputs`.
-    fn integrate<F: Fn(T) -> PlantInputs<T>>(
+    fn integrate<I: StageInputs<T>, F: Fn(T) -> I>(
         &self,
         state: &PlantState<T>,
         torque: &Vector3<T>,
         time: T,
         h: T,
-        start_inputs: &PlantInputs<T>,
+        start_inputs: &I,
         inputs: &F,
-    ) -> Result<SubStep<T>, Error> {
+    ) -> Result<SubStep<T, I>, Error> {
         let p = &self.params;
         let advance = |s: &PlantState<T>, d: &Derivative<T>, f: T| PlantState {
             angles: s.angles + d.angles * f,
@@ -492,7 +485,7 @@ impl<T: Real> Plant<T> {
         };
         let base = Trig::new(&state.angles);
         let k1 = p.derivative_at(state, &base, torque, start_inputs)?;
-        let end_inputs = checked(inputs(time + h))?;
+        let end_inputs = inputs(time + h).checked()?;
         // A stage `state + f·k`, with the trig of its angles shifted from the sub-step start.
         let stage = |k: &Derivative<T>, f: T| {
             let next = advance(state, k, f);
@@ -520,7 +513,7 @@ impl<T: Real> Plant<T> {
             Integrator::Rk4 => {
                 let two: T = nalgebra::convert(2.0);
                 let half = h / two;
-                let mid = checked(inputs(time + half))?;
+                let mid = inputs(time + half).checked()?;
                 let (s2, t2) = stage(&k1, half);
                 let k2 = p.derivative_at(&s2, &t2, torque, &mid)?;
                 let (s3, t3) = stage(&k2, half);

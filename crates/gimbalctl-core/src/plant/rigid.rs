@@ -18,7 +18,8 @@
 //! dynamics `τ = M(q) q̈ + c(q, q̇, ω_B, ω̇_B)`: the mass matrix column by column with unit
 //! accelerations at rest on a still base, and the bias with zero acceleration.
 
-use crate::math::{Matrix3, Real, Vector3};
+use crate::Error;
+use crate::math::{Matrix3, Real, Vector3, ensure_finite};
 use crate::platform::{PlatformParams, Trig};
 
 /// The base's (the vehicle's) angular motion, in base axes.
@@ -58,10 +59,57 @@ impl<T: Real> PlantInputs<T> {
         }
     }
 
-    pub(crate) fn is_finite(&self) -> bool {
+    fn is_finite(&self) -> bool {
         [self.disturbance, self.base.rate, self.base.acceleration]
             .iter()
             .all(|v| v.iter().all(|x| x.is_finite()))
+    }
+}
+
+/// What the plant's integrator stages read besides the state: a disturbance alone (a still
+/// base: the integrator is then compiled as it was before base motion existed) or
+/// [`PlantInputs`].
+pub(crate) trait StageInputs<T: Real>: Copy {
+    /// `d_t`.
+    fn disturbance(&self) -> &Vector3<T>;
+    /// The base's motion.
+    fn base(&self) -> BaseMotion<T>;
+    /// `self` when every value is finite; an error naming the disturbance or the base motion.
+    fn checked(self) -> Result<Self, Error>;
+}
+
+impl<T: Real> StageInputs<T> for Vector3<T> {
+    fn disturbance(&self) -> &Vector3<T> {
+        self
+    }
+
+    fn base(&self) -> BaseMotion<T> {
+        BaseMotion::still()
+    }
+
+    fn checked(self) -> Result<Self, Error> {
+        ensure_finite(self, "disturbance")
+    }
+}
+
+impl<T: Real> StageInputs<T> for PlantInputs<T> {
+    fn disturbance(&self) -> &Vector3<T> {
+        &self.disturbance
+    }
+
+    fn base(&self) -> BaseMotion<T> {
+        self.base
+    }
+
+    fn checked(self) -> Result<Self, Error> {
+        ensure_finite(self.disturbance, "disturbance")?;
+        if self.is_finite() {
+            Ok(self)
+        } else {
+            Err(Error::NonFinite {
+                name: "base motion",
+            })
+        }
     }
 }
 

@@ -200,11 +200,15 @@ impl<T: Real> AxisSignal<T> {
     /// True when a window edge, where the signal may jump, or a jump or corner of the profile
     /// lies in `[from, to]`.
     pub fn has_edge_in(&self, from: T, to: T) -> bool {
-        (self.has_window()
+        self.has_window_edge_in(from, to) || self.profile.has_edge_in(from, to)
+    }
+
+    /// True when a window edge lies in `[from, to]`.
+    fn has_window_edge_in(&self, from: T, to: T) -> bool {
+        self.has_window()
             && [self.start, self.end]
                 .iter()
-                .any(|edge| from <= *edge && *edge <= to))
-            || self.profile.has_edge_in(from, to)
+                .any(|edge| from <= *edge && *edge <= to)
     }
 
     /// True when `t` lies in the closed window `[start, end]`.
@@ -342,9 +346,14 @@ impl<T: Real> PreparedSignal<T> {
         self.derivative(t, 0)
     }
 
-    /// See [`Signal3::has_edge_in`].
+    /// See [`Signal3::has_edge_in`]; the profiles are looked at only when there are any.
     pub fn has_edge_in(&self, from: T, to: T) -> bool {
-        self.signal.has_edge_in(from, to)
+        if self.profiled {
+            self.signal.has_edge_in(from, to)
+        } else {
+            let axes = &self.signal.axes;
+            axes.iter().any(|axis| axis.has_window_edge_in(from, to))
+        }
     }
 
     /// The `order`-th time derivative at `t`.
