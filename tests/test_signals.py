@@ -107,10 +107,23 @@ def test_bad_profiles_are_named(table: dict[str, Any], message: str) -> None:
 
 def test_the_hardware_docs_toml_example_runs(tmp_path: Path) -> None:
     text = (Path(__file__).resolve().parents[1] / "docs" / "hardware.md").read_text("utf-8")
-    (block,) = re.findall(r"```toml\n(.*?)```", text, flags=re.S)
+    block, series = re.findall(r"```toml\n(.*?)```", text, flags=re.S)
     path = tmp_path / "example.toml"
     path.write_text(block + '\n[controllers.PID]\nkind = "pid"\n[loop]\nduration = 3.0\n')
     result = gimbalctl.simulate(gimbalctl.load(path), "PID", record=("reference", "disturbance"))
     assert result.stopped is None
     np.testing.assert_array_equal(result.reference[0, [999, 1000, 2500]], [0.0, 0.1, 0.0])
     assert np.abs(result.disturbance[0]).max() > 0.4 and np.all(result.disturbance[1:] == 0)
+    # The recorded base motion, from a log beside the scenario.
+    t = np.linspace(0.0, 1.0, 101)
+    log = np.column_stack([t, 0.01 * np.sin(5 * t), np.zeros_like(t), 0.02 * t])
+    np.savetxt(tmp_path / "vehicle_log.csv", log, delimiter=",", header="t,roll,pitch,yaw")
+    (tmp_path / "vehicle_log.csv").write_text(
+        (tmp_path / "vehicle_log.csv").read_text().removeprefix("# ")
+    )
+    path.write_text(
+        series + '[plant]\nmodel = "rigid_body"\n[loop]\nduration = 1.0\n'
+        '[controllers.PID]\nkind = "pid"\n'
+    )
+    moved = gimbalctl.simulate(gimbalctl.load(path), "PID", record=("base_angles",))
+    np.testing.assert_allclose(moved.base_angles[2], 0.02 * moved.time, atol=1e-15)

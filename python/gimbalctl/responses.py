@@ -160,7 +160,8 @@ def step_response(
     plant: Mapping[str, Any] | None = None,
 ) -> StepResponse:
     """The reference of ``axis`` steps from 0 to ``amplitude`` rad at ``t = 0``, the other axes'
-    references stay 0; the scenario's disturbance and noise are off. The steady-state value is
+    references stay 0; the scenario's disturbance, base motion, recorded series and loop noise
+    are off (its sensors stay). The steady-state value is
     the mean angle over the last ``final_window`` s of the ``duration`` s run (a controller
     that chatters has no single last value); :func:`step_info` does the rest. Arguments as
     for :func:`gimbalctl.simulate`. A run that stops early raises :class:`RunStoppedError`
@@ -177,6 +178,8 @@ def step_response(
         plant=plant,
         reference=reference,
         disturbance={},
+        base_motion={},
+        series={},
         noise={},
         duration=duration,
         torque_limit=torque_limit,
@@ -285,7 +288,9 @@ def frequency_response(
     error) or as the base's attitude about it (``"base"``, rad, reference 0, on a plant with
     ``model = "rigid_body"``; the output is the platform's inertial attitude error);
     ``amplitude`` defaults to :data:`AMPLITUDES`. The other axes' references are 0,
-    their disturbances and the noise off. Each run lasts ``max(settle_periods / f,
+    their disturbances, the base's motion (but for the excited axis with ``"base"``), the
+    recorded series and the loop's noise off; the scenario's sensors (``loop.sensors``) stay,
+    their noise included. Each run lasts ``max(settle_periods / f,
     settle_time)`` s plus ``measure_periods / f`` s, and the fit takes the samples of those last
     ``measure_periods`` whole periods. Frequencies must lie below half the sample rate."""
     index = axis_index(axis)
@@ -320,6 +325,7 @@ def frequency_response(
             reference=signal if excitation == "reference" else {},
             disturbance=signal if excitation == "disturbance" else {},
             base_motion=signal if excitation == "base" else {},
+            series={},
             noise={},
             duration=max(settle_periods / f, settle_time) + measure,
             torque_limit=torque_limit,

@@ -272,7 +272,7 @@ def simulate(
     ``equivalent``, ``reaching``, ``compensation`` (the network's friction estimate),
     ``proportional``, ``integral``, ``derivative``, and the reference derivatives the controller
     used, ``reference_rate_used`` and ``reference_acceleration_used`` (units in
-    :data:`SIGNALS`), and ``weight_norm`` and ``motor_torque`` when asked for; ``saturated``
+    :data:`SIGNALS`), and those of :data:`OPTIONAL_RECORD` when asked for; ``saturated``
     ``(3, n)``;
     ``stopped``, ``None`` or why the run ended early; and ``metrics`` over every sample run
     (``samples``). Raises :class:`ScenarioError` naming the field of an invalid table, and as

@@ -176,7 +176,7 @@ impl<T: Real, C: Controller<T>> ClosedLoop<T, C> {
         } else {
             None
         };
-        let moving = params.base_motion != Signal3::zero();
+        let moving = !params.base_motion.is_zero();
         if moving && plant.params().model != PlantModel::RigidBody {
             return Err(Error::invalid(
                 "base_motion",

@@ -26,6 +26,9 @@ use nalgebra::{ComplexField as F, Matrix2, Vector2};
 
 /// Longest delay a channel holds, samples (32 ms at 1 kHz).
 pub const MAX_DELAY: usize = 32;
+/// Largest damping ratio of a second-order sensor filter (far past any sensor's, and where
+/// `2ζω_c` stays finite at any finite bandwidth the coefficients allow).
+pub const MAX_DAMPING: f64 = 1000.0;
 
 /// Order of a sensor's low-pass dynamics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -106,8 +109,8 @@ impl<T: Real> ChannelParams<T> {
         if !(self.bandwidth.is_finite() && self.bandwidth >= T::zero()) {
             return Err(Error::invalid(names.bandwidth, "finite and >= 0 (Hz)"));
         }
-        if !(self.damping.is_finite() && self.damping > T::zero()) {
-            return Err(Error::invalid(names.damping, "finite and > 0"));
+        if !(self.damping > T::zero() && self.damping <= lit(MAX_DAMPING)) {
+            return Err(Error::invalid(names.damping, "> 0 and <= 1000"));
         }
         Ok(())
     }
@@ -206,23 +209,68 @@ impl<T: Real> Discretized<T> {
             to_f64(h),
             core::f64::consts::TAU * to_f64(channel.bandwidth),
         );
-        let (phi, gamma0, gamma1) = match channel.filter_order {
-            FilterOrder::First => first_order(w, h),
-            FilterOrder::Second => second_order(w, to_f64(channel.damping), h),
+        let zeta = to_f64(channel.damping);
+        // The closed forms cancel where `‖A h‖` is small (a low bandwidth): the series there.
+        let small = match channel.filter_order {
+            FilterOrder::First => w * h <= 0.5,
+            FilterOrder::Second => (w * w + 2.0 * zeta * w + 1.0) * h <= 0.5,
         };
-        let coefficients = phi.iter().chain(gamma0.iter()).chain(gamma1.iter());
-        if !coefficients.clone().all(|c| c.is_finite()) {
+        let exact = match (channel.filter_order, small) {
+            (FilterOrder::First, false) => Some(first_order(w, h)),
+            (FilterOrder::Second, false) => second_order(w, zeta, h),
+            (FilterOrder::First, true) => Some(by_series(
+                Matrix2::new(-w, 0.0, 0.0, 0.0),
+                Vector2::new(w, 0.0),
+                h,
+            )),
+            (FilterOrder::Second, true) => Some(by_series(
+                Matrix2::new(0.0, 1.0, -w * w, -2.0 * zeta * w),
+                Vector2::new(0.0, w * w),
+                h,
+            )),
+        };
+        let finite = |(phi, gamma0, gamma1): &(Matrix2<f64>, Vector2<f64>, Vector2<f64>)| {
+            phi.iter()
+                .chain(gamma0.iter())
+                .chain(gamma1.iter())
+                .all(|c| c.is_finite())
+        };
+        let Some((phi, gamma0, gamma1)) = exact.filter(finite) else {
             return Err(Error::invalid(
                 bandwidth,
                 "small enough for finite filter coefficients at the sample time",
             ));
-        }
+        };
         Ok(Some(Self {
             phi: phi.map(lit),
             gamma0: gamma0.map(lit),
             gamma1: gamma1.map(lit),
         }))
     }
+}
+
+/// `Φ = e^{Ah}`, `γ0 = Ψ b` and `γ1 = A⁻¹(Ψ - hI) b / h` of [`second_order`] by their Taylor
+/// series, `Φ = Σ X^k/k!`, `Ψ = h Σ X^k/(k+1)!`, `γ1 = h Σ X^k/(k+2)! b` with `X = A h`, for
+/// `‖X‖∞ ≤ 1/2`, where each term is at most half the last (exact to rounding within 60 terms).
+fn by_series(
+    a: Matrix2<f64>,
+    b: Vector2<f64>,
+    h: f64,
+) -> (Matrix2<f64>, Vector2<f64>, Vector2<f64>) {
+    let x = a * h;
+    let mut term = Matrix2::identity();
+    let (mut phi, mut psi, mut integral) = (term, term, term * 0.5);
+    for k in 1..60 {
+        let k = f64::from(k);
+        term = term * x / k;
+        phi += term;
+        psi += term / (k + 1.0);
+        integral += term / ((k + 1.0) * (k + 2.0));
+        if term.amax() <= f64::EPSILON * 1e-3 {
+            break;
+        }
+    }
+    (phi, psi * b * h, integral * b * h)
 }
 
 /// `ẏ = w(x - y)` over `h` with a first-order-hold input: `Φ = e^{-wh}`, `γ0 = 1 - Φ`,
@@ -243,7 +291,7 @@ fn first_order(w: f64, h: f64) -> (Matrix2<f64>, Vector2<f64>, Vector2<f64>) {
 /// formula, `e^{μh}[C I + S (A - μI)]` with `μ = -ζw` and `q² = μ² - w²`: `C = cos qh`,
 /// `S = sin(qh)/q` for `ζ < 1`, `C = 1`, `S = h` for `ζ = 1`, and for `ζ > 1` from the two real
 /// exponentials `e^{(μ±q)h}`, both at most 1, so nothing overflows at any bandwidth.
-fn second_order(w: f64, zeta: f64, h: f64) -> (Matrix2<f64>, Vector2<f64>, Vector2<f64>) {
+fn second_order(w: f64, zeta: f64, h: f64) -> Option<(Matrix2<f64>, Vector2<f64>, Vector2<f64>)> {
     let a = Matrix2::new(0.0, 1.0, -w * w, -2.0 * zeta * w);
     let b = Vector2::new(0.0, w * w);
     let mu = -zeta * w;
@@ -269,10 +317,10 @@ fn second_order(w: f64, zeta: f64, h: f64) -> (Matrix2<f64>, Vector2<f64>, Vecto
     };
     let identity = Matrix2::identity();
     let phi = identity * c + (a - identity * mu) * s;
-    // det A = w² > 0.
-    let a_inv = a.try_inverse().unwrap_or_else(Matrix2::zeros);
+    // det A = w² > 0 (the series takes the bandwidths where it would underflow).
+    let a_inv = a.try_inverse()?;
     let psi = a_inv * (phi - identity);
-    (phi, psi * b, a_inv * (psi - identity * h) * b / h)
+    Some((phi, psi * b, a_inv * (psi - identity * h) * b / h))
 }
 
 /// The readings of the last [`MAX_DELAY`] samples, newest last.

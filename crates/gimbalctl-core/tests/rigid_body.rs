@@ -130,3 +130,88 @@ fn a_moving_base_needs_the_rigid_body_model_and_moves_the_attitude() {
         "the base turns the platform"
     );
 }
+
+/// A PID that fails once, at the sample the shared flag is armed for.
+#[derive(Clone)]
+struct FailsOnce<'a> {
+    pid: Pid<f64>,
+    armed: &'a core::cell::Cell<Option<u32>>,
+    calls: u32,
+}
+
+impl gimbalctl_core::Controller<f64> for FailsOnce<'_> {
+    fn update(
+        &mut self,
+        measurement: &gimbalctl_core::Measurement<f64>,
+        reference: &gimbalctl_core::Reference<f64>,
+        dt: f64,
+    ) -> Result<gimbalctl_core::ControlOutput<f64>, Error> {
+        if self.armed.get() == Some(self.calls) {
+            self.armed.set(None);
+            return Err(Error::NonFinite { name: "test" });
+        }
+        self.calls += 1;
+        self.pid.update(measurement, reference, dt)
+    }
+
+    fn reset(&mut self) {
+        self.pid.reset();
+        self.calls = 0;
+    }
+}
+
+#[test]
+fn a_failed_sample_leaves_sensors_driver_and_base_as_they_were() {
+    // With every part on, a sample whose controller fails is retried: the run is bit for bit
+    // the run that never failed (nothing of the sensors, noise, driver or plant moved).
+    use gimbalctl_core::{ActuatorParams, ChannelParams, FilterOrder, Ripple};
+    let run = |fail_at: Option<u32>| {
+        let armed = core::cell::Cell::new(fail_at);
+        let plant = Plant::new(
+            PlantParams {
+                model: PlantModel::RigidBody,
+                actuator: ActuatorParams {
+                    time_constant: Vector3::repeat(1e-3),
+                    slew_rate: Vector3::repeat(100.0),
+                    ripple: Ripple {
+                        amplitude: Vector3::repeat(0.005),
+                        periods: Vector3::repeat(12.0),
+                        phase: Vector3::zeros(),
+                    },
+                },
+                ..PlantParams::default()
+            },
+            PlantState::default(),
+        )
+        .unwrap();
+        let mut params = LoopParams::sine_tracking();
+        params.base_motion = Signal3::uniform(AxisSignal::always(Waveform::sine(0.03, 1.5)));
+        let noisy = ChannelParams {
+            delay: 2,
+            bandwidth: 80.0,
+            filter_order: FilterOrder::Second,
+            noise_density: Vector3::repeat(1e-4),
+            bias_walk: Vector3::repeat(1e-4),
+            ..ChannelParams::default()
+        };
+        params.sensors.angle = noisy;
+        params.sensors.rate = noisy;
+        let controller = FailsOnce {
+            pid: Pid::new(PidParams::default()).unwrap(),
+            armed: &armed,
+            calls: 0,
+        };
+        let mut closed = ClosedLoop::new(plant, controller, params).unwrap();
+        let mut samples = Vec::new();
+        while samples.len() < 400 {
+            if let Ok(s) = closed.step() {
+                samples.push((s, *closed.plant().motor_torque()));
+            }
+        }
+        samples
+    };
+    let clean = run(None);
+    let retried = run(Some(150));
+    assert_eq!(clean, retried);
+    assert!(clean[399].0.measurement.rates != clean[399].0.attitude.rates, "sensors are on");
+}

@@ -156,7 +156,8 @@ mod _core {
     /// n), `saturated` `(3, n)`, `stopped` (`None`, or the error message if the run ended early:
     /// the arrays then hold the samples before it), `samples` (the samples run) and `metrics`
     /// (name → array of 3, over every sample run, `max_error_settled` after `settling_time`).
-    /// `record` lists the signals to keep (default: all but `weight_norm` and `motor_torque`; empty: metrics
+    /// `record` lists the signals to keep (default: all but the optional `weight_norm`,
+    /// `motor_torque`, `joint_angles`, `joint_rates` and `base_angles`; empty: metrics
     /// only) and `record_every` keeps samples `0, k, 2k, …`.
     #[pyfunction]
     #[pyo3(signature = (controller, r#loop, plant=None, *, record=None, record_every=1, settling_time=1.0))]

@@ -72,15 +72,22 @@ pub fn base_motion<T: Real>(
 impl<T: Real> PlantParams<T> {
     /// The platform's inertial attitude and its angle rates, on a base at `base_angles` turning
     /// at `base_rate` (base axes): `R = R(base)·R(joints)`, and `φ̇ = E(φ)⁻¹ ω_platform` with the
-    /// gyro's rate of the rigid chain. [`Error::GimbalLock`] where `E` is singular
-    /// (`|cos roll|` below the platform's `gimbal_lock_margin`).
+    /// gyro's rate of the rigid chain. Pitch and yaw are taken on the turn (the multiple of 2π)
+    /// nearest the base's angle plus the joint's, so that they do not jump by 2π as they pass
+    /// ±π. [`Error::GimbalLock`] where `E` is singular (`|cos roll|` below the platform's
+    /// `gimbal_lock_margin`).
     pub fn attitude(
         &self,
         state: &PlantState<T>,
         base_angles: &Vector3<T>,
         base_rate: &Vector3<T>,
     ) -> Result<PlantState<T>, Error> {
-        let angles = angles_of(&(rotation(base_angles) * rotation(&state.angles)));
+        let mut angles = angles_of(&(rotation(base_angles) * rotation(&state.angles)));
+        let nominal = base_angles + state.angles;
+        for i in [1, 2] {
+            let turns = ((nominal[i] - angles[i]) / T::two_pi()).round();
+            angles[i] += turns * T::two_pi();
+        }
         if angles.x.cos().abs() < self.platform.gimbal_lock_margin {
             return Err(Error::GimbalLock);
         }
@@ -137,6 +144,25 @@ mod tests {
         let (t, h) = (0.8, 1e-6);
         let derivative = (motion(t + h).rate - motion(t - h).rate) / (2.0 * h);
         assert!((motion(t).acceleration - derivative).amax() < 1e-9);
+    }
+
+    #[test]
+    fn the_attitude_turns_on_past_half_a_turn() {
+        // Yaw 3.0 rad on the joint and 0.3 on the base: 3.3 rad, not 3.3 - 2π.
+        let params = PlantParams::<f64>::default();
+        let state = PlantState {
+            angles: Vector3::new(0.0, 0.0, 3.0),
+            rates: Vector3::zeros(),
+        };
+        let base = Vector3::new(0.02, -0.01, 0.3);
+        let attitude = params.attitude(&state, &base, &Vector3::zeros()).unwrap();
+        assert!(
+            (attitude.angles.z - 3.3).abs() < 1e-3,
+            "{}",
+            attitude.angles
+        );
+        let back = rotation(&attitude.angles);
+        assert!((back - rotation(&base) * rotation(&state.angles)).amax() < 1e-14);
     }
 
     #[test]

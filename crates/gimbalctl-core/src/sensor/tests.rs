@@ -383,3 +383,78 @@ fn f32_sensors_follow_f64() {
         },
     );
 }
+
+#[test]
+fn low_bandwidths_take_the_series_and_agree_with_the_closed_form() {
+    // Where both apply (‖A h‖ near 1/2) the series and the closed form agree, to the closed
+    // form's cancellation there (γ1 loses about (w h)⁻² ulps: 1e-12 relative at w h = 0.02);
+    // far below, the series gives γ1 its leading term (w h)²/6, where the closed form would
+    // be noise.
+    let h = 1e-3;
+    for (order, zeta) in [(FilterOrder::First, 0.7), (FilterOrder::Second, 0.7)] {
+        let w = match order {
+            FilterOrder::First => 0.49 / h,
+            FilterOrder::Second => 20.0,
+        };
+        let (a, b) = match order {
+            FilterOrder::First => (Matrix2::new(-w, 0.0, 0.0, 0.0), Vector2::new(w, 0.0)),
+            FilterOrder::Second => (
+                Matrix2::new(0.0, 1.0, -w * w, -2.0 * zeta * w),
+                Vector2::new(0.0, w * w),
+            ),
+        };
+        let series = by_series(a, b, h);
+        let closed = match order {
+            FilterOrder::First => first_order(w, h),
+            FilterOrder::Second => second_order(w, zeta, h).unwrap(),
+        };
+        // A first-order filter's second state is unused (its row of Φ is never read).
+        let rows = if order == FilterOrder::First { 1 } else { 2 };
+        let near = |x: f64, y: f64| (x - y).abs() <= 1e-9 * y.abs().max(1e-300);
+        for r in 0..rows {
+            for c in 0..2 {
+                assert!(near(series.0[(r, c)], closed.0[(r, c)]), "{order:?} Φ");
+            }
+            assert!(near(series.1[r], closed.1[r]), "{order:?} γ0");
+            assert!(near(series.2[r], closed.2[r]), "{order:?} γ1");
+        }
+    }
+    // The second-order case against scipy's expm of the augmented matrix
+    // [[A h, b h, 0], [0, 0, 1], [0, 0, 0]], whose last two columns are γ0 and γ1.
+    let (a, b) = (
+        Matrix2::new(0.0, 1.0, -400.0, -28.0),
+        Vector2::new(0.0, 400.0),
+    );
+    let (phi, gamma0, gamma1) = by_series(a, b, h);
+    let scipy = [
+        0.9998018602652653,
+        0.0009860640172883338,
+        -0.3944256069153336,
+        0.9721920677811919,
+    ];
+    for (k, v) in scipy.iter().enumerate() {
+        assert!((phi[(k / 2, k % 2)] - v).abs() < 1e-15, "Φ {k}");
+    }
+    assert!((gamma0 - Vector2::new(0.00019813973473471882, 0.3944256069153336)).amax() < 1e-15);
+    assert!((gamma1[0] / 6.620128023574718e-05 - 1.0).abs() < 1e-14);
+    assert!((gamma1[1] / 0.1981397347347189 - 1.0).abs() < 1e-14);
+    for bandwidth in [1e-3, 1e-6, 1e-200] {
+        let channel = ChannelParams::<f64> {
+            bandwidth,
+            filter_order: FilterOrder::Second,
+            ..Default::default()
+        };
+        let d = Discretized::low_pass(&channel, h, "bandwidth")
+            .unwrap()
+            .unwrap();
+        let w = TAU * bandwidth;
+        // γ1[0] = (w h)²/6 (1 - ζ w h/2) + O((w h)⁴), from the series' first two terms.
+        let zeta = core::f64::consts::FRAC_1_SQRT_2;
+        let expected = (w * h).powi(2) / 6.0 * (1.0 - zeta * w * h / 2.0);
+        assert!(
+            (d.gamma1[0] - expected).abs() <= 1e-9 * expected,
+            "{bandwidth}: {} against {expected}",
+            d.gamma1[0]
+        );
+    }
+}

@@ -282,6 +282,17 @@ impl<T: Real> Signal3<T> {
         self.axes.iter().any(|axis| axis.has_edge_in(from, to))
     }
 
+    /// True when the signal is zero at all times and every derivative with it: every offset and
+    /// amplitude zero, inside and outside the windows, and every profile empty.
+    pub fn is_zero(&self) -> bool {
+        self.axes.iter().all(|axis| {
+            axis.profile.is_empty()
+                && [&axis.outside, &axis.inside].iter().all(|w| {
+                    w.offset == T::zero() && w.terms.iter().all(|t| t.amplitude == T::zero())
+                })
+        })
+    }
+
     /// True when all three axes carry the same signal.
     pub fn is_uniform(&self) -> bool {
         let [roll, pitch, yaw] = &self.axes;

@@ -185,6 +185,15 @@ impl<T: Real> Chirp<T> {
                 "a chirp with frequencies >= 0 and 2 pi |frequency| <= 6.7e153 (f32: 9.2e18)",
             ));
         }
+        // The sweep's rate (a very short duration makes it overflow) and so the second
+        // derivative must be finite, or the chirp would evaluate to NaN.
+        let curvature = self.bound(2);
+        if !curvature.is_finite() || curvature > magnitude_limit::<T>() {
+            return Err(Error::invalid(
+                name,
+                "a chirp whose sweep rate and second derivative stay finite (a longer duration)",
+            ));
+        }
         Ok(())
     }
 }

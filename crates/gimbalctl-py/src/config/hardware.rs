@@ -56,7 +56,7 @@ pub const CHANNEL_KEYS: &[&str] = &[
     "damping",
 ];
 
-fn channel(section: Option<Section<'_>>) -> PyResult<gc::ChannelParams<f64>> {
+fn channel(section: Option<Section<'_>>, angle: bool) -> PyResult<gc::ChannelParams<f64>> {
     let d = gc::ChannelParams::<f64>::default();
     let Some(s) = section else { return Ok(d) };
     let delay = s.uint("delay", 0)?;
@@ -76,12 +76,18 @@ fn channel(section: Option<Section<'_>>) -> PyResult<gc::ChannelParams<f64>> {
                 "give quantization or counts_per_revolution, not both",
             ));
         }
+        (None, Some(_)) if !angle => {
+            return Err(field_error(
+                &join(s.path(), "counts_per_revolution"),
+                "is for the angle channel (an encoder); give a rate channel a quantization",
+            ));
+        }
         (None, Some(_)) => {
             let counts = s.vector("counts_per_revolution", Vector3::zeros())?;
-            if counts.iter().any(|c| c.is_nan() || *c < 1.0) {
+            if counts.iter().any(|c| !(c.is_finite() && *c >= 1.0)) {
                 return Err(field_error(
                     &join(s.path(), "counts_per_revolution"),
-                    "must be >= 1 on every axis",
+                    "must be finite and >= 1 on every axis",
                 ));
             }
             counts.map(|c| core::f64::consts::TAU / c)
@@ -106,8 +112,8 @@ pub fn sensors(section: Option<Section<'_>>) -> PyResult<gc::SensorParams<f64>> 
     let d = gc::SensorParams::<f64>::default();
     let Some(s) = section else { return Ok(d) };
     let p = gc::SensorParams {
-        angle: channel(s.section("angle", CHANNEL_KEYS)?)?,
-        rate: channel(s.section("rate", CHANNEL_KEYS)?)?,
+        angle: channel(s.section("angle", CHANNEL_KEYS)?, true)?,
+        rate: channel(s.section("rate", CHANNEL_KEYS)?, false)?,
         seed: s.uint("seed", d.seed)?,
     };
     let loop_path = s.path().strip_suffix(".sensors").unwrap_or(s.path());

@@ -350,7 +350,7 @@ pub fn check_run(
             ),
         ));
     }
-    if loop_params.base_motion != gc::Signal3::zero() && plant.model != gc::PlantModel::RigidBody {
+    if !loop_params.base_motion.is_zero() && plant.model != gc::PlantModel::RigidBody {
         return Err(field_error(
             &join(loop_path, "base_motion"),
             format!(
