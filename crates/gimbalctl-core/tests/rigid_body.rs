@@ -213,5 +213,8 @@ fn a_failed_sample_leaves_sensors_driver_and_base_as_they_were() {
     let clean = run(None);
     let retried = run(Some(150));
     assert_eq!(clean, retried);
-    assert!(clean[399].0.measurement.rates != clean[399].0.attitude.rates, "sensors are on");
+    assert!(
+        clean[399].0.measurement.rates != clean[399].0.attitude.rates,
+        "sensors are on"
+    );
 }
