@@ -160,3 +160,12 @@ def test_the_vehicle_study_measures_every_tuned_controller() -> None:
         assert all(g is not None and -120 < g < 20 for g in gains), (label, gains)
     text = "\n".join(vehicle.markdown_lines(result))
     assert text.count("\n| NNFTSMC |") == 3 and "0.5 s" in text
+
+
+def test_tuning_on_a_moving_base_is_refused_by_name() -> None:
+    from gimbalctl import variants, vehicle
+
+    scenario = gimbalctl.load(vehicle.SHIPPED_FILE.removesuffix(".toml"))
+    variant = variants.Variant("vehicle", scenario.plant, scenario.loop)
+    with pytest.raises(ValueError, match=r"a moving base \(loop\.base_motion"):
+        variants.variation_budget(variant)

@@ -93,6 +93,13 @@ def feedforward_torque(plant: Mapping[str, Any], loop: Mapping[str, Any]) -> Arr
     is ``G(xd) (ẍd - a0)`` (eq. 10). ``ẍd`` is the central difference of the exact ``ẋd``.
     Where static friction would hold an axis at zero torque, ``a0`` is zero there and the
     holding torque is left out (a few samples around each reversal of the reference)."""
+    base = loop.get("base_motion") or (loop.get("series") or {}).get("base_motion")
+    if base:
+        # The paper's G(xd) is no inverse of a moving base's dynamics.
+        raise ValueError(
+            "feedforward torque: the variation budget is the ideal feedforward on a still base; "
+            "a moving base (loop.base_motion, loop.series.base_motion) cannot be tuned on yet"
+        )
     # Any run yields the reference and disturbance signals; a zero-gain controller on a plant a
     # million times heavier barely moves, so it never stops at gimbal lock before the end.
     heavy = scaled_inertia(plant, 1e6)
