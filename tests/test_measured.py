@@ -130,3 +130,44 @@ def test_the_docs_example_runs_and_says_what_it_prints(capsys: pytest.CaptureFix
     values = {k: float(v) for k, v in re.findall(r"'(\w+)': ([-\d.e+]+)", printed)}
     assert abs(values["gain_margin_db"] - 30) < 1 and abs(values["phase_margin_deg"] - 81) < 1
     assert abs(values["gain_crossover_hz"] - 9) < 0.2
+
+
+def test_bode_from_a_log_on_the_command_line(tmp_path: Any) -> None:
+    import subprocess
+    import sys
+
+    t, d, _ = multisine(6)
+    run = gimbalctl.simulate(
+        controller={"kind": "pid"},
+        plant={"friction": {"max_static": 0.0, "coulomb": 0.0, "model": "smooth"}},
+        duration=t[-1] + DT,
+        series={
+            "disturbance": {
+                "time": t,
+                "values": np.column_stack([d, 0 * d, 0 * d]),
+                "interpolation": "hold",
+            }
+        },
+        record=("torque", "disturbance", "angles"),
+    )
+    log = tmp_path / "log.csv"
+    run.to_csv(log)
+    command = [sys.executable, "-m", "gimbalctl.cli", "bode", str(log), "--from-log"]
+    loop = ["--excitation", "disturbance_roll", "--command", "torque_roll", "--segment", "2000"]
+    done = subprocess.run(
+        [*command, *loop, "--window", "boxcar", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "gain margin 30." in done.stdout and "phase margin 81." in done.stdout
+    assert (tmp_path / "log_bode.png").is_file() and (tmp_path / "log_bode.csv").is_file()
+    for extra, says in (
+        (["--excitation", "nope", "--output", "angles_roll"], "no column 'nope'; columns: time"),
+        (["--output", "angles_roll"], "--from-log: needs --excitation and --output"),
+        ([*loop, "--window", "flat"], "--window: must be hann or boxcar"),
+    ):
+        failed = subprocess.run([*command, *extra], capture_output=True, text=True)
+        assert failed.returncode == 2, failed.stderr
+        assert says in failed.stderr and "Traceback" not in failed.stderr
+        assert failed.stderr.strip().count("\n") == 0

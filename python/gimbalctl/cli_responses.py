@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from . import responses
+from . import cli_measured, responses
 from .errors import ScenarioError
 from .scenario import Scenario, load
 from .simulate import AXES
@@ -61,6 +61,7 @@ def add_parsers(verbs: Any, scenario_help: str) -> None:
         default=None,
         help="comma-separated frequencies, Hz (default 12 from 0.1 to 20 Hz)",
     )
+    cli_measured.add_arguments(bode)
 
 
 def _common(parser: Any, scenario_help: str, amplitude: str | None, unit: str) -> None:
@@ -136,6 +137,8 @@ def _labels(scenario: Scenario, args: argparse.Namespace) -> list[str]:
 
 def main(args: argparse.Namespace) -> int:
     """Runs ``gimbalctl step`` or ``gimbalctl bode``; the exit code."""
+    if getattr(args, "from_log", False):
+        return cli_measured.main(args)
     _choice("--axis", args.axis, AXES)
     amplitude = positive_option("--amplitude", args.amplitude, "rad or N·m")
     scenario = load_limited(args)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -156,6 +157,44 @@ def loop_gain(
         )
     measured = estimate(time, d, -c, c + d, **options)
     return measured
+
+
+def from_log(
+    path: str | Path,
+    excitation: str,
+    output: str | None = None,
+    input: str | None = None,
+    *,
+    command: str | None = None,
+    time: str = "time",
+    **options: Any,
+) -> MeasuredResponse:
+    """A response from the columns of a CSV log (a header row; the units row of
+    ``SimulationResult.to_csv`` is skipped): the loop gain with ``command`` (the controller's
+    torque beside the injected ``excitation``, :func:`loop_gain`), else ``input → output``
+    measured with ``excitation`` (:func:`estimate`). Errors name the file and the column."""
+    from .series import csv_columns
+
+    file = Path(path)
+    source = str(file)
+    try:
+        columns = csv_columns(file, source, "log", units_row=True)
+    except OSError as error:
+        raise ScenarioError(source, f"cannot read the log: {error.strerror or error}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(source, "the log is not UTF-8 text") from None
+    wanted = [time, excitation, *(c for c in (output, input, command) if c is not None)]
+    for name in wanted:
+        if name not in columns:
+            known = ", ".join(columns) or "none"
+            raise ScenarioError(source, f"no column {name!r}; columns: {known}")
+    options = {"label": file.stem, "source": source, **options}
+    if command is not None:
+        return loop_gain(columns[time], columns[excitation], columns[command], **options)
+    if output is None:
+        raise ScenarioError("arguments", "output: needed without command (the response's output)")
+    through = None if input is None else columns[input]
+    return estimate(columns[time], columns[excitation], columns[output], through, **options)
 
 
 def margins(response: MeasuredResponse) -> dict[str, float]:

@@ -41,8 +41,10 @@ MAX_FILE_BYTES = 1 << 30
 Array = npt.NDArray[np.float64]
 
 
-def _columns_of_csv(path: Path, source: str, field: str) -> dict[str, Array]:
-    """Every column of a CSV file with a header row, by name, as floats."""
+def csv_columns(path: Path, source: str, field: str, units_row: bool = False) -> dict[str, Array]:
+    """Every column of a CSV file with a header row, by name, as floats; with ``units_row``, a
+    second row without a number in it (the units row of ``SimulationResult.to_csv``) is
+    skipped."""
     with path.open(newline="", encoding="utf-8") as handle:
         rows = csv.reader(handle)
         header = next(rows, None)
@@ -51,6 +53,8 @@ def _columns_of_csv(path: Path, source: str, field: str) -> dict[str, Array]:
         names = [name.strip() for name in header]
         data: list[list[float]] = [[] for _ in names]
         for number, row in enumerate(rows, start=2):
+            if units_row and number == 2 and not any(_is_number(cell) for cell in row):
+                continue
             if len(row) != len(names):
                 raise ScenarioError(
                     source,
@@ -71,6 +75,14 @@ def _columns_of_csv(path: Path, source: str, field: str) -> dict[str, Array]:
                     source, f"{field}: {path.name}: more than {MAX_SAMPLES} rows (MAX_SAMPLES)"
                 )
     return {name: np.asarray(column, dtype=float) for name, column in zip(names, data, strict=True)}
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
 
 
 def _columns_of_npz(path: Path, source: str, field: str) -> dict[str, Array]:
@@ -115,7 +127,7 @@ def _from_file(table: Mapping[str, Any], folder: Path, source: str, field: str) 
         if path.suffix.lower() == ".npz":
             columns = _columns_of_npz(path, file_source, field)
         else:
-            columns = _columns_of_csv(path, file_source, field)
+            columns = csv_columns(path, file_source, field)
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(source, f"{field}.path: cannot read {raw}: {error}") from None
     for name in [time_name, *names]:
