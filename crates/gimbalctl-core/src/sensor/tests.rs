@@ -1,5 +1,7 @@
+use super::filter::{by_series, first_order, second_order};
 use super::*;
 use core::f64::consts::TAU;
+use nalgebra::{Matrix2, Vector2};
 
 const H: f64 = 1e-3;
 
