@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, cli_responses, cli_tune, metrics
+from . import __version__, cli_excite, cli_responses, cli_tune, metrics
 from .cli_common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE
 from .errors import ScenarioError
 from .scenario import bundled, load
@@ -133,6 +133,7 @@ def _parser() -> argparse.ArgumentParser:
     cli_responses.add_torque_limit(mc)
     cli_tune.add_parser(verbs, SCENARIO_HELP)
     cli_responses.add_parsers(verbs, SCENARIO_HELP)
+    cli_excite.add_parser(verbs)
     return parser
 
 
@@ -239,6 +240,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _scenarios(args)
         if args.verb in cli_responses.VERBS:
             return cli_responses.main(args)
+        if args.verb in cli_excite.VERBS:
+            return cli_excite.main(args)
         return _reproduce(args)
     except ScenarioError as error:
         print(f"gimbalctl: error: {error}", file=sys.stderr)
