@@ -66,10 +66,11 @@ def test_prbs_is_flat_to_the_band_edge() -> None:
     from scipy.signal import welch
 
     f, power = welch(v[:, 0], fs=1 / DT, nperseg=8192)
-    band = (f >= 0.5) & (f <= 40.0)
     low = power[(f >= 0.5) & (f <= 5.0)].mean()
-    # sinc² of f/clock at the band's edge (clock 2.5 × 40 Hz): -2.4 dB, within 3 dB.
-    assert 10 * np.log10(power[band][-1] / low) > -3.5
+    # The envelope near the band's edge (the largest bin within 2 Hz below it, the lines being
+    # a fraction of a hertz apart), against sinc² of f/clock there (clock 2.5 × 40 Hz): -2.4 dB.
+    edge = power[(f >= 38.0) & (f <= 40.0)].max()
+    assert 10 * np.log10(edge / low) > -3.0
 
 
 def test_the_cli_writes_a_series_the_loop_plays_and_checks_it(tmp_path: Path) -> None:

@@ -163,7 +163,10 @@ def test_bode_from_a_log_on_the_command_line(tmp_path: Any) -> None:
     assert "gain margin 30." in done.stdout and "phase margin 81." in done.stdout
     assert (tmp_path / "log_bode.png").is_file() and (tmp_path / "log_bode.csv").is_file()
     for extra, says in (
-        (["--excitation", "nope", "--output", "angles_roll"], "no column 'nope'; columns: time"),
+        (
+            ["--excitation", "nope", "--output", "angles_roll"],
+            "no column 'nope' in the log's header",
+        ),
         (["--output", "angles_roll"], "--from-log: needs --excitation and --output"),
         ([*loop, "--window", "flat"], "--window: must be hann or boxcar"),
     ):
@@ -171,3 +174,25 @@ def test_bode_from_a_log_on_the_command_line(tmp_path: Any) -> None:
         assert failed.returncode == 2, failed.stderr
         assert says in failed.stderr and "Traceback" not in failed.stderr
         assert failed.stderr.strip().count("\n") == 0
+
+
+def test_log_errors_name_the_column_and_line(tmp_path: Any) -> None:
+    t = np.arange(100) * DT
+    x = np.sin(2 * np.pi * 10 * t)
+    rows = np.column_stack([t, x, x])
+    rows[31, 2] = np.nan
+    log = tmp_path / "log.csv"
+    np.savetxt(log, rows, delimiter=",", header="time,d,c", comments="")
+    with pytest.raises(gimbalctl.ScenarioError, match=r"column 'c' line 33: not a finite number"):
+        measured.from_log(log, "d", command="c")
+    rows[31, 2] = 0.0
+    rows[60, 0] += 3e-4
+    np.savetxt(log, rows, delimiter=",", header="time,d,c", comments="")
+    with pytest.raises(gimbalctl.ScenarioError, match=r"column 'time' line 62: the step"):
+        measured.from_log(log, "d", command="c")
+    # One sine excites one frequency: no margins can be read from it.
+    rows[60, 0] -= 3e-4
+    np.savetxt(log, rows, delimiter=",", header="time,d,c", comments="")
+    single = measured.from_log(log, "d", command="c", window="boxcar", segment=100)
+    with pytest.raises(gimbalctl.ScenarioError, match="at least 2 are needed"):
+        measured.margins(single)

@@ -146,3 +146,37 @@ def test_other_mistakes_are_one_line_errors(tmp_path: Path) -> None:
         assert str(error.value) == message
     with pytest.raises(gimbalctl.ScenarioError, match=r"loop\.series\.speed: unknown key"):
         run({"speed": {"time": TIME, "values": VALUES}})
+
+
+def test_csv_and_npz_edge_cases_are_read_or_named(tmp_path: Path) -> None:
+    rows = "time,roll\n0,0\n\n1,0.1\n2,0.4\n"
+    bom = tmp_path / "bom.csv"
+    bom.write_text("\ufeff" + rows, encoding="utf-8")
+    read = run({"reference": {"path": str(bom), "columns": "roll"}}, duration=2.0)
+    np.testing.assert_allclose(read.reference[0, [0, 1000, 1500]], [0.0, 0.1, 0.25])
+    cases = {
+        "twice.csv": ("time,roll,roll\n0,0,0\n1,1,1\n", "names column 'roll' twice"),
+        "huge.csv": ("time,roll\n0," + "9" * 200_000 + "\n", "line 2: not CSV"),
+        "late.csv": ("time,roll\n0,0\n1,1\n2,x\n", "column 'roll' line 4: 'x' is not a number"),
+    }
+    for name, (text, says) in cases.items():
+        path = tmp_path / name
+        path.write_text(text)
+        with pytest.raises(gimbalctl.ScenarioError, match=says):
+            run({"reference": {"path": str(path), "columns": "roll"}})
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(b"PK\x03\x04 not really a zip")
+    bare = tmp_path / "bare.npz"
+    with bare.open("wb") as handle:
+        np.save(handle, np.arange(4.0))
+    for path in (broken, bare):
+        with pytest.raises(gimbalctl.ScenarioError, match="is not an NPZ file"):
+            run({"reference": {"path": str(path), "columns": "roll"}})
+
+
+def test_a_logged_run_plays_back_as_a_series(tmp_path: Path) -> None:
+    logged = run({"reference": {"time": TIME, "values": VALUES}})
+    logged.to_csv(tmp_path / "run.csv")
+    columns = ["reference_roll", "reference_pitch", "reference_yaw"]
+    again = run({"reference": {"path": str(tmp_path / "run.csv"), "columns": columns}})
+    np.testing.assert_allclose(again.reference, logged.reference, atol=1e-12)

@@ -69,11 +69,23 @@ def main(args: argparse.Namespace) -> int:
             ("--joint-range", args.joint_range, "rad"),
         )
     }
+    band = _band(args.band)
+    scenario, label = None, None
+    if args.scenario is not None:
+        if args.input != "torque":
+            raise ScenarioError("--scenario", "checks torque profiles (--input torque)")
+        scenario = load(args.scenario)
+        label = args.controller or next(iter(scenario.controllers), None)
+        if label not in scenario.controllers:
+            known = ", ".join(scenario.controllers) or "none"
+            raise ScenarioError(
+                "--controller", f"no controller {label!r} in the scenario; known: {known}"
+            )
     try:
         time, values = excitation.profile(
             args.kind,
             duration=number["--duration"] or 0.0,
-            band=_band(args.band),
+            band=band,
             amplitude=number["--amplitude"] or 0.0,
             axes=args.axis or ["roll"],
             sample_time=number["--sample-time"] or 0.0,
@@ -85,17 +97,8 @@ def main(args: argparse.Namespace) -> int:
         ) from None
     excitation.write_csv(args.out, time, values, args.input)
     print(f"wrote {args.out}: {args.kind}, {time.size} samples, peak {number['--amplitude']:g}")
-    if args.scenario is None:
+    if scenario is None or label is None:
         return 0
-    if args.input != "torque":
-        raise ScenarioError("--scenario", "checks torque profiles (--input torque)")
-    scenario = load(args.scenario)
-    label = args.controller or next(iter(scenario.controllers), None)
-    if label not in scenario.controllers:
-        known = ", ".join(scenario.controllers) or "none"
-        raise ScenarioError(
-            "--controller", f"no controller {label!r} in the scenario; known: {known}"
-        )
     joint_range = number["--joint-range"] or 0.0
     result = excitation.check(scenario, label, time, values, joint_range=joint_range)
     print(f"{label}: {excitation.describe(result, joint_range)}")

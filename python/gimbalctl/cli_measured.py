@@ -43,17 +43,20 @@ def _segment(text: str | None) -> int | None:
     if text is None:
         return None
     try:
-        return int(text)
+        value = int(text)
     except ValueError:
-        raise ScenarioError(
-            "--segment", f"must be a whole number of samples, got {text!r}"
-        ) from None
+        value = 0
+    if value < 16:
+        raise ScenarioError("--segment", f"must be a whole number of samples >= 16, got {text!r}")
+    return value
 
 
 def main(args: argparse.Namespace) -> int:
     """Measures, prints and writes the response; the exit code."""
     if args.excitation is None or (args.output is None and args.command is None):
         raise ScenarioError("--from-log", "needs --excitation and --output (or --command)")
+    if args.through is not None and args.command is not None:
+        raise ScenarioError("--through", "not with --command (the loop gain's input is its own)")
     if args.window not in ("hann", "boxcar"):
         raise ScenarioError("--window", f"must be hann or boxcar, got {args.window!r}")
     response = measured.from_log(

@@ -3,13 +3,15 @@ controller's command, or a reference, per axis, as a CSV to play on hardware or 
 (``loop.series``).
 
 - ``chirp``: a logarithmic sweep from the band's low to its high frequency,
-  ``A sin(2π f0 D (k^(t/D) - 1)/ln k)`` with ``k = f1/f0`` (the core's logarithmic chirp);
+  ``A sin(2π f0 D (k^(t/D) - 1)/ln k)`` with ``k = f1/f0`` (the core's logarithmic chirp), the
+  same on every named axis (one axis at a time tells them apart);
 - ``multisine``: every line of the period within the band (the period is the duration over
   ``periods``; lines at multiples of ``1/period``), Schroeder phases for a low crest factor,
   scaled to the amplitude; several axes get interleaved lines, so each line excites one axis;
-- ``prbs``: a maximum-length binary sequence of ±A (``scipy.signal.max_len_seq``) clocked at
-  2.5 times the band's high frequency (its power is within 3 dB up to 0.44 of the clock), long
-  enough for one period to hold the band's low frequency; each axis its own shift.
+- ``prbs``: a maximum-length binary sequence of ±A (``scipy.signal.max_len_seq``), each bit held
+  a whole number of samples so that the clock is at least 2.5 times the band's high frequency
+  (the power is within 3 dB up to 0.44 of the clock), one period long enough to hold the band's
+  low frequency (a shorter duration is refused); each axis its own shift.
 
 Every sample is within ``±amplitude``. :func:`check` plays a torque profile in a scenario's
 loop, injected beside a controller, and says whether the joints stay within a range and the
@@ -70,7 +72,10 @@ def profile(
         raise ScenarioError(
             source, f"band: must be 0 < low < high < half the sample rate ({nyquist:g} Hz)"
         )
-    n = round(duration / sample_time)
+    ratio = duration / sample_time
+    if not ratio <= MAX_SAMPLES:
+        raise ScenarioError(source, f"duration: over {MAX_SAMPLES} samples (MAX_SAMPLES)")
+    n = round(ratio)
     if not 16 <= n <= MAX_SAMPLES:
         raise ScenarioError(source, f"duration: {n} samples; from 16 to {MAX_SAMPLES}")
     columns = _axes(axes, source)
@@ -129,11 +134,18 @@ def _prbs(
 ) -> Array:
     from scipy.signal import max_len_seq
 
-    clock = min(2.5 * band[1], 1.0 / dt)
-    hold = max(1, round(1.0 / (clock * dt)))
+    # The clock at least 2.5 times the band's top: hold each bit a whole number of samples,
+    # rounded down.
+    hold = max(1, math.floor(1.0 / (2.5 * band[1] * dt)))
     bits = max(3, math.ceil(math.log2(1.0 / (band[0] * hold * dt) + 1)))
     if bits > 24:
         raise ScenarioError(source, "band: the low frequency needs a sequence over 2**24 bits")
+    if n < hold * (2**bits - 1):
+        raise ScenarioError(
+            source,
+            f"duration: shorter than one period of the sequence ({hold * (2**bits - 1) * dt:g} "
+            "s), which the band's low frequency needs",
+        )
     sequence = max_len_seq(bits)[0].astype(float) * 2 - 1
     out = np.zeros((n, count))
     for axis in range(count):
@@ -161,9 +173,10 @@ def check(
     joint_range: float = 0.5,
 ) -> dict[str, Any]:
     """The torque profile injected beside ``controller`` in ``scenario``'s loop (its reference
-    and disturbance off): the largest |joint angle| (rad) and |motor torque| (N·m) per axis, and
-    whether the run completed with the joints within ``joint_range`` and the command within the
-    controller's torque limit."""
+    and disturbance off): the largest |joint angle| (rad) and |motor torque| (N·m, the command
+    plus the profile) per axis, and whether the run completed with the joints within
+    ``joint_range``, the command unsaturated and the motor torque within the controller's
+    torque limit (when it has one)."""
     from .simulate import simulate
 
     series = {"disturbance": {"time": time, "values": values, "interpolation": "hold"}}
@@ -178,7 +191,10 @@ def check(
     )
     peak_angle = np.abs(run.angles).max(axis=1)
     peak_torque = np.abs(run.torque + run.disturbance).max(axis=1)
-    within = run.stopped is None and bool(np.all(peak_angle <= joint_range))
+    limit = scenario.controllers[controller].get("torque_limit")
+    limits = np.broadcast_to(np.asarray(limit, dtype=float), 3) if limit is not None else None
+    torque_within = limits is None or bool(np.all(peak_torque <= limits))
+    within = run.stopped is None and bool(np.all(peak_angle <= joint_range)) and torque_within
     excited = np.abs(np.asarray(values)).max(axis=0) > 0
     return {
         "still": [a for a, e, p in zip(AXES, excited, peak_angle, strict=True) if e and p == 0],

@@ -13,8 +13,10 @@ the sample rate, and a response is the ratio of cross spectra with the excitatio
   (:meth:`MeasuredResponse.to_control`), and :func:`margins` reads its gain and phase margins
   and crossovers with ``control.stability_margins``.
 
-Only the frequencies the excitation drives are kept: where its power is at least
-:data:`POWER_FLOOR` of its largest, and the coherence at least ``min_coherence``.
+The frequencies kept are those where the excitation's power is at least :data:`POWER_FLOOR`
+of its largest and the coherence at least ``min_coherence``: with the default Hann windows
+that includes the bins its leakage reaches; a periodic multisine with segments of whole
+periods and ``window="boxcar"`` keeps exactly its lines.
 """
 
 from __future__ import annotations
@@ -33,8 +35,11 @@ Array = npt.NDArray[np.float64]
 
 #: A frequency is kept where the excitation's power is at least this fraction of its largest.
 POWER_FLOOR = 1e-6
-#: Largest relative spread of the sample intervals of a log that counts as uniformly sampled.
-UNIFORM_TOLERANCE = 1e-6
+#: Largest relative deviation of a sample interval from the log's median that counts as uniform
+#: sampling (timestamps with jitter of a thousandth of a sample pass).
+UNIFORM_TOLERANCE = 1e-3
+#: Largest log :func:`from_log` reads, bytes (1 GiB), checked before it is read.
+MAX_LOG_BYTES = 1 << 30
 
 
 @dataclass
@@ -69,6 +74,9 @@ def _sample_time(time: npt.ArrayLike, source: str) -> float:
     t = np.asarray(time, dtype=float)
     if t.ndim != 1 or t.size < 16:
         raise ScenarioError(source, "time: at least 16 samples of shape (n,) are needed")
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise ScenarioError(source, f"time: row {int(bad[0])}: {t[bad[0]]} is not finite")
     steps = np.diff(t)
     dt = float(np.median(steps))
     if not (dt > 0 and np.isfinite(dt)):
@@ -177,17 +185,35 @@ def from_log(
 
     file = Path(path)
     source = str(file)
+    wanted = [time, excitation, *(c for c in (output, input, command) if c is not None)]
+    if command is not None and input is not None:
+        raise ScenarioError("arguments", "input: not with command (the loop gain has its own)")
     try:
-        columns = csv_columns(file, source, "log", units_row=True)
+        if file.stat().st_size > MAX_LOG_BYTES:
+            raise ScenarioError(source, f"the log is over {MAX_LOG_BYTES} bytes")
+        columns, lines = csv_columns(file, source, "log", units_row=True, wanted=wanted)
     except OSError as error:
         raise ScenarioError(source, f"cannot read the log: {error.strerror or error}") from None
     except UnicodeDecodeError:
         raise ScenarioError(source, "the log is not UTF-8 text") from None
-    wanted = [time, excitation, *(c for c in (output, input, command) if c is not None)]
     for name in wanted:
         if name not in columns:
-            known = ", ".join(columns) or "none"
-            raise ScenarioError(source, f"no column {name!r}; columns: {known}")
+            raise ScenarioError(source, f"no column {name!r} in the log's header")
+        bad = np.flatnonzero(~np.isfinite(columns[name]))
+        if bad.size:
+            line = lines[int(bad[0])]
+            raise ScenarioError(source, f"column {name!r} line {line}: not a finite number")
+    steps = np.diff(columns[time])
+    if steps.size:
+        dt = float(np.median(steps))
+        uneven = np.flatnonzero(~(np.abs(steps - dt) <= UNIFORM_TOLERANCE * abs(dt)))
+        if uneven.size:
+            line = lines[int(uneven[0]) + 1]
+            raise ScenarioError(
+                source,
+                f"column {time!r} line {line}: the step {steps[uneven[0]]:g} s is not the log's "
+                f"sample time {dt:g} s (a response needs uniform sampling)",
+            )
     options = {"label": file.stem, "source": source, **options}
     if command is not None:
         return loop_gain(columns[time], columns[excitation], columns[command], **options)
@@ -204,6 +230,12 @@ def margins(response: MeasuredResponse) -> dict[str, float]:
     from .interop import _require
 
     control = _require("control", "control", "margins")
+    if response.frequencies.size < 2:
+        raise ScenarioError(
+            response.label or "arguments",
+            f"margins: {response.frequencies.size} excited frequencies; at least 2 are needed "
+            "(a multisine or chirp across the crossover)",
+        )
     gm, pm, _, phase_crossover, gain_crossover, _ = control.stability_margins(response.to_control())
     to_hz = 1.0 / (2.0 * math.pi)
     return {

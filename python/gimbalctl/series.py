@@ -18,7 +18,8 @@ naming the file (or ``arguments``), the field, the column and the row.
 from __future__ import annotations
 
 import csv
-from collections.abc import Callable, Mapping
+import zipfile
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -41,40 +42,64 @@ MAX_FILE_BYTES = 1 << 30
 Array = npt.NDArray[np.float64]
 
 
-def csv_columns(path: Path, source: str, field: str, units_row: bool = False) -> dict[str, Array]:
-    """Every column of a CSV file with a header row, by name, as floats; with ``units_row``, a
-    second row without a number in it (the units row of ``SimulationResult.to_csv``) is
-    skipped."""
-    with path.open(newline="", encoding="utf-8") as handle:
+def csv_columns(
+    path: Path,
+    source: str,
+    field: str,
+    units_row: bool = False,
+    wanted: Sequence[str] | None = None,
+) -> tuple[dict[str, Array], list[int]]:
+    """The columns of a CSV file with a header row, by name, as floats (only ``wanted`` ones,
+    if given; the others are not parsed); with ``units_row``, a second row without a number in
+    it (the units row of ``SimulationResult.to_csv``) is skipped, and blank lines always.
+    Errors name the file's line (``csv``'s own count, right across quoted line breaks); the
+    file line of each sample is returned beside the columns."""
+    with path.open(newline="", encoding="utf-8-sig") as handle:
         rows = csv.reader(handle)
-        header = next(rows, None)
-        if not header:
-            raise ScenarioError(source, f"{field}: {path.name} has no header row")
-        names = [name.strip() for name in header]
-        data: list[list[float]] = [[] for _ in names]
-        for number, row in enumerate(rows, start=2):
-            if units_row and number == 2 and not any(_is_number(cell) for cell in row):
-                continue
-            if len(row) != len(names):
+        try:
+            header = next(rows, None)
+            if not header:
+                raise ScenarioError(source, f"{field}: {path.name} has no header row")
+            names = [name.strip() for name in header]
+            twice = sorted({n for n in names if names.count(n) > 1})
+            if twice:
                 raise ScenarioError(
-                    source,
-                    f"{field}: {path.name} line {number}: {len(row)} fields, the header has "
-                    f"{len(names)}",
+                    source, f"{field}: {path.name} names column {twice[0]!r} twice in its header"
                 )
-            for j, cell in enumerate(row):
-                try:
-                    data[j].append(float(cell))
-                except ValueError:
+            keep = [j for j, n in enumerate(names) if wanted is None or n in wanted]
+            data: dict[int, list[float]] = {j: [] for j in keep}
+            lines: list[int] = []
+            for row in rows:
+                line = rows.line_num
+                if not row or (len(row) == 1 and not row[0].strip()):
+                    continue
+                if units_row and line == 2 and not any(_is_number(cell) for cell in row):
+                    continue
+                if len(row) != len(names):
                     raise ScenarioError(
                         source,
-                        f"{field}: {path.name} column {names[j]!r} line {number}: {cell!r} is "
-                        "not a number",
-                    ) from None
-            if number - 1 > MAX_SAMPLES:
-                raise ScenarioError(
-                    source, f"{field}: {path.name}: more than {MAX_SAMPLES} rows (MAX_SAMPLES)"
-                )
-    return {name: np.asarray(column, dtype=float) for name, column in zip(names, data, strict=True)}
+                        f"{field}: {path.name} line {line}: {len(row)} fields, the header has "
+                        f"{len(names)}",
+                    )
+                for j in keep:
+                    try:
+                        data[j].append(float(row[j]))
+                    except ValueError:
+                        raise ScenarioError(
+                            source,
+                            f"{field}: {path.name} column {names[j]!r} line {line}: {row[j]!r} "
+                            "is not a number",
+                        ) from None
+                lines.append(line)
+                if len(lines) > MAX_SAMPLES:
+                    raise ScenarioError(
+                        source, f"{field}: {path.name}: more than {MAX_SAMPLES} rows (MAX_SAMPLES)"
+                    )
+        except csv.Error as error:
+            raise ScenarioError(
+                source, f"{field}: {path.name} line {rows.line_num}: not CSV: {error}"
+            ) from None
+    return {names[j]: np.asarray(column, dtype=float) for j, column in data.items()}, lines
 
 
 def _is_number(cell: str) -> bool:
@@ -87,15 +112,20 @@ def _is_number(cell: str) -> bool:
 
 def _columns_of_npz(path: Path, source: str, field: str) -> dict[str, Array]:
     try:
-        with np.load(path, allow_pickle=False) as archive:
-            columns = {}
-            for name in archive.files:
-                array = archive[name]
-                if array.ndim != 1 or array.dtype.kind not in "fiu":
-                    continue  # not a column: only named 1-d numeric arrays are
-                columns[name] = np.asarray(array, dtype=float)
-            return columns
-    except (OSError, ValueError) as error:
+        # Opened here, so that the file is closed whatever np.load makes of it.
+        with path.open("rb") as handle:
+            archive = np.load(handle, allow_pickle=False)
+            if not isinstance(archive, np.lib.npyio.NpzFile):
+                raise ValueError("it holds one array, not named columns")
+            with archive:
+                columns = {}
+                for name in archive.files:
+                    array = archive[name]
+                    if array.ndim != 1 or array.dtype.kind not in "fiu":
+                        continue  # not a column: only named 1-d numeric arrays are
+                    columns[name] = np.asarray(array, dtype=float)
+                return columns
+    except (OSError, ValueError, zipfile.BadZipFile) as error:
         raise ScenarioError(source, f"{field}: {path.name} is not an NPZ file: {error}") from None
 
 
@@ -124,10 +154,11 @@ def _from_file(table: Mapping[str, Any], folder: Path, source: str, field: str) 
     if size > MAX_FILE_BYTES:
         raise ScenarioError(source, f"{field}.path: {raw} is over {MAX_FILE_BYTES} bytes")
     try:
+        lines: list[int] | None = None
         if path.suffix.lower() == ".npz":
             columns = _columns_of_npz(path, file_source, field)
         else:
-            columns = csv_columns(path, file_source, field)
+            columns, lines = csv_columns(path, file_source, field, units_row=True)
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(source, f"{field}.path: cannot read {raw}: {error}") from None
     for name in [time_name, *names]:
@@ -135,13 +166,8 @@ def _from_file(table: Mapping[str, Any], folder: Path, source: str, field: str) 
             known = ", ".join(columns) or "none"
             raise ScenarioError(file_source, f"{field}: no column {name!r}; columns: {known}")
     values = np.column_stack([columns[n] for n in names])
-    where = _line if path.suffix.lower() != ".npz" else _row
+    where = _row if lines is None else (lambda index: f"line {lines[index]}")
     return _checked(columns[time_name], values, file_source, field, [time_name, *names], where)
-
-
-def _line(index: int) -> str:
-    """Where sample ``index`` is in a CSV file: its line, after the header."""
-    return f"line {index + 2}"
 
 
 def _row(index: int) -> str:
