@@ -363,3 +363,33 @@ def test_valid_limits_still_run() -> None:
     out = _core.batch(CONTROLLER, LOOP, {"substeps": _core.MAX_SUBSTEPS}, runs=1)
     assert out["samples"][0] == 10 and out["bounded"][0]
     assert _core.MAX_PLANT_STEPS >= _core.MAX_SAMPLES * 10
+
+
+def test_numpy_booleans_are_not_numbers() -> None:
+    import numpy as np
+
+    import gimbalctl
+
+    for value, field in (
+        (np.bool_(True), "controller.kp"),
+        (np.array([True, False, True]), "controller.kp"),
+    ):
+        with pytest.raises(gimbalctl.ScenarioError, match=f"^arguments: {field}: must be a number"):
+            gimbalctl.simulate(controller={"kind": "pid", "kp": value}, duration=0.01)
+    with pytest.raises(
+        gimbalctl.ScenarioError, match=r"^arguments: loop\.duration: must be a number"
+    ):
+        gimbalctl.simulate(controller={"kind": "pid"}, duration=np.bool_(True))
+
+
+def test_a_run_without_a_sample_is_refused_and_undefined_metrics_say_why(tmp_path: Path) -> None:
+    import gimbalctl
+
+    with pytest.raises(gimbalctl.ScenarioError, match="shorter than one sample"):
+        gimbalctl.simulate(controller={"kind": "pid"}, duration=1e-12)
+    path = tmp_path / "half.toml"
+    path.write_text('[loop]\nduration = 0.5\n[controllers.PID]\nkind = "pid"\n', encoding="utf-8")
+    proc = _gimbalctl("run", str(path))
+    assert proc.returncode == 0, proc.stderr
+    assert "nan" not in proc.stdout.lower()
+    assert "n/a: no sample after the settling time (1 s" in proc.stdout

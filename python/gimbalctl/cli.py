@@ -168,10 +168,19 @@ def _run(args: argparse.Namespace) -> int:
             if samples == 0:
                 continue
         values = metrics.of_result(result, args.settling_time)
+        undefined = False
         for name in metrics.TABLE:
-            cells = " ".join(f"{v:12.5g}" for v in values[name])
+            cells = " ".join(
+                f"{v:12.5g}" if np.isfinite(v) else f"{'n/a':>12}" for v in values[name]
+            )
+            undefined |= not np.all(np.isfinite(values[name]))
             unit = f"[{metrics.DESCRIPTIONS[name][1]}]"
             print(f"{label:<10} {name:<18} {unit:<9} {cells}")
+        if undefined:
+            print(
+                f"{label:<10} n/a: no sample after the settling time ({args.settling_time:g} s; "
+                "a longer run or a smaller --settling-time)"
+            )
         if not np.all(np.isfinite(result.signals["error"])) or np.any(
             np.abs(result.signals["error"]) > 10
         ):

@@ -315,6 +315,17 @@ pub fn loop_params(
             ),
         ));
     }
+    if samples < 1.0 {
+        return Err(field_error(
+            &join(path, "duration"),
+            format!(
+                "{} s is shorter than one sample ({} = {} s): a run needs at least one",
+                short(duration),
+                join(path, "sample_time"),
+                short(sample_time)
+            ),
+        ));
+    }
     Ok((params, samples as usize))
 }
 

@@ -136,10 +136,19 @@ pub fn join(path: &str, key: &str) -> String {
 /// `v` as a number: an int or a float, not a boolean (Python's `True` is an int) and not a
 /// string; `None` otherwise.
 pub fn as_number(v: &Bound<'_, PyAny>) -> Option<f64> {
-    if v.is_instance_of::<PyBool>() || v.is_instance_of::<PyString>() {
+    if is_boolean(v) || v.is_instance_of::<PyString>() {
         return None;
     }
     v.extract::<f64>().ok()
+}
+
+/// True for a Python bool and for NumPy's (`numpy.bool_`, which is no `bool` subclass but
+/// converts to a number): a truth value is never taken as a number.
+fn is_boolean(v: &Bound<'_, PyAny>) -> bool {
+    v.is_instance_of::<PyBool>()
+        || v.get_type()
+            .name()
+            .is_ok_and(|name| name == "bool" || name == "bool_")
 }
 
 /// `v` as a list of numbers (see [`as_number`]); `None` if it is no sequence or an item is no
@@ -168,7 +177,7 @@ pub fn number(v: &Bound<'_, PyAny>, path: &str) -> PyResult<f64> {
 
 /// `v` as a non-negative integer (not a boolean), or `"<path>: must be a non-negative integer"`.
 pub fn count(v: &Bound<'_, PyAny>, path: &str) -> PyResult<u64> {
-    if v.is_instance_of::<PyBool>() {
+    if is_boolean(v) {
         return Err(field_error(path, "must be a non-negative integer"));
     }
     v.extract()
