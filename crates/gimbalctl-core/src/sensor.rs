@@ -224,6 +224,17 @@ struct ChannelState<T> {
     bias: Vector3<T>,
 }
 
+impl<T: Real> ChannelState<T> {
+    /// Before the first sample: no reading yet, the initial bias.
+    fn start(params: &ChannelParams<T>) -> Self {
+        Self {
+            filtered: [Vector3::zeros(); 2],
+            last_input: Vector3::zeros(),
+            bias: params.bias,
+        }
+    }
+}
+
 /// One channel at one sample, before it is committed.
 #[derive(Debug, Clone, Copy)]
 struct ChannelReading<T> {
@@ -245,14 +256,16 @@ impl<T: Real> Channel<T> {
     fn new(params: ChannelParams<T>, h: T, names: &ChannelNames) -> Result<Self, Error> {
         Ok(Self {
             low_pass: Discretized::low_pass(&params, h, names.bandwidth)?,
-            state: ChannelState {
-                filtered: [Vector3::zeros(); 2],
-                last_input: Vector3::zeros(),
-                bias: params.bias,
-            },
+            state: ChannelState::start(&params),
             delay_line: DelayLine::new(),
             params,
         })
+    }
+
+    /// Back to before the first sample.
+    fn restart(&mut self) {
+        self.state = ChannelState::start(&self.params);
+        self.delay_line = DelayLine::new();
     }
 
     fn read(
@@ -358,16 +371,8 @@ impl<T: Real> Sensors<T> {
 
     /// Back to before the first sample.
     pub fn reset(&mut self) {
-        let restart = |c: &mut Channel<T>| {
-            c.state = ChannelState {
-                filtered: [Vector3::zeros(); 2],
-                last_input: Vector3::zeros(),
-                bias: c.params.bias,
-            };
-            c.delay_line = DelayLine::new();
-        };
-        restart(&mut self.angle);
-        restart(&mut self.rate);
+        self.angle.restart();
+        self.rate.restart();
         self.noise = NoiseSource::new(NoiseKind::Gaussian, self.seed);
         self.started = false;
     }
