@@ -198,7 +198,16 @@ def stribeck_slip(omega: float, direction: float, fm=0.06, fc=0.045, kv=0.5, a1=
     return kv * omega + (fc + (fm - fc) * np.exp(-a1 * abs(omega))) * direction
 
 
-def stick_slip_axis(torques, dt: float, inertia: float, rate0: float = 0.0, fm: float = 0.06):
+def stick_slip_axis(
+    torques,
+    dt: float,
+    inertia: float,
+    rate0: float = 0.0,
+    fm: float = 0.06,
+    fc: float = 0.045,
+    kv: float = 0.5,
+    a1: float = 1.0,
+):
     """One decoupled axis under eqs. (1)-(2), integrated event by event (no stick band): while
     slipping, J θ̇' = u - eq. (2) by scipy's RK45 until the rate reaches 0; there the axis sticks
     if |u| ≤ Fm (eq. 1), else slips on towards sgn u; at rest it stays while |u| ≤ Fm.
@@ -208,7 +217,7 @@ def stick_slip_axis(torques, dt: float, inertia: float, rate0: float = 0.0, fm: 
     from scipy.integrate import solve_ivp
 
     def slipping(_t, y, u, direction):
-        return [y[1], (u - stribeck_slip(y[1], direction)) / inertia]
+        return [y[1], (u - stribeck_slip(y[1], direction, fm, fc, kv, a1)) / inertia]
 
     def stops(_t, y, _u, _direction):
         return y[1]

@@ -47,15 +47,18 @@ def _blocks(language: str) -> list[tuple[int, str]]:
     return [(text.count("\n", 0, m.start(1)) + 1, m.group(1)) for m in pattern.finditer(text)]
 
 
-def _commands() -> list[list[str]]:
-    """Every command of the README's sh blocks, one line each once continuations are joined."""
-    commands = []
+def _commands() -> list[list[list[str]]]:
+    """Every command of the README's sh blocks, one line each once continuations are joined,
+    by block."""
+    blocks = []
     for _, block in _blocks("sh"):
+        commands = []
         for line in block.replace("\\\n", " ").splitlines():
             words = shlex.split(line, comments=True)
             if words:
                 commands.append(words)
-    return commands
+        blocks.append(commands)
+    return blocks
 
 
 def _skip_reason(words: list[str]) -> str | None:
@@ -79,17 +82,26 @@ def test_python_blocks_run_in_order(tmp_path: Path, monkeypatch: pytest.MonkeyPa
         assert (tmp_path / name).stat().st_size > 0
 
 
-COMMANDS = [words for words in _commands() if _skip_reason(words) is None]
+#: The commands to run, by README block: a block's commands run in order in one folder, so a
+#: later one may read what an earlier one wrote.
+BLOCKS = [
+    run for run in ([w for w in block if _skip_reason(w) is None] for block in _commands()) if run
+]
 
 
 def test_every_command_is_run_or_skipped_with_a_reason() -> None:
-    assert COMMANDS, "the README has no gimbalctl command to run"
-    for words in COMMANDS:
+    assert BLOCKS, "the README has no gimbalctl command to run"
+    for words in (words for block in BLOCKS for words in block):
         assert words[0] == "gimbalctl", f"README command neither run nor skipped: {words}"
 
 
-@pytest.mark.parametrize("words", COMMANDS, ids=lambda words: " ".join(words[:3]))
-def test_command_runs(words: list[str], tmp_path: Path) -> None:
+@pytest.mark.parametrize("block", BLOCKS, ids=lambda block: " ".join(block[0][:3]))
+def test_commands_run(block: list[list[str]], tmp_path: Path) -> None:
+    for words in block:
+        _run_command(words, tmp_path)
+
+
+def _run_command(words: list[str], folder: Path) -> None:
     args = [
         SHORTER.get(previous, word) for previous, word in zip(["", *words[:-1]], words, strict=True)
     ]
@@ -98,14 +110,14 @@ def test_command_runs(words: list[str], tmp_path: Path) -> None:
         capture_output=True,
         text=True,
         check=False,
-        cwd=tmp_path,
+        cwd=folder,
         env={**os.environ, "MPLBACKEND": "Agg"},
     )
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 0, f"{' '.join(args)}: {proc.stderr}"
     if args[1] == "tune":
         # The files the README says it writes.
         label = args[args.index("--controller") + 1]
-        out = tmp_path / args[args.index("--out") + 1]
+        out = folder / args[args.index("--out") + 1]
         for name in (f"{label}.toml", f"{label}.md", f"{label}.json", f"{label}_convergence.png"):
             assert (out / name).is_file(), name
 

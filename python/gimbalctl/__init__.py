@@ -9,9 +9,10 @@ this package holds scenarios, metrics, plots, Monte Carlo sweeps, tuning, the re
 
 from __future__ import annotations
 
-from . import custom, metrics, montecarlo, responses, tune
+from . import custom, identification, metrics, montecarlo, responses, tune
 from ._core import __version__
 from .errors import ScenarioError
+from .identification import identify
 from .responses import frequency_response, step_response
 from .scenario import Scenario, from_dict, load
 from .simulate import DEFAULT_RECORD, SIGNALS, SimulationResult, simulate
@@ -26,6 +27,8 @@ __all__ = [
     "custom",
     "frequency_response",
     "from_dict",
+    "identification",
+    "identify",
     "load",
     "metrics",
     "montecarlo",

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, cli_excite, cli_responses, cli_tune, metrics
+from . import __version__, cli_excite, cli_identify, cli_responses, cli_tune, metrics
 from .cli_common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE
 from .errors import ScenarioError
 from .scenario import bundled, load
@@ -134,6 +134,7 @@ def _parser() -> argparse.ArgumentParser:
     cli_tune.add_parser(verbs, SCENARIO_HELP)
     cli_responses.add_parsers(verbs, SCENARIO_HELP)
     cli_excite.add_parser(verbs)
+    cli_identify.add_parser(verbs, SCENARIO_HELP)
     return parser
 
 
@@ -251,6 +252,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cli_responses.main(args)
         if args.verb in cli_excite.VERBS:
             return cli_excite.main(args)
+        if args.verb in cli_identify.VERBS:
+            return cli_identify.main(args)
         return _reproduce(args)
     except ScenarioError as error:
         print(f"gimbalctl: error: {error}", file=sys.stderr)

@@ -30,16 +30,12 @@ import numpy as np
 import numpy.typing as npt
 
 from .errors import ScenarioError
+from .logs import UNIFORM_TOLERANCE, read_columns
 
 Array = npt.NDArray[np.float64]
 
 #: A frequency is kept where the excitation's power is at least this fraction of its largest.
 POWER_FLOOR = 1e-6
-#: Largest relative deviation of a sample interval from the log's median that counts as uniform
-#: sampling (timestamps with jitter of a thousandth of a sample pass).
-UNIFORM_TOLERANCE = 1e-3
-#: Largest log :func:`from_log` reads, bytes (1 GiB), checked before it is read.
-MAX_LOG_BYTES = 1 << 30
 
 
 @dataclass
@@ -181,39 +177,12 @@ def from_log(
     ``SimulationResult.to_csv`` is skipped): the loop gain with ``command`` (the controller's
     torque beside the injected ``excitation``, :func:`loop_gain`), else ``input → output``
     measured with ``excitation`` (:func:`estimate`). Errors name the file and the column."""
-    from .series import csv_columns
-
     file = Path(path)
     source = str(file)
     wanted = [time, excitation, *(c for c in (output, input, command) if c is not None)]
     if command is not None and input is not None:
         raise ScenarioError("arguments", "input: not with command (the loop gain has its own)")
-    try:
-        if file.stat().st_size > MAX_LOG_BYTES:
-            raise ScenarioError(source, f"the log is over {MAX_LOG_BYTES} bytes")
-        columns, lines = csv_columns(file, source, "log", units_row=True, wanted=wanted)
-    except OSError as error:
-        raise ScenarioError(source, f"cannot read the log: {error.strerror or error}") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(source, "the log is not UTF-8 text") from None
-    for name in wanted:
-        if name not in columns:
-            raise ScenarioError(source, f"no column {name!r} in the log's header")
-        bad = np.flatnonzero(~np.isfinite(columns[name]))
-        if bad.size:
-            line = lines[int(bad[0])]
-            raise ScenarioError(source, f"column {name!r} line {line}: not a finite number")
-    steps = np.diff(columns[time])
-    if steps.size:
-        dt = float(np.median(steps))
-        uneven = np.flatnonzero(~(np.abs(steps - dt) <= UNIFORM_TOLERANCE * abs(dt)))
-        if uneven.size:
-            line = lines[int(uneven[0]) + 1]
-            raise ScenarioError(
-                source,
-                f"column {time!r} line {line}: the step {steps[uneven[0]]:g} s is not the log's "
-                f"sample time {dt:g} s (a response needs uniform sampling)",
-            )
+    columns, _, _ = read_columns(file, wanted, time)
     options = {"label": file.stem, "source": source, **options}
     if command is not None:
         return loop_gain(columns[time], columns[excitation], columns[command], **options)

@@ -40,7 +40,7 @@ import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeGuard
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -61,6 +61,7 @@ TOP_LEVEL_KEYS = (
     "differentiator",
     "montecarlo",
     "tuning",
+    "identification",
 )
 MONTECARLO_KEYS = ("runs", "seed", "perturbations", "settling_time", "error_bound")
 
@@ -98,6 +99,9 @@ class Scenario:
     #: How the controllers were tuned (``gimbalctl tune --scenario-out`` writes it): a record
     #: per label, read by the report, never by a run.
     tuning: dict[str, Any] = field(default_factory=dict)
+    #: What ``gimbalctl identify`` found (``parameters``: name → ``value`` and, where the data
+    #: identify it, ``standard_error``): ``gimbalctl tune`` draws its plant variants from it.
+    identification: dict[str, Any] = field(default_factory=dict)
 
     @property
     def sample_time(self) -> float:
@@ -141,6 +145,7 @@ class Scenario:
             differentiator=dict(self.differentiator),
             montecarlo=copy.deepcopy(self.montecarlo),
             tuning=copy.deepcopy(self.tuning),
+            identification=copy.deepcopy(self.identification),
         )
 
     def with_torque_limit(self, limit: float | Sequence[float] | None) -> Scenario:
@@ -236,6 +241,7 @@ def from_dict(data: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
         differentiator=differentiator,
         montecarlo=_montecarlo(data.get("montecarlo"), source),
         tuning=copy.deepcopy(_table(data.get("tuning", {}), source, "tuning")),
+        identification=_identification(data.get("identification"), source),
     )
     validate(scenario)
     return scenario
@@ -269,6 +275,32 @@ def _montecarlo(value: Any, source: str) -> dict[str, Any]:
         _core.batch({"kind": "pid"}, {}, runs=0, perturbations=perturbations)
     except ValueError as error:
         raise ScenarioError(source, f"montecarlo.{error}") from None
+    return copy.deepcopy(table)
+
+
+def _is_number(item: object) -> TypeGuard[float]:
+    return isinstance(item, (int, float)) and not isinstance(item, bool)
+
+
+def _identification(value: Any, source: str) -> dict[str, Any]:
+    """Checks an ``[identification]`` table: its ``parameters``, each a known name with a finite
+    ``value`` and, if given, a finite ``standard_error`` >= 0."""
+    from .ident_data import parameter_names
+
+    if value is None:
+        return {}
+    table = _table(value, source, "identification")
+    allowed = parameter_names({"model": "rigid_body"})
+    parameters = _table(table.get("parameters", {}), source, "identification.parameters")
+    for name, entry in parameters.items():
+        where = f"identification.parameters.{name}"
+        if name not in allowed:
+            raise ScenarioError(source, f"{where}: unknown; allowed: {', '.join(allowed)}")
+        entry = _table(entry, source, where)
+        for key in ("value", "standard_error"):
+            item = entry.get(key, 0.0 if key == "standard_error" else None)
+            if not (_is_number(item) and math.isfinite(item) and item >= 0):
+                raise ScenarioError(source, f"{where}.{key}: must be a finite number >= 0")
     return copy.deepcopy(table)
 
 

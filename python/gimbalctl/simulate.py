@@ -19,6 +19,7 @@ import numpy.typing as npt
 from . import _core, baselines, custom
 from . import series as recorded
 from .errors import ScenarioError
+from .paper import AXES as AXES
 from .scenario import Scenario, limited, torque_limits
 
 if TYPE_CHECKING:
@@ -28,7 +29,6 @@ Array = npt.NDArray[np.float64]
 #: A reference or disturbance signal: one table for all axes, or one per axis.
 Signal = Mapping[str, Any] | Sequence[Mapping[str, Any]]
 
-AXES = ("roll", "pitch", "yaw")
 
 #: Per-axis signals of a result, with their units.
 SIGNALS: dict[str, str] = {

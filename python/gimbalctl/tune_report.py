@@ -275,6 +275,8 @@ def scenario_toml(scenario: Scenario, results: Sequence[TuneResult]) -> str:
         "controllers": controllers,
         "tuning": tuning,
     }
+    if scenario.identification:
+        document["identification"] = scenario.identification
     labels = ", ".join(r.label for r in results)
     header = (
         f"# {scenario.name} with {labels} tuned by `gimbalctl tune` ({Path(scenario.source).name},"

@@ -22,6 +22,9 @@ Array = npt.NDArray[np.float64]
 VARIATION_FACTOR = 3.0
 #: Relative change of every plant inertia in the inertia variants (the controllers' model stays).
 INERTIA_SPREAD = 0.2
+#: Plants drawn around an identified scenario's in its tuning set, and the seed of the draws.
+IDENTIFIED_VARIANTS = 4
+IDENTIFIED_SEED = 0
 #: Sensor noise of the noise variant (uniform, seeded by the scenario): 1e-4 rad on angles, the
 #: step of a 16-bit encoder, and 1e-3 rad/s on rates, the order of a good MEMS gyro's noise over
 #: the 500 Hz band of a 1 kHz loop.
@@ -68,20 +71,54 @@ def tuning_variants(
     seeds: Sequence[int] = NOISE_SEEDS,
 ) -> list[Variant]:
     """The default tuning set: nominal, plant inertia ×(1 ± ``spread``) with the controllers'
-    model unchanged, and sensor ``noise`` on the measured angles and rates, one variant per
-    noise seed (``noise=None``: no noise variants)."""
+    model unchanged (for an identified scenario, :func:`identified_variants` instead), and
+    sensor ``noise`` on the measured angles and rates, one variant per noise seed
+    (``noise=None``: no noise variants)."""
     plant, loop = scenario.plant, scenario.loop
-    out = [
-        Variant("nominal", plant, loop),
-        Variant(f"inertia +{spread:.0%}", scaled_inertia(plant, 1 + spread), loop),
-        Variant(f"inertia -{spread:.0%}", scaled_inertia(plant, 1 - spread), loop),
-    ]
+    out = [Variant("nominal", plant, loop)]
+    if scenario.identification.get("parameters"):
+        out += identified_variants(scenario, spread)
+    else:
+        out += [
+            Variant(f"inertia +{spread:.0%}", scaled_inertia(plant, 1 + spread), loop),
+            Variant(f"inertia -{spread:.0%}", scaled_inertia(plant, 1 - spread), loop),
+        ]
     for seed in seeds:
         if noise is None:
             break
         noisy = copy.deepcopy(loop)
         noisy["noise"] = {**noisy.get("noise", {}), **noise, "seed": int(seed)}
         out.append(Variant(f"sensor noise, seed {seed}", plant, noisy))
+    return out
+
+
+def identified_variants(
+    scenario: Scenario, spread: float = INERTIA_SPREAD, count: int = IDENTIFIED_VARIANTS
+) -> list[Variant]:
+    """``count`` plants drawn around an identified scenario's (its ``[identification]`` table):
+    every parameter with a standard error moves by it times a normal draw clipped to ±2; every
+    inertia the data did not identify by a uniform draw within ±``spread``; the Coulomb level
+    stays at most the static one. Seeded (:data:`IDENTIFIED_SEED`): the same variants each time."""
+    from .ident_data import INERTIAS, plant_with, values_of
+
+    rng = np.random.default_rng(IDENTIFIED_SEED)
+    parameters = scenario.identification["parameters"]
+    nominal = values_of(scenario.plant)
+    out = []
+    for k in range(count):
+        values = dict(nominal)
+        for name in sorted(set(parameters) | set(INERTIAS)):
+            entry = parameters.get(name, {})
+            if "standard_error" in entry:
+                draw = float(np.clip(rng.standard_normal(), -2.0, 2.0))
+                values[name] = max(nominal[name] + draw * float(entry["standard_error"]), 0.0)
+            elif name in INERTIAS:
+                values[name] = nominal[name] * (1.0 + spread * float(rng.uniform(-1.0, 1.0)))
+        for axis in ("roll", "pitch", "yaw"):
+            static = values[f"max_static.{axis}"]
+            values[f"coulomb.{axis}"] = min(values[f"coulomb.{axis}"], static)
+        variant = plant_with(scenario.plant, values)
+        out.append(Variant(f"identified plant, draw {k + 1}", variant, scenario.loop))
     return out
 
 
@@ -185,23 +222,24 @@ def held_out_variants(
     """The default held-out set, none of it used in tuning: section 5.3's attitude locking
     (``locking``, default the bundled scenario), the tuning scenario with the reference
     ``0.5 sin(2πt)``, and attitude locking with every plant inertia ×(1 ± ``spread``), the
-    model unchanged."""
+    model unchanged. An identified scenario's attitude locking runs on its own plant."""
     from .scenario import bundled_dir, load
 
     locking = locking or load(bundled_dir() / "attitude_locking.toml")
+    plant = scenario.plant if scenario.identification else locking.plant
     faster = copy.deepcopy(scenario.loop)
     faster["reference"] = {"terms": [[0.5, 1.0]]}
     return [
-        Variant("attitude locking", locking.plant, locking.loop),
+        Variant("attitude locking", plant, locking.loop),
         Variant("reference 0.5 sin(2πt)", scenario.plant, faster),
         Variant(
             f"attitude locking, inertia +{spread:.0%}",
-            scaled_inertia(locking.plant, 1 + spread),
+            scaled_inertia(plant, 1 + spread),
             locking.loop,
         ),
         Variant(
             f"attitude locking, inertia -{spread:.0%}",
-            scaled_inertia(locking.plant, 1 - spread),
+            scaled_inertia(plant, 1 - spread),
             locking.loop,
         ),
     ]

@@ -49,8 +49,9 @@ pub struct FrictionParams<T> {
     pub viscous: Vector3<T>,
     /// Stick band `α`, rad/s: eq. (1) applies for `|θ̇| < α`. Default 0.01 (docs/readings.md).
     pub stick_band: T,
-    /// Stribeck constant `α1` of eq. (2). Default 1 (docs/readings.md); its unit follows `form`.
-    pub stribeck: T,
+    /// Stribeck constant `α1` of eq. (2) per axis (the paper gives one value for all three).
+    /// Default 1 (docs/readings.md); its unit follows `form`.
+    pub stribeck: Vector3<T>,
     /// Form of the Stribeck exponent.
     pub form: StribeckForm,
     /// How the stick branch is integrated.
@@ -67,7 +68,7 @@ impl<T: Real> Default for FrictionParams<T> {
             coulomb: Vector3::repeat(fm * lit(0.75)),
             viscous: Vector3::repeat(lit(0.5)),
             stick_band: lit(0.01),
-            stribeck: lit(1.0),
+            stribeck: Vector3::repeat(lit(1.0)),
             form: StribeckForm::Product,
             model: FrictionModel::StickSlip,
             smoothing: lit(0.01),
@@ -99,9 +100,12 @@ impl<T: Real> FrictionParams<T> {
         {
             return Err(Error::invalid("coulomb", "<= max_static on every axis"));
         }
+        let stribeck = self.stribeck;
         for (value, name) in [
             (self.stick_band, "stick_band"),
-            (self.stribeck, "stribeck"),
+            (stribeck.x, "stribeck"),
+            (stribeck.y, "stribeck"),
+            (stribeck.z, "stribeck"),
             (self.smoothing, "smoothing"),
         ] {
             if !(value.is_finite() && value > T::zero()) {
@@ -113,11 +117,11 @@ impl<T: Real> FrictionParams<T> {
 
     /// Friction beyond the viscous part at rate `rate`: `Fc + (Fm - Fc) e^(...)` of eq. (2).
     fn stribeck_level(&self, axis: Axis, rate: T) -> T {
-        let decay = match self.form {
-            StribeckForm::Product => -self.stribeck * rate.abs(),
-            StribeckForm::Quotient => -rate.abs() / self.stribeck,
-        };
         let i = axis.index();
+        let decay = match self.form {
+            StribeckForm::Product => -self.stribeck[i] * rate.abs(),
+            StribeckForm::Quotient => -rate.abs() / self.stribeck[i],
+        };
         let (fm, fc) = (self.max_static[i], self.coulomb[i]);
         fc + (fm - fc) * decay.exp()
     }

@@ -233,7 +233,7 @@ fn friction_laws_off_their_defaults<T: Real>() {
     };
     let quotient = FrictionParams::<T> {
         form: StribeckForm::Quotient,
-        stribeck: lit(0.5),
+        stribeck: Vector3::repeat(lit(0.5)),
         ..FrictionParams::default()
     };
     close(
@@ -298,4 +298,29 @@ fn friction_laws_off_their_defaults_f64() {
 #[test]
 fn friction_laws_off_their_defaults_f32() {
     friction_laws_off_their_defaults::<f32>();
+}
+
+/// Each axis reads its own Stribeck constant: with `α1 = [0.5, 1, 2]` (product form) at 0.2 rad/s
+/// the slip friction is `0.5·0.2 + 0.045 + 0.015 e^(-0.2 α1)` on each axis:
+/// 0.1585725612705394, 0.15728096129616975, 0.1550548006905346 (Python's `math.exp`).
+#[test]
+fn stribeck_constant_per_axis() {
+    use gimbalctl_core::Axis;
+    let friction = FrictionParams::<f64> {
+        stribeck: Vector3::new(0.5, 1.0, 2.0),
+        ..FrictionParams::default()
+    };
+    let want = [0.1585725612705394, 0.15728096129616975, 0.1550548006905346];
+    for (axis, want) in [Axis::Roll, Axis::Pitch, Axis::Yaw].into_iter().zip(want) {
+        let got = friction.slip(axis, 0.2);
+        assert!(
+            (got - want).abs() <= 1e-15,
+            "{axis:?}: {got:e}, expected {want:e}"
+        );
+    }
+    let negative = FrictionParams::<f64> {
+        stribeck: Vector3::new(1.0, -1.0, 1.0),
+        ..FrictionParams::default()
+    };
+    assert!(negative.validate().is_err());
 }

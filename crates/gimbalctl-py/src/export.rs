@@ -42,7 +42,7 @@ fn plant<'py>(py: Python<'py>, p: &gc::PlantParams<f64>) -> PyResult<Bound<'py, 
     friction.set_item("coulomb", vec3(&f.coulomb))?;
     friction.set_item("viscous", vec3(&f.viscous))?;
     friction.set_item("stick_band", f.stick_band)?;
-    friction.set_item("stribeck", f.stribeck)?;
+    friction.set_item("stribeck", vec3(&f.stribeck))?;
     friction.set_item("form", name_of(config::STRIBECK_FORM, f.form))?;
     friction.set_item("model", name_of(config::FRICTION_MODEL, f.model))?;
     friction.set_item("smoothing", f.smoothing)?;

@@ -151,7 +151,7 @@ fn friction(section: Option<Section<'_>>) -> PyResult<gc::FrictionParams<f64>> {
         coulomb: s.vector("coulomb", d.coulomb)?,
         viscous: s.vector("viscous", d.viscous)?,
         stick_band: s.float("stick_band", d.stick_band)?,
-        stribeck: s.float("stribeck", d.stribeck)?,
+        stribeck: s.vector("stribeck", d.stribeck)?,
         form: s.choice("form", STRIBECK_FORM, d.form)?,
         model: s.choice("model", FRICTION_MODEL, d.model)?,
         smoothing: s.float("smoothing", d.smoothing)?,
