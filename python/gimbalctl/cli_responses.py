@@ -59,7 +59,7 @@ def add_parsers(verbs: Any, scenario_help: str) -> None:
     bode.add_argument(
         "--frequencies",
         default=None,
-        help="comma-separated frequencies, Hz (default 12 from 0.1 to 20 Hz)",
+        help="comma-separated frequencies, Hz (default 30 from 0.1 to 20 Hz)",
     )
     cli_measured.add_arguments(bode)
 

@@ -63,8 +63,9 @@ GAIN_FLOOR_DB = -200.0
 #: friction, which holds an axis still under a smaller one), and 2° (0.0349 rad) of base motion.
 AMPLITUDES = {"reference": 0.05, "disturbance": 0.5, "base": 0.0349}
 
-#: Default excitation frequencies of :func:`frequency_response`, Hz: 0.1 to 20 Hz, 12 points.
-FREQUENCIES = tuple(float(f) for f in np.round(np.logspace(-1, math.log10(20.0), 12), 4))
+#: Default excitation frequencies of :func:`frequency_response`, Hz: 0.1 to 20 Hz, 30 points
+#: (a step of 20 %, fine enough to resolve the peaks of the tuned loops near 5-8 Hz).
+FREQUENCIES = tuple(float(f) for f in np.round(np.logspace(-1, math.log10(20.0), 30), 4))
 
 
 def axis_index(axis: int | str) -> int:
