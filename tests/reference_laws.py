@@ -1,4 +1,4 @@
-"""Independent NumPy references of the baseline laws: PID, SMC, FTSMC and GFTSMC.
+"""Independent NumPy references of the baseline laws: PID, SMC, FTSMC, GFTSMC and LADRC.
 
 Each is written from the equations, as plain loops over the axes, to check the Rust core's
 closed-loop runs against (``test_reference_laws.py``); the plant, G, H and Han's fhan come from
@@ -37,6 +37,13 @@ derivative of -x1 through a first-order filter, discretised as the repository do
 (``crates/gimbalctl-core/src/pid.rs``): the integral by the rectangle rule including the
 current error, the filter tf·Ḋ + D = Kd·ẏ by backward Euler with ẏ the difference quotient
 (zero at the first sample), and conditional integration under a torque limit.
+
+LADRC (Gao 2003) is written from its definition, not from the core's closed-form gains: each
+axis is the integrator chain (θ, θ̇, f) with θ̈ = a + f, a the nominal model's acceleration
+G⁻¹(T - H θ̇); its exact discretisation over h gives Φ and Γ; the current-estimator gain Lc
+comes from Ackermann's formula for the observer poles all at e^(-ω_o h) (L = p(Φ) O⁻¹ e3 with
+O the observability matrix, then Lc = Φ⁻¹ L); the law is T = G (ẍd + ω_c² (xd - z1)
++ 2 ω_c (ẋd - z2) - z3) + H θ̇.
 """
 
 from __future__ import annotations
@@ -219,3 +226,45 @@ class PidLaw:
         if limit is not None:
             torque = np.clip(torque, -limit, limit)
         return torque, e
+
+
+def ladrc_gains(omega_o: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Φ, Γ and the current-estimator gain Lc of one axis (module docs)."""
+    phi = np.array([[1.0, h, h * h / 2], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
+    gamma = np.array([h * h / 2, h, 0.0])
+    c = np.array([1.0, 0.0, 0.0])
+    observability = np.vstack([c, c @ phi, c @ phi @ phi])
+    beta = np.exp(-omega_o * h)
+    shifted = phi - beta * np.eye(3)
+    predictive = shifted @ shifted @ shifted @ np.linalg.solve(observability, [0.0, 0.0, 1.0])
+    return phi, gamma, np.linalg.solve(phi, predictive)
+
+
+class LadrcLaw:
+    """Linear ADRC on the nominal model of Table 1 (module docs)."""
+
+    def __init__(self, bandwidth=20.0, observer=100.0, torque_limit: float | None = None) -> None:
+        self.bandwidth = np.broadcast_to(np.asarray(bandwidth, float), (3,))
+        self.observer = np.broadcast_to(np.asarray(observer, float), (3,))
+        self.torque_limit = torque_limit
+        self.differentiator = TwoStageDifferentiator()
+        self.z: np.ndarray | None = None  # rows θ, θ̇, f; one column per axis
+
+    def update(self, theta, omega, xd, dt):
+        _, rate_d, accel_d = self.differentiator.update(np.asarray(xd, float), dt)
+        if self.z is None:
+            self.z = np.vstack([theta, omega, np.zeros(3)])
+        for i in range(3):
+            _, _, lc = ladrc_gains(self.observer[i], dt)
+            self.z[:, i] += lc * (theta[i] - self.z[0, i])
+        g, h = g_matrix(theta), h_matrix(theta, omega)
+        w = self.bandwidth
+        v = accel_d + w * w * (xd - self.z[0]) + 2 * w * (rate_d - self.z[1]) - self.z[2]
+        torque = g @ v + h @ omega
+        if self.torque_limit is not None:
+            torque = np.clip(torque, -self.torque_limit, self.torque_limit)
+        known = np.linalg.solve(g, torque - h @ omega)
+        for i in range(3):
+            phi, gamma, _ = ladrc_gains(self.observer[i], dt)
+            self.z[:, i] = phi @ self.z[:, i] + gamma * known[i]
+        return torque, np.asarray(xd, float) - theta

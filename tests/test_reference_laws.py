@@ -1,4 +1,5 @@
-"""PID, SMC, FTSMC and GFTSMC in the Rust core against the NumPy laws of ``reference_laws.py``.
+"""PID, SMC, FTSMC, GFTSMC and LADRC in the Rust core against the NumPy laws of
+``reference_laws.py``.
 
 Whole closed-loop runs of sine tracking (section 5.2: xd = sin(πt), d_t = sin(πt) + 0.1
 sin(20πt) as a torque) on the RK4 plant of ``reference.py`` with smooth friction and four fixed
@@ -20,7 +21,7 @@ import pytest
 
 from gimbalctl import _core
 from reference import rk4_sample
-from reference_laws import PidLaw, SlidingModeLaw
+from reference_laws import LadrcLaw, PidLaw, SlidingModeLaw
 
 SMOOTH_PLANT = {"friction": {"model": "smooth"}, "substeps": 4, "stepping": "fixed"}
 DT = 1e-3
@@ -158,3 +159,18 @@ def test_gftsmc_with_a_nominal_model_unlike_the_plant_matches_numpy_reference() 
     rust = compare(table, SlidingModeLaw.gftsmc(nominal=nominal), 5.0)
     exact = _core.simulate({"kind": "gftsmc"}, sine_loop(5.0), plant=SMOOTH_PLANT)
     assert np.abs(rust["torque"] - exact["torque"]).max() > 0.05
+
+
+@pytest.mark.parametrize("limit", [None, 1.0])
+def test_ladrc_matches_numpy_reference(limit: float | None) -> None:
+    """LADRC at ω_c = 20, ω_o = 100 rad/s (the defaults), 3 s; with a 1 N·m limit as well. It
+    tracks (RMS 0.04-0.09 rad after the first second, measured; 1.7 rad with no torque)."""
+    table: dict[str, Any] = {"kind": "ladrc"}
+    if limit is not None:
+        table["torque_limit"] = limit
+    rust = compare(table, LadrcLaw(torque_limit=limit), 3.0)
+    if limit is None:
+        assert np.all(tracking_rms(rust, 1.0) < 0.1), tracking_rms(rust, 1.0)
+    else:
+        saturated = np.abs(rust["torque"]) == limit
+        assert 0.01 < saturated.mean() < 0.9, f"saturated share {saturated.mean():.3f}"

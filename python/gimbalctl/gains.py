@@ -17,7 +17,8 @@ from .scenario import Scenario
 #: Searched gains per kind: (table key, lower bound, upper bound, one per axis). Keys with a dot
 #: are inside a sub-table (``network.gain`` is Γ). Units: PID kp N·m/rad, ki N·m/(rad·s), kd
 #: N·m·s/rad, derivative_filter s; alpha, psi 1/s; beta rad^(1-q/p)/s; phi (rad/s)^(1-n/m)/s;
-#: switching rad/s²; boundary_layer rad/s; Γ per axis of the adaptive law (33).
+#: switching rad/s²; boundary_layer rad/s; Γ per axis of the adaptive law (33); LADRC's control
+#: and observer bandwidths rad/s (the observer's up to 3000 rad/s, three at a 1 kHz sample).
 SEARCH_SPACE: dict[str, tuple[tuple[str, float, float, bool], ...]] = {
     "pid": (
         ("kp", 1e-2, 1e4, True),
@@ -47,6 +48,10 @@ SEARCH_SPACE: dict[str, tuple[tuple[str, float, float, bool], ...]] = {
         ("psi", 1e-1, 1e3, True),
         ("phi", 1e-2, 1e4, True),
         ("network.gain", 1e-4, 1e1, True),
+    ),
+    "ladrc": (
+        ("bandwidth", 1e0, 3e2, True),
+        ("observer_bandwidth", 5e0, 3e3, True),
     ),
 }
 

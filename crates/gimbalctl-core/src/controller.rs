@@ -2,6 +2,7 @@
 //! terms out.
 
 use crate::Error;
+use crate::ladrc::Ladrc;
 use crate::math::{
     Real, Vector3, all_finite, clamp_symmetric, ensure_bounded, ensure_control_step,
     ensure_positive,
@@ -235,6 +236,8 @@ pub enum AnyController<T: Real, const N: usize = 7> {
     Pid(Pid<T>),
     /// SMC, FTSMC, GFTSMC or NNFTSMC.
     SlidingMode(SlidingMode<T, N>),
+    /// Linear active disturbance rejection control.
+    Ladrc(Ladrc<T>),
 }
 
 impl<T: Real, const N: usize> AnyController<T, N> {
@@ -242,7 +245,7 @@ impl<T: Real, const N: usize> AnyController<T, N> {
     /// Ŵ are the state a long run should watch for drift.
     pub fn network(&self) -> Option<&RbfNetwork<T, N>> {
         match self {
-            Self::Pid(_) => None,
+            Self::Pid(_) | Self::Ladrc(_) => None,
             Self::SlidingMode(c) => c.network(),
         }
     }
@@ -258,6 +261,7 @@ impl<T: Real, const N: usize> Controller<T> for AnyController<T, N> {
         match self {
             Self::Pid(c) => c.update(measurement, reference, dt),
             Self::SlidingMode(c) => c.update(measurement, reference, dt),
+            Self::Ladrc(c) => c.update(measurement, reference, dt),
         }
     }
 
@@ -265,6 +269,7 @@ impl<T: Real, const N: usize> Controller<T> for AnyController<T, N> {
         match self {
             Self::Pid(c) => c.reset(),
             Self::SlidingMode(c) => c.reset(),
+            Self::Ladrc(c) => c.reset(),
         }
     }
 }

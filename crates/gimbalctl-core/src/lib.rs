@@ -8,7 +8,9 @@ pub mod actuator;
 pub mod closed_loop;
 pub mod controller;
 pub mod error;
+pub mod eso;
 pub mod friction;
+pub mod ladrc;
 pub mod math;
 pub mod metrics;
 pub mod pid;
@@ -26,7 +28,9 @@ pub use controller::{
     AnyController, ControlOutput, Controller, MAX_STEP, Measurement, Reference, TorqueLimit,
 };
 pub use error::Error;
+pub use eso::{EsoParams, EsoState, ExtendedStateObserver};
 pub use friction::{FrictionModel, FrictionParams, StribeckForm};
+pub use ladrc::{Ladrc, LadrcParams};
 pub use math::{Axis, Matrix3, Real, Vector3};
 pub use metrics::{MetricsAccumulator, RunMetrics};
 pub use pid::{DerivativeOn, Pid, PidParams};

@@ -217,6 +217,11 @@ impl Batch {
                 scale_inertia(&mut params.nominal, &factors[19..28]);
                 gc::AnyController::SlidingMode(gc::SlidingMode::new(params)?)
             }
+            gc::AnyController::Ladrc(c) if p.nominal_inertia > 0.0 => {
+                let mut params = *c.params();
+                scale_inertia(&mut params.nominal, &factors[19..28]);
+                gc::AnyController::Ladrc(gc::Ladrc::new(params)?)
+            }
             other => other,
         };
         let mut loop_params = self.loop_params;

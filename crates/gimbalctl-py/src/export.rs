@@ -148,19 +148,34 @@ fn sliding<'py>(
     };
     d.set_item("network", network)?;
     d.set_item("nominal", platform(py, &p.nominal)?)?;
-    let td = PyDict::new(py);
-    td.set_item("speed_first", p.differentiator.first.speed)?;
-    td.set_item("speed_second", p.differentiator.second.speed)?;
-    td.set_item("filter_factor_first", p.differentiator.first.filter_factor)?;
-    td.set_item(
-        "filter_factor_second",
-        p.differentiator.second.filter_factor,
-    )?;
-    d.set_item("differentiator", td)?;
+    d.set_item("differentiator", differentiator(py, &p.differentiator)?)?;
     d.set_item(
         "error_reference",
         name_of(config::ERROR_REFERENCE, p.error_reference),
     )?;
+    d.set_item("torque_limit", limit(&p.torque_limit))?;
+    Ok(d)
+}
+
+fn differentiator<'py>(
+    py: Python<'py>,
+    p: &gc::TwoStageParams<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let td = PyDict::new(py);
+    td.set_item("speed_first", p.first.speed)?;
+    td.set_item("speed_second", p.second.speed)?;
+    td.set_item("filter_factor_first", p.first.filter_factor)?;
+    td.set_item("filter_factor_second", p.second.filter_factor)?;
+    Ok(td)
+}
+
+fn ladrc<'py>(py: Python<'py>, p: &gc::LadrcParams<f64>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("kind", "ladrc")?;
+    d.set_item("bandwidth", vec3(&p.bandwidth))?;
+    d.set_item("observer_bandwidth", vec3(&p.observer.bandwidth))?;
+    d.set_item("nominal", platform(py, &p.nominal)?)?;
+    d.set_item("differentiator", differentiator(py, &p.differentiator)?)?;
     d.set_item("torque_limit", limit(&p.torque_limit))?;
     Ok(d)
 }
@@ -172,6 +187,7 @@ pub fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     for (kind, table) in config::sliding_presets() {
         controllers.set_item(kind, sliding(py, kind, &table)?)?;
     }
+    controllers.set_item("ladrc", ladrc(py, &gc::LadrcParams::default())?)?;
     let noise = gc::NoiseParams::<f64>::default();
     let noise_table = PyDict::new(py);
     noise_table.set_item("angle_amplitude", noise.angle_amplitude)?;

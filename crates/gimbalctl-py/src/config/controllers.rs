@@ -1,4 +1,5 @@
-//! Controller tables: PID and the sliding-mode kinds with their network and differentiator.
+//! Controller tables: PID, the sliding-mode kinds with their network and differentiator, and
+//! LADRC.
 
 use gc::Vector3;
 use gimbalctl_core as gc;
@@ -59,6 +60,14 @@ const SLIDING_KEYS: &[&str] = &[
     "error_reference",
     "torque_limit",
 ];
+const LADRC_KEYS: &[&str] = &[
+    "kind",
+    "bandwidth",
+    "observer_bandwidth",
+    "nominal",
+    "differentiator",
+    "torque_limit",
+];
 const NETWORK_KEYS: &[&str] = &[
     "centres",
     "widths",
@@ -104,8 +113,8 @@ pub fn sliding_presets() -> [(&'static str, gc::SlidingModeParams<f64, NEURONS>)
     ]
 }
 
-/// Reads a controller table. `kind` is one of pid, smc, ftsmc, gftsmc, nnftsmc; missing keys take
-/// the core's preset for that kind (the paper's gains for gftsmc and nnftsmc).
+/// Reads a controller table. `kind` is one of pid, smc, ftsmc, gftsmc, nnftsmc, ladrc; missing
+/// keys take the core's preset for that kind (the paper's gains for gftsmc and nnftsmc).
 pub fn controller(
     object: &Bound<'_, PyAny>,
     path: &str,
@@ -119,6 +128,7 @@ pub fn controller(
             ("ftsmc", "ftsmc"),
             ("gftsmc", "gftsmc"),
             ("nnftsmc", "nnftsmc"),
+            ("ladrc", "ladrc"),
         ],
         "",
     )?;
@@ -156,10 +166,14 @@ pub fn controller(
             };
             gc::Pid::new(p).map(gc::AnyController::Pid)
         }
+        "ladrc" => {
+            let s = Section::new(object, path, LADRC_KEYS)?;
+            gc::Ladrc::new(ladrc(&s)?).map(gc::AnyController::Ladrc)
+        }
         "" => {
             return Err(field_error(
                 &join(path, "kind"),
-                "missing; must be one of pid, smc, ftsmc, gftsmc, nnftsmc",
+                "missing; must be one of pid, smc, ftsmc, gftsmc, nnftsmc, ladrc",
             ));
         }
         _ => {
@@ -173,6 +187,43 @@ pub fn controller(
         }
     };
     built.map_err(|e| core_error(path, e))
+}
+
+fn ladrc(s: &Section<'_>) -> PyResult<gc::LadrcParams<f64>> {
+    let d = gc::LadrcParams::<f64>::default();
+    Ok(gc::LadrcParams {
+        bandwidth: s.vector("bandwidth", d.bandwidth)?,
+        observer: gc::EsoParams {
+            bandwidth: s.vector("observer_bandwidth", d.observer.bandwidth)?,
+        },
+        nominal: platform(s.section("nominal", PLATFORM_KEYS)?)?,
+        differentiator: differentiator(s, d.differentiator)?,
+        torque_limit: torque_limit(s)?,
+    })
+}
+
+/// The `differentiator` table of a controller, stage by stage over `td`.
+fn differentiator(
+    s: &Section<'_>,
+    td: gc::TwoStageParams<f64>,
+) -> PyResult<gc::TwoStageParams<f64>> {
+    let Some(t) = s.section("differentiator", TD_KEYS)? else {
+        return Ok(td);
+    };
+    let stage = |suffix: &str, d: gc::TdParams<f64>| -> PyResult<gc::TdParams<f64>> {
+        let params = gc::TdParams {
+            speed: t.float(&format!("speed_{suffix}"), d.speed)?,
+            filter_factor: t.float(&format!("filter_factor_{suffix}"), d.filter_factor)?,
+        };
+        params
+            .validate()
+            .map_err(|e| stage_error(t.path(), suffix, e))?;
+        Ok(params)
+    };
+    Ok(gc::TwoStageParams {
+        first: stage("first", td.first)?,
+        second: stage("second", td.second)?,
+    })
 }
 
 fn small_int(s: &Section<'_>, key: &str, default: u32) -> PyResult<u32> {
@@ -198,26 +249,7 @@ fn sliding_mode(
         }
         (None, defaults) => defaults,
     };
-    let td = base.differentiator;
-    let differentiator = match s.section("differentiator", TD_KEYS)? {
-        None => td,
-        Some(t) => {
-            let stage = |suffix: &str, d: gc::TdParams<f64>| -> PyResult<gc::TdParams<f64>> {
-                let params = gc::TdParams {
-                    speed: t.float(&format!("speed_{suffix}"), d.speed)?,
-                    filter_factor: t.float(&format!("filter_factor_{suffix}"), d.filter_factor)?,
-                };
-                params
-                    .validate()
-                    .map_err(|e| stage_error(t.path(), suffix, e))?;
-                Ok(params)
-            };
-            gc::TwoStageParams {
-                first: stage("first", td.first)?,
-                second: stage("second", td.second)?,
-            }
-        }
-    };
+    let differentiator = differentiator(s, base.differentiator)?;
     Ok(gc::SlidingModeParams {
         surface: gc::SurfaceParams {
             linear: s.vector("alpha", sf.linear)?,
