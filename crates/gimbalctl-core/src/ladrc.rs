@@ -100,7 +100,9 @@ impl<T: Real> Ladrc<T> {
 impl<T: Real> Controller<T> for Ladrc<T> {
     /// One sample (module docs). The observer starts at the first sample from the measured
     /// angles and rates. Observer and differentiator are stepped on copies, kept only when the
-    /// whole update succeeds.
+    /// whole update succeeds. Kept out of line: inlined into [`crate::AnyController`]'s
+    /// dispatch it cost the paper's laws 2.6 % more instructions per sample (benches/README.md).
+    #[inline(never)]
     fn update(
         &mut self,
         measurement: &Measurement<T>,
