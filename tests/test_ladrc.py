@@ -77,3 +77,62 @@ def test_tuner_searches_both_bandwidths() -> None:
     assert result.best.feasible
     assert set(result.table) >= {"bandwidth", "observer_bandwidth"}
     assert result.table["torque_limit"] == 3.0
+
+
+class BlocksLadrc:
+    """LADRC written by a user from the step-by-step blocks: the tracking differentiator, the
+    observer, and G and H of the nominal model (``_core.dynamics``)."""
+
+    def __init__(self, bandwidth: float = 20.0, observer: float = 100.0) -> None:
+        self.w = bandwidth
+        self.differentiator = _core.TrackingDifferentiator()
+        self.observer = _core.ExtendedStateObserver(observer)
+        self.started = False
+
+    def update(self, angles, rates, reference, dt, **_: object) -> np.ndarray:
+        _, rate_d, accel_d = self.differentiator.update(reference, dt)
+        if not self.started:
+            self.observer.start(angles, rates)
+            self.started = True
+        z1, z2, z3 = self.observer.correct(angles, dt)
+        model = _core.dynamics(angles, rates)
+        g, h_rates = model["G"], model["H"] @ np.asarray(rates)
+        w = self.w
+        v = accel_d + w * w * (np.asarray(reference) - z1) + 2 * w * (rate_d - z2) - z3
+        torque = g @ v + h_rates
+        self.observer.predict(np.linalg.solve(g, torque - h_rates), dt)
+        return np.asarray(torque)
+
+
+def test_blocks_make_the_built_in_law() -> None:
+    """Run by the loop as a controller object, the blocks give the built-in ladrc's torques to
+    1e-12 N·m over a second of sine tracking (the same operations, in another order)."""
+    from gimbalctl.simulate import simulate
+
+    loop = {**LOOP, "duration": 1.0}
+    built_in = simulate(controller={"kind": "ladrc"}, plant=SMOOTH, **_signals(loop))
+    own = simulate(controller=BlocksLadrc(), plant=SMOOTH, **_signals(loop))
+    assert built_in.stopped is None and own.stopped is None
+    np.testing.assert_allclose(own.torque, built_in.torque, rtol=0, atol=1e-12)
+
+
+def _signals(loop: dict[str, object]) -> dict[str, object]:
+    return {"reference": loop["reference"], "disturbance": loop["disturbance"], "duration": 1.0}
+
+
+def test_blocks_refuse_bad_input_and_keep_their_state() -> None:
+    observer = _core.ExtendedStateObserver([50.0, 60.0, 70.0])
+    observer.correct([0.1, 0.2, 0.3], 1e-3)
+    with pytest.raises(ValueError, match="angles"):
+        observer.correct([np.nan, 0.0, 0.0], 1e-3)
+    with pytest.raises(ValueError, match="known_acceleration"):
+        observer.predict([0.0, 0.0], 1e-3)
+    z1, _, _ = observer.correct([0.1, 0.2, 0.3], 1e-3)
+    np.testing.assert_allclose(z1, [0.1, 0.2, 0.3], rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match="bandwidth"):
+        _core.ExtendedStateObserver(0.0)
+    differentiator = _core.TrackingDifferentiator(speed_first=20.0)
+    value, rate, accel = differentiator.update([1.0, 2.0, 3.0], 1e-3)
+    assert value.shape == rate.shape == accel.shape == (3,)
+    with pytest.raises(ValueError, match="speed_first"):
+        _core.TrackingDifferentiator(speed_first=-1.0)

@@ -14,7 +14,9 @@ __all__ = [
     "MAX_SUBSTEPS",
     "ControlOutput",
     "Controller",
+    "ExtendedStateObserver",
     "Plant",
+    "TrackingDifferentiator",
     "__version__",
     "batch",
     "batch_gains",
@@ -180,4 +182,27 @@ class Plant:
     def angles(self) -> _F64: ...
     @property
     def rates(self) -> _F64: ...
+    def reset(self) -> None: ...
+
+_Triple = tuple[_F64, _F64, _F64]
+
+@final
+class TrackingDifferentiator:
+    def __new__(
+        cls,
+        *,
+        speed_first: float = 40.0,
+        speed_second: float = 100.0,
+        filter_factor_first: float = 1.0,
+        filter_factor_second: float = 1.0,
+    ) -> TrackingDifferentiator: ...
+    def update(self, reference: _Vec3, dt: float) -> _Triple: ...
+    def reset(self) -> None: ...
+
+@final
+class ExtendedStateObserver:
+    def __new__(cls, bandwidth: float | _Vec3 | None = None) -> ExtendedStateObserver: ...
+    def start(self, angles: _Vec3, rates: _Vec3) -> None: ...
+    def correct(self, angles: _Vec3, dt: float) -> _Triple: ...
+    def predict(self, known_acceleration: _Vec3, dt: float) -> None: ...
     def reset(self) -> None: ...

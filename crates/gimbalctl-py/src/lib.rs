@@ -6,6 +6,7 @@
 
 mod args;
 mod batch;
+mod blocks;
 mod callback;
 mod config;
 mod export;
@@ -428,16 +429,12 @@ mod _core {
         #[pyo3(from_py_with = arg_filter_factor_first)] filter_factor_first: f64,
         #[pyo3(from_py_with = arg_filter_factor_second)] filter_factor_second: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let params = gc::TwoStageParams {
-            first: gc::TdParams {
-                speed: speed_first,
-                filter_factor: filter_factor_first,
-            },
-            second: gc::TdParams {
-                speed: speed_second,
-                filter_factor: filter_factor_second,
-            },
-        };
+        let params = super::blocks::two_stage(
+            speed_first,
+            speed_second,
+            filter_factor_first,
+            filter_factor_second,
+        )?;
         let mut td = gc::TwoStageDifferentiator::new(params).map_err(to_py_err)?;
         let input: Vec<f64> = samples.as_array().iter().copied().collect();
         let result = py.detach(move || {
@@ -494,4 +491,7 @@ mod _core {
 
     #[pymodule_export]
     use super::stepwise::{PyControlOutput, PyController, PyPlant};
+
+    #[pymodule_export]
+    use super::blocks::{PyExtendedStateObserver, PyTrackingDifferentiator};
 }

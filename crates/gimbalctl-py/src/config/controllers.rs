@@ -276,7 +276,7 @@ fn sliding_mode(
 
 /// A core error of one differentiator stage, named by the table's keys (`speed` of the first
 /// stage is `speed_first`).
-fn stage_error(path: &str, suffix: &str, error: gc::Error) -> PyErr {
+pub fn stage_error(path: &str, suffix: &str, error: gc::Error) -> PyErr {
     match error {
         gc::Error::InvalidParameter { name, allowed } => {
             let names: Vec<String> = name

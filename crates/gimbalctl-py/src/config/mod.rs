@@ -8,10 +8,13 @@ mod series;
 mod signals;
 
 pub use controllers::{
-    DEFAULT_DURATION, DEFAULT_SAMPLE_TIME, NEURONS, controller, sliding_presets, torque_limit_at,
+    DEFAULT_DURATION, DEFAULT_SAMPLE_TIME, NEURONS, controller, sliding_presets, stage_error,
+    torque_limit_at,
 };
 pub use hardware::FILTER_ORDER;
-pub use reader::{Section, core_error, count, field_error, join, name_of, number, triple};
+pub use reader::{
+    Section, core_error, count, field_error, join, name_of, number, triple, vector_from,
+};
 pub use series::{recorded, refuse_recorded};
 pub use signals::signal;
 
