@@ -20,7 +20,7 @@ import pytest
 from gimbalctl import cli, ident_example
 from gimbalctl import identification as identify
 from gimbalctl.errors import ScenarioError
-from gimbalctl.ident_report import scenario_document, write_scenario
+from gimbalctl.ident_report import scenario_document, table, write_scenario
 from gimbalctl.scenario import bundled_dir, from_dict, load
 from gimbalctl.simulate import simulate
 from gimbalctl.variants import held_out_variants, identified_variants, tuning_variants
@@ -84,7 +84,9 @@ def test_flags_stribeck_of_an_axis_that_never_comes_near_rest() -> None:
         if e.identifiable and not e.name.endswith(".yaw"):
             assert abs(e.value - truth[e.name]) <= max(4 * e.standard_error, 0.0), e.name
         if not e.identifiable:
-            assert e.value == e.start and np.isnan(e.standard_error) and e.reason
+            # Not identified: the scenario's value, no standard error, the reason.
+            assert e.value == identify.values_of(SCENARIO.plant)[e.name]
+            assert np.isnan(e.standard_error) and "do not depend" in e.reason
 
 
 def test_log_of_an_independent_model() -> None:
@@ -243,3 +245,38 @@ def test_bad_options_are_named(
 ) -> None:
     assert cli.main(["identify", "example_gimbal_log", *arguments]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_fixed_parameters_keep_the_scenarios_value_and_a_still_axis_is_said(
+    tmp_path: Path,
+) -> None:
+    """``fixed`` names keep the scenario's value (not the equation error's start); an axis that
+    never moves gets a warning and n/a in the table, and the scenario is still written."""
+    run = ident_example.simulate_experiment(chirp={"duration": 3.0})
+    still = np.array([[1.0], [1.0], [0.0]])
+    run = identify.experiment(run.time, run.torque * still, run.angles * still, run.rates * still)
+    result = identify.identify(
+        run, SCENARIO.plant, fixed=["JPyy", "viscous.pitch"], max_evaluations=3
+    )
+    prior = identify.values_of(SCENARIO.plant)
+    for name in ("JPyy", "viscous.pitch"):
+        e = result.estimate(name)
+        assert (e.value, e.identifiable, e.reason) == (prior[name], False, "fixed")
+    assert result.summary["warnings"] == [
+        "yaw: the axis does not move in the logs, its parameters are a guess"
+    ]
+    assert "yaw n/a (still)" in table(result)
+    write_scenario(tmp_path / "still.toml", result, SCENARIO)
+    assert load(tmp_path / "still.toml").identification["fit_percent"].keys() == {"roll", "pitch"}
+
+
+def test_logs_without_motion_or_with_reversed_time_are_refused(tmp_path: Path) -> None:
+    run = ident_example.simulate_experiment(chirp={"duration": 1.0})
+    with pytest.raises(ScenarioError, match=r"no axis moves faster than 0\.05 rad/s"):
+        identify.identify(
+            identify.experiment(run.time, 0 * run.torque, 0 * run.angles, 0 * run.rates)
+        )
+    rows = _log_rows()
+    log = _write(tmp_path / "reversed.csv", [rows[0], *rows[:0:-1]])
+    with pytest.raises(ScenarioError, match="column 'time' line 3: the time must increase"):
+        identify.from_log(log)

@@ -37,6 +37,7 @@ SHORTER = {
     "--budget": str(tune.POPULATION),
     "--polish-budget": "10",
     "--restarts": "1",
+    "--max-evaluations": "3",
 }
 
 

@@ -148,8 +148,9 @@ def test_infeasible_gain_sets_never_win(short: gimbalctl.Scenario) -> None:
 def test_search_space_covers_every_gain_of_each_law() -> None:
     counts = {kind: len(tune.gains_of(kind)) for kind in tune.SEARCH_SPACE}
     # PID kp, ki, kd per axis and the filter; SMC/FTSMC surface and switching per axis and
-    # the layer; GFTSMC α, β, Ψ, Φ per axis; NNFTSMC also Γ per axis.
-    assert counts == {"pid": 10, "smc": 7, "ftsmc": 7, "gftsmc": 12, "nnftsmc": 15}
+    # the layer; GFTSMC α, β, Ψ, Φ per axis; NNFTSMC also Γ per axis; LADRC both bandwidths
+    # per axis.
+    assert counts == {"pid": 10, "smc": 7, "ftsmc": 7, "gftsmc": 12, "nnftsmc": 15, "ladrc": 6}
     table: dict[str, object] = {"network": {"gain": 0.02}}
     gain = tune.Gain("network.gain", 1, 1e-4, 10.0)
     gain.write(table, 0.5)

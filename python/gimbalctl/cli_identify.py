@@ -8,15 +8,14 @@ import math
 from pathlib import Path
 from typing import Any
 
-from . import identification as identify
+from . import identification
 from .errors import ScenarioError
 from .ident_report import plot, table, write_scenario
 from .scenario import bundled_dir, load
 
 VERBS = ("identify",)
-#: Most logs one identification takes, and most threads.
+#: Most logs one identification takes.
 MAX_LOGS = 64
-MAX_THREADS = 256
 
 
 def add_parser(verbs: Any, scenario_help: str) -> None:
@@ -30,7 +29,8 @@ def add_parser(verbs: Any, scenario_help: str) -> None:
             "output error through the core's simulation (scipy's least_squares); reports "
             "standard errors and flags what the logs cannot identify. Writes OUT/<log>_identified"
             ".toml (the scenario with the identified plant, for run, tune and montecarlo), "
-            "<log>_identification.md and <log>_fit.png."
+            "<log>_identification.md and <log>_fit.png, named after the first log (the figure "
+            "shows the first log)."
         ),
     )
     parser.add_argument(
@@ -46,9 +46,16 @@ def add_parser(verbs: Any, scenario_help: str) -> None:
         + " (default sine_tracking)",
     )
     parser.add_argument("--time", default="time", help="time column, s (default time)")
-    for prefix, unit in (("torque", "N·m"), ("angles", "rad"), ("rates", "rad/s")):
+    for prefix, what in (
+        ("torque", "motor torques, N·m"),
+        ("angles", "joint angles, rad"),
+        ("rates", "joint rates, rad/s"),
+    ):
         parser.add_argument(
-            f"--{prefix}", default=prefix, help=f"column prefix of the {unit} (default {prefix})"
+            f"--{prefix}",
+            default=prefix,
+            help=f"prefix of the columns <prefix>_roll, _pitch, _yaw of the {what} "
+            f"(default {prefix})",
         )
     parser.add_argument(
         "--fix",
@@ -58,14 +65,20 @@ def add_parser(verbs: Any, scenario_help: str) -> None:
         help="hold this parameter at the scenario's value (repeatable; e.g. JRyy, stribeck.yaw)",
     )
     parser.add_argument(
-        "--segment", default=str(identify.SEGMENT), help=f"s (default {identify.SEGMENT:g})"
+        "--segment",
+        default=str(identification.SEGMENT),
+        help="seconds of log simulated from each measured start (default "
+        f"{identification.SEGMENT:g}; at least 10 samples, at most the log)",
     )
     parser.add_argument(
         "--max-evaluations",
-        default=str(identify.MAX_EVALUATIONS),
-        help=f"per least-squares pass, 1 to 10000 (default {identify.MAX_EVALUATIONS})",
+        default=str(identification.MAX_EVALUATIONS),
+        help="evaluations per least-squares pass, 1 to "
+        f"{identification.EVALUATIONS_LIMIT} (default {identification.MAX_EVALUATIONS})",
     )
-    parser.add_argument("--threads", default="0", help=f"0 (all cores, default) to {MAX_THREADS}")
+    parser.add_argument(
+        "--threads", default="0", help=f"0 (all cores, default) to {identification.MAX_THREADS}"
+    )
     parser.add_argument(
         "--out", type=Path, default=Path("identified"), help="output folder (default identified/)"
     )
@@ -105,22 +118,23 @@ def main(args: argparse.Namespace) -> int:
         raise ScenarioError(
             "--segment", f"must be a finite number of seconds > 0, got {args.segment!r}"
         )
-    evaluations = _integer("--max-evaluations", args.max_evaluations, 1, 10_000)
-    threads = _integer("--threads", args.threads, 0, MAX_THREADS)
+    evaluations = _integer(
+        "--max-evaluations", args.max_evaluations, 1, identification.EVALUATIONS_LIMIT
+    )
+    threads = _integer("--threads", args.threads, 0, identification.MAX_THREADS)
     base = load(args.scenario)
-    known = identify.parameter_names({"model": "rigid_body"})
-    for name in args.fix:
-        if name not in known:
-            raise ScenarioError("--fix", f"unknown parameter {name!r}; allowed: {', '.join(known)}")
+    if not base.controllers:
+        raise ScenarioError("--scenario", f"{args.scenario} has no controllers to run or tune")
+    identification.check_names(args.fix, "--fix")
     paths = [_log_path(text) for text in args.logs]
     args.out.mkdir(parents=True, exist_ok=True)  # before the work: a bad folder fails now
     runs = [
-        identify.from_log(
+        identification.from_log(
             p, time=args.time, torque=args.torque, angles=args.angles, rates=args.rates
         )
         for p in paths
     ]
-    result = identify.identify(
+    result = identification.identify(
         runs,
         base.plant,
         fixed=args.fix,

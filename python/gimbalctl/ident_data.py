@@ -16,6 +16,7 @@ import numpy.typing as npt
 
 from . import _core
 from .errors import ScenarioError
+from .logs import read_columns, uniform_step
 from .paper import AXES
 
 Array = npt.NDArray[np.float64]
@@ -66,7 +67,6 @@ def experiment(
 ) -> Experiment:
     """An :class:`Experiment` from arrays (``(3, n)`` or ``(n, 3)``), checked: sizes, finite
     values, strictly increasing uniform time."""
-    from .logs import UNIFORM_TOLERANCE
 
     t = np.asarray(time, dtype=float)
     if t.ndim != 1 or not MIN_SAMPLES <= t.size <= MAX_SAMPLES:
@@ -81,13 +81,7 @@ def experiment(
         if not np.all(np.isfinite(a)):
             raise ScenarioError(source, f"{name}: not finite at sample {_first_bad(a)}")
         arrays.append(np.ascontiguousarray(a))
-    steps = np.diff(t)
-    dt = float(np.median(steps))
-    if not (np.all(np.isfinite(t)) and dt > 0):
-        raise ScenarioError(source, "time: must be finite and increasing")
-    uneven = np.flatnonzero(~(np.abs(steps - dt) <= UNIFORM_TOLERANCE * dt))
-    if uneven.size:
-        raise ScenarioError(source, f"time: step {uneven[0]} is not the sample time {dt:g} s")
+    uniform_step(t, source, lambda row: f"time: row {row}")
     return Experiment(t, arrays[0], arrays[1], arrays[2], source)
 
 
@@ -106,10 +100,9 @@ def from_log(
     """An experiment from a CSV log: columns ``time`` and ``<prefix>_roll``, ``_pitch``, ``_yaw``
     for each of ``torque``, ``angles`` and ``rates`` (a log that ``SimulationResult.to_csv``
     wrote has ``measured_angles`` and ``measured_rates``). Errors name the file, column and line."""
-    from .logs import read_columns
 
     names = {p: [f"{p}_{a}" for a in AXES] for p in (torque, angles, rates)}
-    columns, _, _ = read_columns(path, [time, *(n for v in names.values() for n in v)], time)
+    columns = read_columns(path, [time, *(n for v in names.values() for n in v)], time)
     source = str(path)
     if columns[time].size < MIN_SAMPLES:
         rows = columns[time].size
@@ -139,10 +132,14 @@ class Estimate:
 
 @dataclass
 class Identification:
-    """What :func:`identify` found: ``plant`` (the scenario's plant table with the identified
-    values), one :class:`Estimate` per parameter tried, the experiments, the simulated rates of
-    each (3, n: every segment from its measured start) and the fit's summary (``fit`` per axis:
-    100 (1 - ‖y - ŷ‖/‖y - ȳ‖), %, over all experiments; ``evaluations``; ``residual_rms``)."""
+    """What ``gimbalctl.identify`` found: ``plant`` (the scenario's plant table with the
+    identified values), one :class:`Estimate` per parameter tried, the experiments, the
+    simulated rates of each (3, n: every segment from its measured start) and the fit's
+    ``summary``: ``fit`` per axis (100 (1 - ‖y - ŷ‖/‖y - ȳ‖), %, over all experiments; NaN for an
+    axis that never moves), ``residual_rms`` per axis (rad/s), ``evaluations`` (simulations of
+    every segment), ``segment`` (s), ``segment_starts`` (per experiment, s), ``errors_from``
+    (``"continuous friction"`` or ``"own"``, the Jacobian the standard errors come from) and
+    ``warnings``."""
 
     plant: dict[str, Any]
     estimates: list[Estimate]

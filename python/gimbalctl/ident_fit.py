@@ -43,7 +43,7 @@ def segments_of(experiments: Sequence[Experiment], seconds: float) -> list[Segme
     out: list[Segment] = []
     for e, ex in enumerate(experiments):
         n = ex.time.size
-        length = max(round(seconds / ex.sample_time), 10)
+        length = max(int(min(seconds / ex.sample_time, n - 1)), 10)
         starts = list(range(0, n - 1, length))
         if len(starts) > 1 and n - 1 - starts[-1] < length // 2:
             starts.pop()
@@ -72,11 +72,11 @@ class Problem:
         self.threads = threads or os.cpu_count() or 1
         self.evaluations = 0
 
-    def simulate(self, z: Array) -> list[Array] | None:
-        """The simulated rates of every segment after each of its samples (3, last - first), or
-        ``None`` when the plant cannot run these parameters."""
+    def simulate(self, z: Array) -> list[Array | str]:
+        """Per segment, the simulated rates after each of its samples (3, last - first), or the
+        core's reason when the plant cannot run it with these parameters."""
         plant = plant_with(self.plant, self.coordinates.values(z))
-        out = []
+        out: list[Array | str] = []
         self.evaluations += 1
         for s in self.segments:
             ex = self.experiments[s.experiment]
@@ -86,22 +86,23 @@ class Problem:
                 run = _core.simulate_open_loop(
                     ex.torque[:, s.first : s.last].T, ex.sample_time, plant=plant
                 )
-            except ValueError:
-                return None
+            except ValueError as error:
+                out.append(str(error))
+                continue
             out.append(np.asarray(run["rates"])[:, 1:])
         return out
 
     def residual_blocks(self, z: Array) -> list[Array]:
-        """Weighted residual of every segment, (3, last - first)."""
-        simulated = self.simulate(z)
+        """Weighted residual of every segment, (3, last - first); a segment the plant cannot run
+        gets :data:`FAILED_RESIDUAL` on every sample."""
         blocks = []
-        for k, s in enumerate(self.segments):
+        for s, simulated in zip(self.segments, self.simulate(z), strict=True):
             measured = self.experiments[s.experiment].rates[:, s.first + 1 : s.last + 1]
-            if simulated is None:
+            if isinstance(simulated, str):
                 blocks.append(np.full(measured.shape, FAILED_RESIDUAL))
                 continue
             weight = self.weights[s.experiment][:, None]
-            blocks.append((simulated[k] - measured) * weight)
+            blocks.append((simulated - measured) * weight)
         return blocks
 
     def residual(self, x: Array) -> Array:
@@ -148,18 +149,19 @@ class Problem:
         return lambda x: self.jacobian(x)
 
 
-def covariance(problem: Problem, x: Array, lags: int) -> tuple[Array, Array, Array, float]:
-    """At scaled coordinates ``x``: the Jacobian (central differences), the information matrix
-    ``JᵀJ``, the Newey-West sandwich covariance of ``x`` (degrees of freedom corrected), and the
-    residual's sum of squares."""
+def covariance(problem: Problem, x: Array, window: float) -> tuple[Array, Array]:
+    """At scaled coordinates ``x``: the information matrix ``JᵀJ`` (central differences) and
+    the Newey-West sandwich covariance of ``x`` (Bartlett weights over ``window`` seconds of
+    lags within each segment, degrees of freedom corrected)."""
     jac = problem.jacobian(x, central=True)
     blocks = problem.residual_blocks(x * problem.scale)
     p = x.size
     info = jac.T @ jac
     meat = np.zeros((p, p))
     row = 0
-    for block in blocks:
+    for segment, block in zip(problem.segments, blocks, strict=True):
         axes, m = block.shape
+        lags = round(window / problem.experiments[segment.experiment].sample_time)
         j = jac[row : row + axes * m].reshape(axes, m, p)
         row += axes * m
         scores = np.einsum("amp,am->mp", j, block)
@@ -169,9 +171,7 @@ def covariance(problem: Problem, x: Array, lags: int) -> tuple[Array, Array, Arr
             meat += (1.0 - lag / (lags + 1.0)) * (cross + cross.T)
     n = jac.shape[0]
     inverse = pseudo_inverse(info)
-    cov = inverse @ meat @ inverse * (n / max(n - p, 1))
-    squares = float(sum(np.sum(b * b) for b in blocks))
-    return jac, info, cov, squares
+    return info, inverse @ meat @ inverse * (n / max(n - p, 1))
 
 
 def pseudo_inverse(info: Array) -> Array:

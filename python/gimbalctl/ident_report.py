@@ -8,11 +8,11 @@ import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from matplotlib.figure import Figure
 
+from .errors import ScenarioError
 from .ident_data import INERTIAS, Identification
-from .scenario import Scenario
+from .scenario import Scenario, from_dict
 from .simulate import AXES
 
 #: Controller kinds with a model of the platform (``nominal``), set to the identified one.
@@ -41,18 +41,27 @@ def table(result: Identification) -> str:
         if e.identifiable:
             cells = [f"{e.value:.5g}", f"{e.standard_error:.2g}", f"{e.relative_error:.2%}"]
         else:
-            cells = ["not identified", "", ""]
+            cells = [f"not identified (held at {e.value:.5g})", "", ""]
         note = e.reason if not e.identifiable else _held_partner(e.name, result.plant)
         rows.append(
             f"| {e.name} | {' | '.join(cells)} | {e.start:.5g} | {unit(e.name, form)} | {note} |"
         )
-    fits = ", ".join(f"{a} {f:.2f} %" for a, f in zip(AXES, result.summary["fit"], strict=True))
+    fits = ", ".join(
+        f"{a} {f:.2f} %" if math.isfinite(f) else f"{a} n/a (still)"
+        for a, f in zip(AXES, result.summary["fit"], strict=True)
+    )
     rms = ", ".join(f"{r:.3g}" for r in result.summary["residual_rms"])
     rows.append("")
     rows.append(
         f"Fit of the simulated rates (100 (1 - ‖y - ŷ‖/‖y - ȳ‖)): {fits}; residual RMS {rms} "
         f"rad/s; {result.summary['evaluations']} simulations of every segment."
     )
+    if result.summary["errors_from"] == "own":
+        rows.append(
+            "The standard errors come from the stick-slip friction's own Jacobian (the continuous "
+            "friction does not fit these logs): they may be too small."
+        )
+    rows.extend(f"Warning: {w}." for w in result.summary["warnings"])
     return "\n".join(rows)
 
 
@@ -88,7 +97,11 @@ def scenario_document(result: Identification, base: Scenario) -> dict[str, Any]:
         "controllers": {k: _with_model(v, result.plant) for k, v in base.controllers.items()},
         "identification": {
             "logs": [str(r.source) for r in result.experiments],
-            "fit_percent": [float(f) for f in result.summary["fit"]],
+            "fit_percent": {
+                a: float(f)
+                for a, f in zip(AXES, result.summary["fit"], strict=True)
+                if math.isfinite(f)
+            },
             "parameters": parameters,
         },
     }
@@ -107,22 +120,25 @@ def _with_model(controller: dict[str, Any], plant: dict[str, Any]) -> dict[str, 
 
 
 def write_scenario(path: str | Path, result: Identification, base: Scenario) -> None:
-    """Writes :func:`scenario_document` as TOML."""
+    """Writes :func:`scenario_document` as TOML, checked as a scenario first."""
     import tomli_w
 
+    document = _finite(scenario_document(result, base))
+    from_dict(document, str(path))
     header = "# Made by gimbalctl identify: [identification] at the end says from what.\n"
-    body = tomli_w.dumps(_finite(scenario_document(result, base)))
+    body = tomli_w.dumps(document)
     Path(path).write_text(header + body, encoding="utf-8")
 
 
 def _finite(value: Any) -> Any:
-    """The document without ``None`` entries (TOML has none)."""
+    """The document without ``None`` entries (TOML has none); a non-finite number, which TOML
+    would hold but no scenario field takes, is a :class:`ScenarioError`."""
     if isinstance(value, dict):
         return {k: _finite(v) for k, v in value.items() if v is not None}
     if isinstance(value, list):
         return [_finite(v) for v in value]
     if isinstance(value, float) and not math.isfinite(value):
-        raise ValueError("a non-finite value cannot be written")
+        raise ScenarioError("identification", f"a value is {value}, which no scenario takes")
     return value
 
 
@@ -133,8 +149,7 @@ def plot(result: Identification, experiment: int = 0) -> Figure:
     simulated = result.simulated[experiment]
     fig = Figure(figsize=(11.0, 7.0), layout="constrained")
     panels = fig.subplots(3, 2, sharex=True, width_ratios=(3, 2))
-    segment = float(result.summary["segment"])
-    starts = np.arange(run.time[0], run.time[-1], segment)
+    starts = result.summary["segment_starts"][experiment]
     for i, (ax, err) in enumerate(panels):
         ax.plot(run.time, run.rates[i], color="0.6", lw=1.0, label="measured")
         ax.plot(run.time, simulated[i], color="C0", lw=0.9, ls="--", label="simulated")

@@ -9,12 +9,11 @@ joint angles and the joint rates per axis, uniformly sampled. The fit:
    the logged torques; the residual is the simulated minus the measured rate after every sample.
    Rates, not angles: the plant's viscous friction makes a rate error die out, where an angle
    error from one bad sample would last the segment; the measured angles set each start.
-2. **Start** (:func:`equation_error`): per axis, the least-squares solution of
+2. **Start** (:mod:`gimbalctl.ident_start`): per axis, the least-squares solution of
    ``τ = J θ̈ + kv θ̇ + Fc sgn θ̇`` over the samples where the axis moves, every term averaged over
-   :data:`START_WINDOW` seconds (the averaged difference of the rates is the acceleration); it sets
-   the axis inertia, ``kv`` and ``Fc`` to start from, and reveals logs whose scale is implausible
-   (:data:`PLAUSIBLE_INERTIA`: torques in mN·m, rates in degrees) or whose signs disagree; those are
-   refused, not fitted.
+   20 ms (the averaged difference of the rates is the acceleration); it sets the free axis
+   inertia, ``kv`` and ``Fc`` to start from, and reveals logs whose scale is implausible (torques
+   in mN·m, rates in degrees) or whose signs disagree; those are refused, not fitted.
 3. **Fit.** ``scipy.optimize.least_squares`` (trust-region reflective, bounds: inertias and
    friction non-negative, ``Fm ≥ Fc`` by fitting ``Fm - Fc``) in two passes: the first weights each
    axis by the spread of its measured rate; the second by the robust spread (1.4826 × MAD) of the
@@ -26,24 +25,26 @@ joint angles and the joint rates per axis, uniformly sampled. The fit:
    sensor, a model error) does not make the errors look smaller than they are.
 5. **Flags.** A parameter is not identifiable from the data when its relative standard error
    exceeds :data:`MAX_RELATIVE_ERROR`, or when it lies along a direction of the information matrix
-   ``JᵀJ`` (scaled by the parameters) whose eigenvalue is below :data:`NEAR_SINGULAR` of the
-   largest (the data cannot tell it from the parameters named beside it). Flagged parameters keep
-   their starting value (the scenario's) and the others are fitted again without them, until no
-   new flag appears.
+   ``JᵀJ`` (scaled by the parameters) whose eigenvalue is below ``ident_fit.NEAR_SINGULAR`` of
+   the largest (the data cannot tell it from the parameters named beside it). Flagged
+   parameters take the scenario's value and the others are fitted again without them, until no
+   new flag appears or :data:`MAX_ROUNDS` rounds have run (a flag of the last round then says
+   so). Fixed parameters (``fixed``) keep the scenario's value throughout.
 
 Which parameters enter the model: the paper's G and H (eqs. 8-9) depend on the frame inertias only
 through ``JRxx``, ``JPyy``, ``JYzz``, ``JRyy - JRzz`` and ``JYyy - JYxx``; with ``model = "paper"``
 the default set fits ``JRxx, JPyy, JYzz`` and ``JRyy, JYyy`` with ``JRzz, JYxx`` held (so those two
 fit the differences), and ``JPxx, JPzz`` never enter. The rigid-body model fits all nine. Every
 axis fits ``max_static``, ``coulomb``, ``viscous`` and ``stribeck`` (``α1`` of eq. 2, in the unit
-of ``friction.form``). Base motion is not part of the fit: an experiment on a moving base is refused
-by :func:`identify` (log it on a still base).
+of ``friction.form``). The fit assumes a still base and the logged torque the motor's own: the
+plant's ``actuator`` is left out, and a log on a moving base is fitted as if the base stood still.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -54,8 +55,6 @@ from .errors import ScenarioError
 from .ident_data import (
     FRICTION,
     INERTIAS,
-    PAPER_INERTIAS,
-    RIGID_AXIS_INERTIAS,
     Estimate,
     Experiment,
     Identification,
@@ -75,15 +74,16 @@ from .ident_fit import (
     robust_spread,
     segments_of,
 )
-from .simulate import AXES
+from .ident_start import check_runs, equation_error
+from .paper import AXES
 
 __all__ = [
     "FRICTION",
     "INERTIAS",
-    "NEAR_SINGULAR",
     "Estimate",
     "Experiment",
     "Identification",
+    "check_names",
     "equation_error",
     "experiment",
     "from_log",
@@ -95,21 +95,8 @@ __all__ = [
 
 Array = npt.NDArray[np.float64]
 
-#: Length of the segments each experiment is cut into, s.
+#: Length of the segments each experiment is cut into, s (at least 10 samples, at most the log).
 SEGMENT = 2.0
-#: Averaging window of the equation-error start, s.
-START_WINDOW = 0.02
-#: An axis counts as moving where its rate exceeds this, rad/s (five stick bands of the default
-#: reading, docs/readings.md).
-MOVING_RATE = 0.05
-#: Fewest moving samples an axis needs for an equation-error start and the scale checks.
-MIN_MOVING = 50
-#: Axis inertias a gimbal may have, kg·m² (a pocket gimbal's camera to a vehicle turret):
-#: outside, the log's units are suspect and the fit is refused.
-PLAUSIBLE_INERTIA = (1e-6, 1.0)
-#: Range of the ratio between the logged rates and the derivative of the logged angles that
-#: counts as consistent units.
-RATE_RATIO = (0.5, 2.0)
 #: Residuals beyond this many robust spreads weigh less (``soft_l1``) in the second pass.
 ROBUST_SCALE = 3.0
 #: Lags of the Newey-West estimate of the residual's correlation, s.
@@ -124,10 +111,41 @@ NULL_SHARE = 0.5
 SURROGATE_MATCH = 1.5
 #: The continuous friction's rate scale, as a fraction of the stick band.
 SMOOTHING = 0.1
-#: Function evaluations per ``least_squares`` pass.
+#: Function evaluations per ``least_squares`` pass, at most.
 MAX_EVALUATIONS = 60
+EVALUATIONS_LIMIT = 10_000
 #: Rounds of fitting again without the newly flagged parameters.
 MAX_ROUNDS = 4
+#: Most threads.
+MAX_THREADS = 256
+
+
+def check_names(names: Sequence[str], field: str) -> list[str]:
+    """``names`` if each is a parameter (:func:`parameter_names` of the rigid-body model, the
+    largest set), else a :class:`ScenarioError` naming ``field``."""
+    allowed = parameter_names({"model": "rigid_body"})
+    for name in names:
+        if name not in allowed:
+            raise ScenarioError(
+                "arguments" if not field.startswith("-") else field,
+                f"{'' if field.startswith('-') else field + ': '}unknown parameter {name!r}; "
+                f"allowed: {', '.join(allowed)}",
+            )
+    return list(names)
+
+
+@dataclass
+class _Round:
+    """One round's result: the free parameters, all values, the weights, the information
+    matrix and covariance of the free parameters, and where the errors came from."""
+
+    free: list[str]
+    values: dict[str, float]
+    weights: Array
+    info: Array
+    cov: Array
+    errors_from: str
+    evaluations: int
 
 
 def identify(
@@ -147,80 +165,54 @@ def identify(
         core's defaults, the paper's plant); its ``model``, friction ``form`` and ``model``,
         integrator and stepping are those of the simulation fitted.
     parameters
-        Names to fit (default :func:`parameter_names` of the plant); ``fixed`` removes names.
+        Names to fit (default :func:`parameter_names` of the plant); ``fixed`` names keep the
+        plant's value.
     segment
         Seconds per simulated segment (module docs).
     threads
         Simulations in parallel (0: all cores).
     """
     runs = [experiments] if isinstance(experiments, Experiment) else list(experiments)
-    if not runs:
-        raise ScenarioError("arguments", "experiments: at least one")
-    base = dict(plant or {})
+    if not runs or not all(isinstance(r, Experiment) for r in runs):
+        raise ScenarioError("arguments", "experiments: one or more Experiment (identification)")
+    base = {k: v for k, v in dict(plant or {}).items() if k != "actuator"}
     if base.get("model", "paper") not in ("paper", "rigid_body"):
         raise ScenarioError("arguments", "plant.model: must be paper or rigid_body")
-    names = list(parameters) if parameters is not None else parameter_names(base)
-    allowed = [*INERTIAS, *(f"{k}.{a}" for a in AXES for k in FRICTION)]
-    for name in [*names, *fixed]:
-        if name not in allowed:
-            raise ScenarioError(
-                "arguments", f"parameters: unknown {name!r}; allowed: {', '.join(allowed)}"
-            )
-    if not math.isfinite(segment) or segment <= 0:
-        raise ScenarioError("arguments", "segment: must be a finite number of seconds > 0")
-    if isinstance(max_evaluations, bool) or not 1 <= max_evaluations <= 10_000:
-        raise ScenarioError("arguments", "max_evaluations: an integer from 1 to 10000")
+    names = check_names(
+        list(parameters) if parameters is not None else parameter_names(base), "parameters"
+    )
+    fixed = check_names(fixed, "fixed")
+    _check_options(segment, max_evaluations, threads)
+    check_runs(runs)
+    prior = values_of(base)
     free = [n for n in dict.fromkeys(names) if n not in fixed]
-    start = equation_error(runs, base, values_of(base))
+    start = equation_error(runs, base, prior, free)
     segments = segments_of(runs, segment)
-    lags = max(round(CORRELATION_WINDOW / runs[0].sample_time), 0)
     flags: dict[str, str] = {}
-    values, evaluations = dict(start), 0
-    cov_phys = np.zeros((0, 0))
-    errors_from = "none"
-    weights: Array | None = None
-    for _ in range(MAX_ROUNDS):
+    values = dict(start)
+    result: _Round | None = None
+    evaluations = 0
+    for number in range(1, MAX_ROUNDS + 1):
+        free, held = _feasible(free, values)
+        flags.update(held)
         if not free:
             break
-        coordinates = _Coordinates(tuple(free), dict(values))
-        problem = Problem(runs, base, coordinates, segments, threads)
-        z0 = coordinates.start(values)
-        problem.set_scale(z0)
-        smooth = Problem(runs, _smooth(base), coordinates, segments, threads)
-        smooth.scale = problem.scale
-        if weights is None:
-            x = _first_pass(problem, smooth, z0 / problem.scale, max_evaluations)
-            weights = _residual_weights(problem, x)
-        else:
-            x = z0 / problem.scale
-        problem.weights = smooth.weights = weights
-        x = _least_squares(problem, x, max_evaluations, robust=True)
-        values = coordinates.values(x * problem.scale)
-        # The errors come from the continuous friction's Jacobian at the estimate where that
-        # model fits about as well: the stick branch's cost is rugged at the scale of a
-        # sub-step, and its own finite differences see the ruggedness as curvature (errors
-        # several times too small over noise seeds, docs/identification.md).
-        own, continuous = _squares(problem, x), _squares(smooth, x)
-        errors_from = "continuous friction" if continuous <= SURROGATE_MATCH * own else "own"
-        _, info, cov_x, _ = covariance(smooth if errors_from != "own" else problem, x, lags)
-        evaluations += problem.evaluations + smooth.evaluations
-        a = coordinates.to_physical() * problem.scale[None, :]
-        cov_phys = a @ cov_x @ a.T
-        new = _flags(free, values, info, cov_phys)
-        if not new:
+        result = _fit(runs, base, free, values, segments, result, max_evaluations, threads)
+        evaluations += result.evaluations
+        values = dict(result.values)
+        new = _flags(free, values, result.info, result.cov)
+        last = number == MAX_ROUNDS
+        for name, reason in new.items():
+            flags[name] = reason + (f" (after {MAX_ROUNDS} rounds of fits)" if last else "")
+            values[name] = prior[name]
+        for axis in AXES:
+            # A static level put back under a fitted Coulomb level takes it down with it.
+            fc = f"coulomb.{axis}"
+            values[fc] = min(values[fc], values[f"max_static.{axis}"])
+        if not new or last:
             break
-        flags.update(new)
-        for name in new:
-            values[name] = start[name]
         free = [n for n in free if n not in new]
-    estimates = []
-    for name in dict.fromkeys([*names]):
-        if name in free:
-            se = float(math.sqrt(max(cov_phys[free.index(name), free.index(name)], 0.0)))
-            estimates.append(Estimate(name, values[name], se, start[name], True))
-        else:
-            reason = flags.get(name, "held (fixed)")
-            estimates.append(Estimate(name, values[name], math.nan, start[name], False, reason))
+    estimates = _estimates(names, values, start, prior, flags, result)
     identified = plant_with(base, values)
     simulated = simulate_segments(runs, identified, segment)
     fits, rms = fit_rms(runs, simulated)
@@ -229,9 +221,120 @@ def identify(
         "residual_rms": rms,
         "evaluations": evaluations,
         "segment": segment,
-        "errors_from": errors_from,
+        "segment_starts": [
+            [float(runs[s.experiment].time[s.first]) for s in segments if s.experiment == e]
+            for e in range(len(runs))
+        ],
+        "errors_from": result.errors_from if result is not None else "none",
+        "warnings": _warnings(fits),
     }
     return Identification(identified, estimates, runs, simulated, summary)
+
+
+def _check_options(segment: float, max_evaluations: int, threads: int) -> None:
+    number = isinstance(segment, (int, float)) and not isinstance(segment, bool)
+    if not (number and math.isfinite(segment) and segment > 0):
+        raise ScenarioError("arguments", "segment: must be a finite number of seconds > 0")
+    for name, value, low, high in (
+        ("max_evaluations", max_evaluations, 1, EVALUATIONS_LIMIT),
+        ("threads", threads, 0, MAX_THREADS),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise ScenarioError("arguments", f"{name}: must be an integer from {low} to {high}")
+
+
+def _feasible(free: Sequence[str], values: Mapping[str, float]) -> tuple[list[str], dict[str, str]]:
+    """The free parameters whose bounds leave room: a Coulomb level under a held static level
+    of zero is zero, held."""
+    held = {
+        name: "held at 0: the static level over it is 0 and held"
+        for name in free
+        if name.startswith("coulomb.")
+        and f"max_static.{name.split('.')[1]}" not in free
+        and values[f"max_static.{name.split('.')[1]}"] <= 0
+    }
+    return [n for n in free if n not in held], held
+
+
+def _fit(
+    runs: Sequence[Experiment],
+    base: Mapping[str, Any],
+    free: Sequence[str],
+    values: Mapping[str, float],
+    segments: Sequence[Any],
+    previous: _Round | None,
+    max_evaluations: int,
+    threads: int,
+) -> _Round:
+    """One round: the first pass on the first round (it sets the weights), the robust pass,
+    the covariance."""
+    coordinates = _Coordinates(tuple(free), dict(values))
+    problem = Problem(runs, base, coordinates, segments, threads)
+    z0 = coordinates.start(values)
+    problem.set_scale(z0)
+    smooth = Problem(runs, _smooth(base), coordinates, segments, threads)
+    smooth.scale = problem.scale
+    x = z0 / problem.scale
+    if previous is None:
+        x = _first_pass(problem, smooth, x, max_evaluations)
+        weights = _residual_weights(problem, x)
+    else:
+        weights = previous.weights
+    problem.weights = smooth.weights = weights
+    x = _least_squares(problem, x, max_evaluations, robust=True)
+    # The errors come from the continuous friction's Jacobian at the estimate where that
+    # model fits about as well: the stick branch's cost is rugged at the scale of a sub-step,
+    # and its own finite differences see the ruggedness as curvature (errors several times too
+    # small over noise seeds, docs/identification.md).
+    own, continuous = _squares(problem, x), _squares(smooth, x)
+    errors_from = "continuous friction" if continuous <= SURROGATE_MATCH * own else "own"
+    info, cov_x = covariance(smooth if errors_from != "own" else problem, x, CORRELATION_WINDOW)
+    a = coordinates.to_physical() * problem.scale[None, :]
+    return _Round(
+        free=list(free),
+        values=coordinates.values(x * problem.scale),
+        weights=weights,
+        info=info,
+        cov=a @ cov_x @ a.T,
+        errors_from=errors_from,
+        evaluations=problem.evaluations + smooth.evaluations,
+    )
+
+
+def _estimates(
+    names: Sequence[str],
+    values: Mapping[str, float],
+    start: Mapping[str, float],
+    prior: Mapping[str, float],
+    flags: Mapping[str, str],
+    result: _Round | None,
+) -> list[Estimate]:
+    """One estimate per name: the last round's standard error for a parameter it fitted and
+    did not flag; the scenario's value and the reason for the others."""
+    out = []
+    for name in dict.fromkeys(names):
+        if result is not None and name in result.free and name not in flags:
+            k = result.free.index(name)
+            se = float(math.sqrt(max(result.cov[k, k], 0.0)))
+            out.append(Estimate(name, values[name], se, start[name], True))
+        else:
+            reason = flags.get(name, "fixed")
+            out.append(Estimate(name, prior[name], math.nan, start[name], False, reason))
+    return out
+
+
+def _warnings(fits: Sequence[float]) -> list[str]:
+    """What the fit of the simulated rates says about the identified plant."""
+    out = []
+    for axis, fit in zip(AXES, fits, strict=True):
+        if not math.isfinite(fit):
+            out.append(f"{axis}: the axis does not move in the logs, its parameters are a guess")
+        elif fit < 0:
+            out.append(
+                f"{axis}: the identified plant follows the logged rate worse than its mean does "
+                f"(fit {fit:.0f} %): the logs may not excite the axis, or the model not fit it"
+            )
+    return out
 
 
 def _first_pass(problem: Problem, smooth: Problem, x0: Array, max_evaluations: int) -> Array:
@@ -345,86 +448,19 @@ def simulate_segments(
     runs: Sequence[Experiment], plant: Mapping[str, Any], segment: float = SEGMENT
 ) -> list[Array]:
     """Per experiment, the rates simulated with ``plant``, each segment from its measured start
-    (3, n; a segment's first sample is the measured one)."""
+    (3, n; a segment's first sample is the measured one). A segment the plant cannot run is a
+    :class:`ScenarioError` naming the log, the time and the core's reason."""
     coordinates = _Coordinates((), values_of(plant))
     problem = Problem(runs, plant, coordinates, segments_of(runs, segment))
     simulated = problem.simulate(np.zeros(0))
-    if simulated is None:
-        raise ScenarioError("plant", "the identified plant does not run the logged torques")
     out = [np.array(r.rates, copy=True) for r in runs]
     for s, rates in zip(problem.segments, simulated, strict=True):
+        if isinstance(rates, str):
+            run = runs[s.experiment]
+            raise ScenarioError(
+                run.source,
+                f"the identified plant cannot run the logged torques from t = "
+                f"{run.time[s.first]:g} s: {rates}",
+            )
         out[s.experiment][:, s.first + 1 : s.last + 1] = rates
     return out
-
-
-def equation_error(
-    runs: Sequence[Experiment], plant: Mapping[str, Any], values: Mapping[str, float]
-) -> dict[str, float]:
-    """``values`` with each moving axis's inertia, ``kv`` and ``Fc`` (and ``Fm`` in the same
-    ratio to ``Fc`` as before) from the equation error (module docs). Refuses a log whose scale
-    is implausible: an axis inertia outside :data:`PLAUSIBLE_INERTIA` or of the wrong sign, or
-    rates that are not the derivative of the angles within :data:`RATE_RATIO`."""
-    out = dict(values)
-    paper = plant.get("model", "paper") == "paper"
-    for axis, name in enumerate(AXES):
-        rows = [_averaged(r, axis) for r in runs]
-        acc, rate, torque, slope = (np.concatenate([row[k] for row in rows]) for k in range(4))
-        moving = np.abs(rate) > MOVING_RATE
-        if moving.sum() < MIN_MOVING:
-            continue
-        source = runs[0].source
-        ratio = float(rate[moving] @ slope[moving] / max(slope[moving] @ slope[moving], 1e-300))
-        if not RATE_RATIO[0] <= ratio <= RATE_RATIO[1]:
-            raise ScenarioError(
-                source,
-                f"rates_{name}: {ratio:.3g} times the derivative of angles_{name} (both must be "
-                "in radians, rad/s; degrees against radians give 57.3)",
-            )
-        design = np.column_stack([acc[moving], rate[moving], np.sign(rate[moving])])
-        inertia, viscous, coulomb = np.linalg.lstsq(design, torque[moving], rcond=None)[0]
-        if inertia <= 0:
-            raise ScenarioError(
-                source,
-                f"torque_{name}: the torque and the acceleration it causes have opposite signs "
-                "(the torque's sign convention differs from the rates')",
-            )
-        low, high = PLAUSIBLE_INERTIA
-        if not low <= inertia <= high:
-            raise ScenarioError(
-                source,
-                f"torque_{name}: the log gives an axis inertia of {inertia:.3g} kg·m², outside "
-                f"the plausible {low:g} to {high:g} (torques must be in N·m, rates in rad/s)",
-            )
-        group = (PAPER_INERTIAS[axis],) if paper else RIGID_AXIS_INERTIAS[axis]
-        factor = float(inertia) / sum(out[g] for g in group)
-        for g in group:
-            out[g] *= factor
-        ratio_static = (
-            out[f"max_static.{name}"] / out[f"coulomb.{name}"]
-            if out[f"coulomb.{name}"] > 0
-            else 1.0
-        )
-        out[f"viscous.{name}"] = max(float(viscous), 0.0)
-        out[f"coulomb.{name}"] = max(float(coulomb), 0.0)
-        out[f"max_static.{name}"] = out[f"coulomb.{name}"] * ratio_static
-    return out
-
-
-def _averaged(run: Experiment, axis: int) -> tuple[Array, Array, Array, Array]:
-    """Over windows of :data:`START_WINDOW` starting at every sample: the mean acceleration
-    (the rates' difference over the window), the mean rate and torque, and the angles' mean
-    slope."""
-    dt = run.sample_time
-    w = max(round(START_WINDOW / dt), 1)
-    rate, angle, torque = run.rates[axis], run.angles[axis], run.torque[axis]
-    if rate.size <= w + 1:
-        empty = np.zeros(0)
-        return empty, empty, empty, empty
-    acc = (rate[w:] - rate[:-w]) / (w * dt)
-    slope = (angle[w:] - angle[:-w]) / (w * dt)
-
-    def mean(x: Array) -> Array:
-        c = np.concatenate([[0.0], np.cumsum(x)])
-        return np.asarray((c[w:] - c[:-w]) / w)
-
-    return acc, mean(rate)[: acc.size], mean(torque)[: acc.size], slope

@@ -4,7 +4,7 @@ finite, the time column uniformly sampled. Errors name the file, the column and 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -21,11 +21,29 @@ UNIFORM_TOLERANCE = 1e-3
 MAX_LOG_BYTES = 1 << 30
 
 
-def read_columns(
-    path: str | Path, wanted: Sequence[str], time: str = "time"
-) -> tuple[dict[str, Array], list[int], float]:
-    """The ``wanted`` columns (``time`` among them) of the CSV log at ``path``, the file's line
-    number of each row, and the sample time (the median step; 0 for a single row)."""
+def uniform_step(time: Array, source: str, where: Callable[[int], str]) -> float:
+    """The sample time (the median step) of finite, increasing, uniformly sampled ``time``, or
+    a :class:`ScenarioError` naming the place of the first bad row as ``where(row)`` says."""
+    bad = np.flatnonzero(~np.isfinite(time))
+    if bad.size:
+        raise ScenarioError(source, f"{where(int(bad[0]))}: {time[bad[0]]} is not finite")
+    steps = np.diff(time)
+    dt = float(np.median(steps)) if steps.size else 0.0
+    if not dt > 0:
+        raise ScenarioError(source, f"{where(min(1, time.size - 1))}: the time must increase")
+    uneven = np.flatnonzero(~(np.abs(steps - dt) <= UNIFORM_TOLERANCE * dt))
+    if uneven.size:
+        raise ScenarioError(
+            source,
+            f"{where(int(uneven[0]) + 1)}: the step {steps[uneven[0]]:g} s is not the log's "
+            f"sample time {dt:g} s (uniform sampling is needed)",
+        )
+    return dt
+
+
+def read_columns(path: str | Path, wanted: Sequence[str], time: str = "time") -> dict[str, Array]:
+    """The ``wanted`` columns (``time`` among them) of the CSV log at ``path``, the time
+    uniformly sampled (:func:`uniform_step`)."""
     from .series import csv_columns
 
     file = Path(path)
@@ -45,16 +63,6 @@ def read_columns(
         if bad.size:
             line = lines[int(bad[0])]
             raise ScenarioError(source, f"column {name!r} line {line}: not a finite number")
-    steps = np.diff(columns[time])
-    dt = 0.0
-    if steps.size:
-        dt = float(np.median(steps))
-        uneven = np.flatnonzero(~(np.abs(steps - dt) <= UNIFORM_TOLERANCE * abs(dt)))
-        if uneven.size:
-            line = lines[int(uneven[0]) + 1]
-            raise ScenarioError(
-                source,
-                f"column {time!r} line {line}: the step {steps[uneven[0]]:g} s is not the log's "
-                f"sample time {dt:g} s (uniform sampling is needed)",
-            )
-    return columns, lines, dt
+    if columns[time].size > 1:
+        uniform_step(columns[time], source, lambda row: f"column {time!r} line {lines[row]}")
+    return columns

@@ -30,7 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .errors import ScenarioError
-from .logs import UNIFORM_TOLERANCE, read_columns
+from .logs import read_columns, uniform_step
 
 Array = npt.NDArray[np.float64]
 
@@ -70,22 +70,7 @@ def _sample_time(time: npt.ArrayLike, source: str) -> float:
     t = np.asarray(time, dtype=float)
     if t.ndim != 1 or t.size < 16:
         raise ScenarioError(source, "time: at least 16 samples of shape (n,) are needed")
-    bad = np.flatnonzero(~np.isfinite(t))
-    if bad.size:
-        raise ScenarioError(source, f"time: row {int(bad[0])}: {t[bad[0]]} is not finite")
-    steps = np.diff(t)
-    dt = float(np.median(steps))
-    if not (dt > 0 and np.isfinite(dt)):
-        raise ScenarioError(source, "time: must increase")
-    bad = np.flatnonzero(np.abs(steps - dt) > UNIFORM_TOLERANCE * dt)
-    if bad.size:
-        row = int(bad[0]) + 1
-        raise ScenarioError(
-            source,
-            f"time: row {row}: the step {steps[bad[0]]:g} s is not the log's sample time "
-            f"{dt:g} s (a response needs uniform sampling)",
-        )
-    return dt
+    return uniform_step(t, source, lambda row: f"time: row {row}")
 
 
 def _signal(values: npt.ArrayLike, n: int, name: str, source: str) -> Array:
@@ -182,7 +167,7 @@ def from_log(
     wanted = [time, excitation, *(c for c in (output, input, command) if c is not None)]
     if command is not None and input is not None:
         raise ScenarioError("arguments", "input: not with command (the loop gain has its own)")
-    columns, _, _ = read_columns(file, wanted, time)
+    columns = read_columns(file, wanted, time)
     options = {"label": file.stem, "source": source, **options}
     if command is not None:
         return loop_gain(columns[time], columns[excitation], columns[command], **options)

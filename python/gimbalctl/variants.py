@@ -96,9 +96,12 @@ def identified_variants(
     scenario: Scenario, spread: float = INERTIA_SPREAD, count: int = IDENTIFIED_VARIANTS
 ) -> list[Variant]:
     """``count`` plants drawn around an identified scenario's (its ``[identification]`` table):
-    every parameter with a standard error moves by it times a normal draw clipped to ±2; every
-    inertia the data did not identify by a uniform draw within ±``spread``; the Coulomb level
-    stays at most the static one. Seeded (:data:`IDENTIFIED_SEED`): the same variants each time."""
+    every parameter with a standard error moves by it times a normal draw clipped to ±2 (each
+    on its own: the table keeps no correlations); every inertia the fit tried and could not
+    identify by a uniform draw within ±``spread``; inertias it did not try (with the paper's
+    model, those that enter only through a difference or not at all) and fixed ones stay; the
+    Coulomb level stays at most the static one. Seeded (:data:`IDENTIFIED_SEED`): the same
+    variants each time."""
     from .ident_data import INERTIAS, plant_with, values_of
 
     rng = np.random.default_rng(IDENTIFIED_SEED)
@@ -107,12 +110,12 @@ def identified_variants(
     out = []
     for k in range(count):
         values = dict(nominal)
-        for name in sorted(set(parameters) | set(INERTIAS)):
-            entry = parameters.get(name, {})
+        for name in sorted(parameters):
+            entry = parameters[name]
             if "standard_error" in entry:
                 draw = float(np.clip(rng.standard_normal(), -2.0, 2.0))
                 values[name] = max(nominal[name] + draw * float(entry["standard_error"]), 0.0)
-            elif name in INERTIAS:
+            elif name in INERTIAS and entry.get("reason") != "fixed":
                 values[name] = nominal[name] * (1.0 + spread * float(rng.uniform(-1.0, 1.0)))
         for axis in ("roll", "pitch", "yaw"):
             static = values[f"max_static.{axis}"]

@@ -100,12 +100,11 @@ impl<T: Real> FrictionParams<T> {
         {
             return Err(Error::invalid("coulomb", "<= max_static on every axis"));
         }
-        let stribeck = self.stribeck;
         for (value, name) in [
             (self.stick_band, "stick_band"),
-            (stribeck.x, "stribeck"),
-            (stribeck.y, "stribeck"),
-            (stribeck.z, "stribeck"),
+            (self.stribeck.x, "stribeck"),
+            (self.stribeck.y, "stribeck"),
+            (self.stribeck.z, "stribeck"),
             (self.smoothing, "smoothing"),
         ] {
             if !(value.is_finite() && value > T::zero()) {
