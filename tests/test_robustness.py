@@ -202,6 +202,10 @@ OPTION_CASES: list[tuple[list[str], tuple[str, ...]]] = [
     (["montecarlo", "{file}", "--runs", "10000000", "--quiet"], ("--runs", "MAX_RUNS")),
     (["montecarlo", "{file}", "--threads", "-1", "--quiet"], ("--threads",)),
     (["montecarlo", "{file}", "--seed", "-1", "--quiet"], ("--seed",)),
+    (["montecarlo", "{file}", "--seed", str(2**64), "--quiet"], ("--seed", str(2**64 - 1))),
+    (["montecarlo", "{file}", "--threads", "257", "--quiet"], ("--threads", "to 256")),
+    (["tune", "{file}", "--threads", "100000", "--quiet"], ("--threads", "to 256")),
+    (["identify", "example_gimbal_log", "--threads", "257"], ("--threads", "to 256")),
     (["run", "{file}", "--controller", "b"], ("{file}", "controllers.b", "known: a")),
     (["run", "{differentiator}"], ("{differentiator}", "controllers: none to run")),
     (["tune", "{differentiator}", "--quiet"], ("controllers: the scenario has none to tune",)),
@@ -393,3 +397,25 @@ def test_a_run_without_a_sample_is_refused_and_undefined_metrics_say_why(tmp_pat
     assert proc.returncode == 0, proc.stderr
     assert "nan" not in proc.stdout.lower()
     assert "n/a: no sample after the settling time (1 s" in proc.stdout
+
+
+def test_every_integer_option_names_its_limits_in_the_help() -> None:
+    """Each option that takes a count or a seed says in --help from what to what (issue 23)."""
+    import argparse
+    import re
+
+    from gimbalctl import cli
+
+    counts = ("--runs", "--seed", "--threads", "--budget", "--polish-budget", "--restarts")
+    parser = cli._parser()
+    verbs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    seen = 0
+    for verb, sub in verbs.choices.items():
+        for action in sub._actions:
+            if action.type is int or set(action.option_strings) & {
+                "--max-evaluations",
+                *counts,
+            }:
+                assert re.search(r"\d+( \(.*?\))? to \d+", action.help or ""), (verb, action.help)
+                seen += 1
+    assert seen >= 12

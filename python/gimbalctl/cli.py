@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, cli_excite, cli_identify, cli_responses, cli_tune, metrics
+from . import __version__, _core, cli_excite, cli_identify, cli_responses, cli_tune, metrics
 from .cli_common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE
 from .errors import ScenarioError
+from .limits import MAX_SEED, MAX_THREADS
 from .scenario import bundled, load
 from .simulate import AXES, simulate
 
@@ -103,9 +104,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     mc.add_argument("scenario", type=Path, help=SCENARIO_HELP)
     mc.add_argument(
-        "--runs", type=int, default=None, help="runs per controller (default: file, or 100)"
+        "--runs",
+        type=int,
+        default=None,
+        help=f"runs per controller, 1 to {_core.MAX_RUNS} (default: file, or 100)",
     )
-    mc.add_argument("--seed", type=int, default=None, help="seed (default: file, or 0)")
+    mc.add_argument("--seed", type=int, default=None, help=f"0 to {MAX_SEED} (default: file, or 0)")
     mc.add_argument(
         "--perturb",
         action="append",
@@ -121,7 +125,12 @@ def _parser() -> argparse.ArgumentParser:
         "--controller", action="append", default=None, help="only this label (repeatable)"
     )
     mc.add_argument("--out", type=Path, default=Path("montecarlo"), help="output folder")
-    mc.add_argument("--threads", type=int, default=0, help="threads per chunk (0: all cores)")
+    mc.add_argument(
+        "--threads",
+        type=int,
+        default=0,
+        help=f"threads per chunk, 0 (all cores, default) to {MAX_THREADS}",
+    )
     mc.add_argument(
         "--dask",
         default=None,

@@ -11,6 +11,7 @@ from typing import Any
 from . import identification
 from .errors import ScenarioError
 from .ident_report import plot, table, write_scenario
+from .limits import MAX_THREADS
 from .scenario import bundled_dir, load
 
 VERBS = ("identify",)
@@ -76,9 +77,7 @@ def add_parser(verbs: Any, scenario_help: str) -> None:
         help="evaluations per least-squares pass, 1 to "
         f"{identification.EVALUATIONS_LIMIT} (default {identification.MAX_EVALUATIONS})",
     )
-    parser.add_argument(
-        "--threads", default="0", help=f"0 (all cores, default) to {identification.MAX_THREADS}"
-    )
+    parser.add_argument("--threads", default="0", help=f"0 (all cores, default) to {MAX_THREADS}")
     parser.add_argument(
         "--out", type=Path, default=Path("identified"), help="output folder (default identified/)"
     )
@@ -121,7 +120,7 @@ def main(args: argparse.Namespace) -> int:
     evaluations = _integer(
         "--max-evaluations", args.max_evaluations, 1, identification.EVALUATIONS_LIMIT
     )
-    threads = _integer("--threads", args.threads, 0, identification.MAX_THREADS)
+    threads = _integer("--threads", args.threads, 0, MAX_THREADS)
     base = load(args.scenario)
     if not base.controllers:
         raise ScenarioError("--scenario", f"{args.scenario} has no controllers to run or tune")

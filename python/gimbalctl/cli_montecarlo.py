@@ -12,6 +12,7 @@ from . import _core
 from .cli_common import EXIT_OK, EXIT_RUN_FAILED, dask_executor
 from .cli_responses import load_limited
 from .errors import ScenarioError
+from .limits import MAX_SEED, MAX_THREADS
 from .montecarlo import MonteCarloResult, sweep, write
 from .progress import Progress
 
@@ -48,10 +49,10 @@ def montecarlo(args: argparse.Namespace) -> int:
         raise ScenarioError(
             source, f"--runs: must be an integer in [1, {_core.MAX_RUNS}] (MAX_RUNS)"
         )
-    if args.threads < 0:
-        raise ScenarioError("--threads", "must be an integer >= 0 (0: all cores)")
-    if seed < 0:
-        raise ScenarioError("--seed", "must be an integer >= 0")
+    if not 0 <= args.threads <= MAX_THREADS:
+        raise ScenarioError("--threads", f"must be an integer from 0 (all cores) to {MAX_THREADS}")
+    if not 0 <= seed <= MAX_SEED:
+        raise ScenarioError("--seed", f"must be an integer from 0 to {MAX_SEED}")
     perturbations = perturbations_of(dict(settings.get("perturbations", {})), args.perturb, source)
     error_bound = float(settings.get("error_bound", 10.0))
     labels = args.controller or list(scenario.controllers)

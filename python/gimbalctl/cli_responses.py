@@ -29,7 +29,7 @@ def add_parsers(verbs: Any, scenario_help: str) -> None:
         description=(
             "Steps the reference of one axis from 0 to --amplitude rad at t = 0 (other axes at 0, "
             "no disturbance, no noise) for each controller and prints python-control's step_info "
-            "characteristics: 10-90 %% rise time, 2 %% settling time, overshoot, peak, and the "
+            "characteristics: 10-90 % rise time, 2 % settling time, overshoot, peak, and the "
             "steady-state error (reference minus the mean angle over the last 0.1 s). Writes "
             "<scenario>_step_<axis>.png, .csv (the characteristics) and _response.csv."
         ),

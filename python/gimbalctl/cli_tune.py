@@ -11,6 +11,7 @@ from typing import Any
 
 from .cli_common import EXIT_OK, EXIT_RUN_FAILED, dask_executor
 from .errors import ScenarioError
+from .limits import MAX_THREADS
 from .scenario import load
 
 VERBS = ("tune", "front")
@@ -32,11 +33,11 @@ def add_parser(verbs: Any, scenario_help: str) -> None:
             "Tunes every gain of each chosen controller in log-gain space: restarts of scipy's "
             "differential evolution, each polished by CMA-ES, with the same budgets, torque "
             "limit and torque-variation budget for every controller; objective over the tuning "
-            "variants (nominal, plant inertia ±20 %% with the model unchanged, sensor noise with "
+            "variants (nominal, plant inertia ±20 % with the model unchanged, sensor noise with "
             "three seeds); every gain set must settle after a step on each axis, and a PID's "
             "linearised loop must be stable. The search is converged when the polished restarts "
-            "agree within 2 %%. Writes per controller LABEL.toml (a drop-in [controllers.LABEL] "
-            "table), LABEL.md (restarts, convergence, gains on a bound, held-out results, ±10 %% "
+            "agree within 2 %. Writes per controller LABEL.toml (a drop-in [controllers.LABEL] "
+            "table), LABEL.md (restarts, convergence, gains on a bound, held-out results, ±10 % "
             "sensitivity, network ablation), LABEL.json and LABEL_convergence.png. Reproducible "
             "bit for bit for a seed."
         ),
@@ -46,18 +47,23 @@ def add_parser(verbs: Any, scenario_help: str) -> None:
         "--budget",
         type=int,
         default=tune.EVALUATIONS,
-        help=f"gain sets explored per restart by differential evolution (default "
-        f"{tune.EVALUATIONS}, at least {tune.POPULATION}; rounded down to a multiple of "
+        help=f"gain sets explored per restart by differential evolution, {tune.POPULATION} to "
+        f"{MAX_EVALUATIONS} (default {tune.EVALUATIONS}; rounded down to a multiple of "
         f"{tune.POPULATION}, whole generations)",
     )
     tn.add_argument(
         "--polish-budget",
         type=int,
         default=tune.POLISH_EVALUATIONS,
-        help=f"gain sets per restart for the CMA-ES polish (default {tune.POLISH_EVALUATIONS}; "
-        "0: none)",
+        help=f"gain sets per restart for the CMA-ES polish, 0 (none) to {MAX_EVALUATIONS} "
+        f"(default {tune.POLISH_EVALUATIONS})",
     )
-    tn.add_argument("--restarts", type=int, default=tune.RESTARTS, help=f"default {tune.RESTARTS}")
+    tn.add_argument(
+        "--restarts",
+        type=int,
+        default=tune.RESTARTS,
+        help=f"1 to {MAX_RESTARTS} (default {tune.RESTARTS})",
+    )
     tn.add_argument("--metric", choices=tune.OBJECTIVES, default="iae_sum")
     tn.add_argument("--aggregate", choices=tune.AGGREGATES, default="mean")
     tn.add_argument(
@@ -106,8 +112,10 @@ def _shared_options(parser: Any, scenario_help: str) -> None:
     parser.add_argument(
         "--controller", action="append", default=None, help="only this label (repeatable)"
     )
-    parser.add_argument("--seed", type=int, default=0, help="default 0")
-    parser.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
+    parser.add_argument("--seed", type=int, default=0, help=f"0 to {MAX_SEED} (default 0)")
+    parser.add_argument(
+        "--threads", type=int, default=0, help=f"0 (all cores, default) to {MAX_THREADS}"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -120,7 +128,11 @@ def _shared_checks(args: argparse.Namespace, budget_low: int) -> list[tuple[str,
             f"must be an integer from {budget_low} to {MAX_EVALUATIONS}",
         ),
         ("--seed", 0 <= args.seed <= MAX_SEED, f"must be an integer from 0 to {MAX_SEED}"),
-        ("--threads", args.threads >= 0, "must be an integer >= 0 (0: all cores)"),
+        (
+            "--threads",
+            0 <= args.threads <= MAX_THREADS,
+            f"must be an integer from 0 (all cores) to {MAX_THREADS}",
+        ),
         ("--out", not args.out.is_file(), f"{args.out} is a file, not a folder"),
     ]
 
@@ -152,7 +164,7 @@ def _add_front_parser(verbs: Any, scenario_help: str) -> None:
         "--budget",
         type=int,
         default=front.EVALUATIONS,
-        help=f"gain sets per point (default {front.EVALUATIONS})",
+        help=f"gain sets per point, 1 to {MAX_EVALUATIONS} (default {front.EVALUATIONS})",
     )
     fr.add_argument(
         "--out", type=Path, default=Path("front"), help="output folder (default front/)"

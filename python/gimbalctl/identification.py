@@ -75,6 +75,7 @@ from .ident_fit import (
     segments_of,
 )
 from .ident_start import check_runs, equation_error
+from .limits import MAX_THREADS
 from .paper import AXES
 
 __all__ = [
@@ -116,8 +117,6 @@ MAX_EVALUATIONS = 60
 EVALUATIONS_LIMIT = 10_000
 #: Rounds of fitting again without the newly flagged parameters.
 MAX_ROUNDS = 4
-#: Most threads.
-MAX_THREADS = 256
 
 
 def check_names(names: Sequence[str], field: str) -> list[str]:
