@@ -419,3 +419,42 @@ def test_every_integer_option_names_its_limits_in_the_help() -> None:
                 assert re.search(r"\d+( \(.*?\))? to \d+", action.help or ""), (verb, action.help)
                 seen += 1
     assert seen >= 12
+
+
+INTERRUPTED_RUN = """
+import numpy as np
+from gimbalctl import _core
+print("start", flush=True)
+try:
+    {call}
+    print("finished", flush=True)
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+    print("runs again", _core.simulate({{"kind": "pid"}}, {{"duration": 0.01}})["samples"])
+"""
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        '_core.simulate({"kind": "pid"}, {"duration": 9000.0}, record=())',
+        # The pitch axis alone (decoupled): turning, with no gimbal lock ahead.
+        "_core.simulate_open_loop(np.tile([0.0, 0.1, 0.0], (3_000_000, 1)), 1e-3)",
+    ],
+    ids=["simulate", "simulate_open_loop"],
+)
+def test_ctrl_c_stops_a_long_rust_loop(call: str) -> None:
+    """Ctrl-C a second into a run of minutes ends it with KeyboardInterrupt (the loop asks
+    Python for signals every 32768 samples), and the module runs again at once."""
+    import signal
+
+    process = subprocess.Popen(
+        [sys.executable, "-c", INTERRUPTED_RUN.format(call=call)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert process.stdout is not None and process.stdout.readline().strip() == "start"
+    time.sleep(1.0)
+    process.send_signal(signal.SIGINT)
+    out, _ = process.communicate(timeout=120)
+    assert out.split("\n")[:2] == ["interrupted", "runs again 10"], out

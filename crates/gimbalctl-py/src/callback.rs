@@ -320,10 +320,15 @@ pub(crate) fn simulate_object<'py>(
     closed.reset();
     let reset_failure = object.take_failure();
     let (recording, end) = if reset_failure.is_some() {
-        (Recording::run(&mut closed, 0, &options, &recorded), 0.0)
+        (
+            Recording::run(&mut closed, 0, &options, &recorded, &mut || false),
+            0.0,
+        )
     } else {
         py.detach(|| {
-            let recording = Recording::run(&mut closed, samples, &options, &recorded);
+            // The object's own Python code sees Ctrl-C at its next call.
+            let recording =
+                Recording::run(&mut closed, samples, &options, &recorded, &mut || false);
             (recording, closed.time())
         })
     };

@@ -122,11 +122,17 @@ mod _core {
             .params
             .coarse_steps_resolve(signal.highest_frequency());
         let prepared = gc::PreparedSignal::new(signal);
-        let result = py.detach(move || {
+        let mut pending = None;
+        let result = py.detach(|| {
             let mut angles = vec![model.state().angles];
             let mut rates = vec![model.state().rates];
             let mut friction = Vec::with_capacity(rows.len());
             for (k, torque) in rows.iter().enumerate() {
+                if k % super::record::INTERRUPT_PERIOD == super::record::INTERRUPT_PERIOD - 1
+                    && super::record::python_signals(&mut pending)
+                {
+                    break;
+                }
                 let t = sample_time * k as f64;
                 // Coarse plant steps only where the disturbance is smooth (see `Stepping`).
                 let smooth = slow && !signal.has_edge_in(t, t + sample_time);
@@ -140,6 +146,9 @@ mod _core {
             }
             Ok::<_, gc::Error>((angles, rates, friction))
         });
+        if let Some(error) = pending {
+            return Err(error);
+        }
         let (angles, rates, friction) = result.map_err(to_py_err)?;
         let out = PyDict::new(py);
         let time: Vec<f64> = (0..angles.len()).map(|k| sample_time * k as f64).collect();
@@ -182,7 +191,14 @@ mod _core {
         super::record::check_recording(samples, &options, "loop")?;
         let model = gc::Plant::new(plant_config.params, plant_config.initial).map_err(to_py_err)?;
         let mut closed = gc::ClosedLoop::new(model, controller, loop_params).map_err(to_py_err)?;
-        let recording = py.detach(|| Recording::run(&mut closed, samples, &options, &recorded));
+        let mut pending = None;
+        let recording = py.detach(|| {
+            let mut interrupted = || super::record::python_signals(&mut pending);
+            Recording::run(&mut closed, samples, &options, &recorded, &mut interrupted)
+        });
+        if let Some(error) = pending {
+            return Err(error);
+        }
         into_dict(py, recording)
     }
 

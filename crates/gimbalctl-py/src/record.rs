@@ -206,6 +206,22 @@ pub fn check_recording(samples: usize, options: &RecordOptions, loop_path: &str)
     Ok(())
 }
 
+/// Samples between two checks for an interrupt (Ctrl-C) in a long run: about 50 ms of the
+/// default run.
+pub const INTERRUPT_PERIOD: usize = 1 << 15;
+
+/// Asks Python whether a signal (Ctrl-C) is pending, from a thread without the GIL; keeps the
+/// error (`KeyboardInterrupt`) to raise once the run has stopped.
+pub fn python_signals(pending: &mut Option<PyErr>) -> bool {
+    let result = Python::attach(|py| py.check_signals());
+    if let Err(error) = result {
+        *pending = Some(error);
+        true
+    } else {
+        false
+    }
+}
+
 /// The recorded signals of a run, axis-major per signal (row `i` of a signal is
 /// `values[i·kept ..][..kept]`), and the metrics over every sample.
 pub struct Recording {
@@ -228,12 +244,14 @@ fn compact<V: Copy>(values: &mut Vec<V>, capacity: usize, used: usize) {
 }
 
 impl Recording {
-    /// Steps `closed` for `samples` samples (or until it fails), recording as `options` say.
+    /// Steps `closed` for `samples` samples (or until it fails, or `interrupted`, asked every
+    /// [`INTERRUPT_PERIOD`] samples, says to stop), recording as `options` say.
     pub fn run<C: Controller<f64> + WeightNorms>(
         closed: &mut ClosedLoop<f64, C>,
         samples: usize,
         options: &RecordOptions,
         recorded: &gc::Recorded<'_, f64>,
+        interrupted: &mut dyn FnMut() -> bool,
     ) -> Self {
         let capacity = options.kept(samples);
         let selected: Vec<usize> = (0..SIGNAL_COUNT).filter(|&j| options.signals[j]).collect();
@@ -248,6 +266,9 @@ impl Recording {
         let mut metrics = gc::MetricsAccumulator::new(options.settling_time);
         let mut stopped = None;
         for k in 0..samples {
+            if k % INTERRUPT_PERIOD == INTERRUPT_PERIOD - 1 && interrupted() {
+                break;
+            }
             let s = match closed.step_recorded(recorded) {
                 Ok(s) => s,
                 Err(e) => {
