@@ -206,6 +206,12 @@ OPTION_CASES: list[tuple[list[str], tuple[str, ...]]] = [
     (["montecarlo", "{file}", "--threads", "257", "--quiet"], ("--threads", "to 256")),
     (["tune", "{file}", "--threads", "100000", "--quiet"], ("--threads", "to 256")),
     (["identify", "example_gimbal_log", "--threads", "257"], ("--threads", "to 256")),
+    # Errors of what a response builds from an option name the option (issue 23).
+    (["step", "{file}", "--duration", "0.05"], ("--duration: must be longer than the last 0.1 s",)),
+    (["step", "{file}", "--amplitude", "1e300"], ("--amplitude: too large",)),
+    (["step", "{file}", "--duration", "1e9"], ("--duration: gives a run too long",)),
+    (["bode", "{file}", "--frequencies", "1e-9"], ("--frequencies: gives a run too long",)),
+    (["bode", "{file}", "--amplitude", "1e300"], ("--amplitude: too large",)),
     (["run", "{file}", "--controller", "b"], ("{file}", "controllers.b", "known: a")),
     (["run", "{differentiator}"], ("{differentiator}", "controllers: none to run")),
     (["tune", "{differentiator}", "--quiet"], ("controllers: the scenario has none to tune",)),

@@ -146,20 +146,37 @@ def main(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     stem = args.out / f"{scenario.name}_{args.verb}_{args.axis}"
     options: dict[str, Any] = {"axis": args.axis, "amplitude": amplitude}
-    if args.verb == "step":
-        options["duration"] = positive_option("--duration", args.duration, "s")
-        return _step(scenario, labels, options, stem)
-    options["frequencies"] = _frequencies(args.frequencies)
-    options["excitation"] = _choice("--input", args.input, ("reference", "disturbance", "base"))
     try:
+        if args.verb == "step":
+            options["duration"] = positive_option("--duration", args.duration, "s")
+            return _step(scenario, labels, options, stem)
+        options["frequencies"] = _frequencies(args.frequencies)
+        excitations = ("reference", "disturbance", "base")
+        options["excitation"] = _choice("--input", args.input, excitations)
         return _bode(scenario, labels, options, stem)
     except ScenarioError as error:
         if error.source != "arguments":
             raise
-        # An argument the responses checked (the frequencies against the sample rate): named
-        # as the option it came from.
-        field, message = str(error).removeprefix("arguments: ").split(": ", 1)
-        raise ScenarioError(f"--{field.removesuffix('[]')}", message) from None
+        raise _as_option(error, args.verb) from None
+
+
+def _as_option(error: ScenarioError, verb: str) -> ScenarioError:
+    """An error of an argument the responses checked, named as the option it came from: the
+    signal a response builds from ``--amplitude``, the run length from ``--duration`` (step) or
+    from the lowest of ``--frequencies`` (bode)."""
+    field, message = str(error).removeprefix("arguments: ").split(": ", 1)
+    if field == "final_window":
+        return ScenarioError(
+            "--duration",
+            f"must be longer than the last {responses.FINAL_WINDOW:g} s, over which the "
+            "steady-state error is read",
+        )
+    if field in ("loop.reference", "loop.disturbance", "loop.base_motion"):
+        return ScenarioError("--amplitude", f"too large: the excited signal {message}")
+    if field == "loop.duration":
+        option = "--duration" if verb == "step" else "--frequencies"
+        return ScenarioError(option, f"gives a run too long: {message}")
+    return ScenarioError(f"--{field.removesuffix('[]')}", message)
 
 
 def _each(scenario: Scenario, labels: list[str], run: Any, options: dict[str, Any]) -> list[Any]:

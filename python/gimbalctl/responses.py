@@ -63,6 +63,8 @@ GAIN_FLOOR_DB = -200.0
 #: friction, which holds an axis still under a smaller one), and 2° (0.0349 rad) of base motion.
 AMPLITUDES = {"reference": 0.05, "disturbance": 0.5, "base": 0.0349}
 
+#: Seconds at the end of a step response over which the steady-state error is read.
+FINAL_WINDOW = 0.1
 #: Default excitation frequencies of :func:`frequency_response`, Hz: 0.1 to 20 Hz, 30 points
 #: (a step of 20 %, fine enough to resolve the peaks of the tuned loops near 5-8 Hz).
 FREQUENCIES = tuple(float(f) for f in np.round(np.logspace(-1, math.log10(20.0), 30), 4))
@@ -154,7 +156,7 @@ def step_response(
     axis: int | str = "roll",
     amplitude: float = 0.1,
     duration: float = 2.0,
-    final_window: float = 0.1,
+    final_window: float = FINAL_WINDOW,
     settling_threshold: float = 0.02,
     rise_time_limits: tuple[float, float] = (0.1, 0.9),
     torque_limit: float | Sequence[float] | None = None,
