@@ -196,7 +196,8 @@ OPTION_CASES: list[tuple[list[str], tuple[str, ...]]] = [
     (["run", "{file}", "--settling-time", "nan"], ("--settling-time", "finite")),
     (["run", "{file}", "--settling-time", "inf"], ("--settling-time", "finite")),
     (["run", "{file}", "--settling-time", "-1"], ("--settling-time", ">= 0")),
-    (["run", "{file}", "--out", "{file}"], ("{file}",)),
+    (["run", "{file}", "--out", "{file}"], ("--out", "{file} is a file, not a folder")),
+    (["scenarios", "--copy", "x" * 300], ("File name too long",)),
     (["run", "{file}", "--out", "{file}/below"], ("{file}",)),
     (["montecarlo", "{file}", "--runs", "0", "--quiet"], ("--runs", "MAX_RUNS")),
     (["montecarlo", "{file}", "--runs", "10000000", "--quiet"], ("--runs", "MAX_RUNS")),
@@ -464,3 +465,15 @@ def test_ctrl_c_stops_a_long_rust_loop(call: str) -> None:
     process.send_signal(signal.SIGINT)
     out, _ = process.communicate(timeout=120)
     assert out.split("\n")[:2] == ["interrupted", "runs again 10"], out
+
+
+def test_controller_whose_update_raises_when_read_is_a_controller_error() -> None:
+    from gimbalctl.custom import ControllerError
+
+    class Broken:
+        @property
+        def update(self) -> Any:
+            raise ValueError("boom")
+
+    with pytest.raises(ControllerError, match="reading its update raised ValueError: boom"):
+        simulate(controller=Broken(), duration=0.01)

@@ -239,6 +239,17 @@ def _reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: Verbs whose --out names a file, not a folder.
+FILE_OUTPUTS = ("excite",)
+
+
+def _check_out(args: argparse.Namespace) -> None:
+    """An output folder that is an existing file, refused naming --out before any work."""
+    out = getattr(args, "out", None)
+    if out is not None and args.verb not in FILE_OUTPUTS and Path(out).is_file():
+        raise ScenarioError("--out", f"{out} is a file, not a folder")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``gimbalctl`` command."""
     parser = _parser()
@@ -247,6 +258,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return EXIT_USAGE
     try:
+        _check_out(args)
         if args.verb == "run":
             return _run(args)
         if args.verb == "montecarlo":
@@ -273,15 +285,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UnicodeDecodeError as error:
         print(f"gimbalctl: error: not UTF-8 text: {error.reason}", file=sys.stderr)
         return EXIT_USAGE
-    except (NotADirectoryError, FileExistsError, IsADirectoryError, PermissionError) as error:
-        # An output path that is a file, lies below one, or may not be written.
-        path = error.filename if error.filename is not None else "output"
-        print(f"gimbalctl: error: {path}: {error.strerror}", file=sys.stderr)
-        return EXIT_USAGE
     except BrokenPipeError:
         # Whoever read the output went away (`gimbalctl ... | head`): stop quietly.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except OSError as error:
+        # An output path that is a file, lies below one, may not be written, has too long a
+        # name or loops through links: the system's reason, on one line.
+        path = error.filename if error.filename is not None else "output"
+        print(f"gimbalctl: error: {path}: {error.strerror or error}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":

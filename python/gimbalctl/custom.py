@@ -22,6 +22,7 @@ as they are), a torque that is not three finite numbers, an unknown key.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from typing import Any, Protocol, TypeGuard
 
@@ -76,13 +77,21 @@ class ControllerError(RuntimeError):
 
 
 def is_controller_object(value: object) -> TypeGuard[ControllerObject]:
-    """Whether ``value`` is a controller object rather than a label or a table."""
-    return not isinstance(value, str | Mapping) and callable(getattr(value, "update", None))
+    """Whether ``value`` is a controller object rather than a label or a table: it has an
+    ``update`` (found without reading it, so a property that raises is the object's failure,
+    reported by :func:`run`, not an error here)."""
+    if isinstance(value, str | Mapping):
+        return False
+    found = inspect.getattr_static(value, "update", None)
+    return isinstance(found, property) or callable(found)
 
 
 def label_of(controller: object) -> str:
     """The object's ``label`` attribute if it is a string, else its class name."""
-    label = getattr(controller, "label", None)
+    try:
+        label = getattr(controller, "label", None)
+    except Exception:
+        label = None
     return label if isinstance(label, str) and label else type(controller).__name__
 
 
@@ -97,6 +106,15 @@ def run(
     ``record_every``, ``settling_time`` of :func:`gimbalctl.simulate`); the raw dict of
     ``_core.simulate_object``. Raises :class:`ControllerError` if the object ended the run,
     ``ValueError`` naming the field of an invalid table."""
+    for name in ("update", "reset"):
+        try:
+            getattr(controller, name, None)
+        except Exception as error:
+            # An attribute that raises when it is read (a property) is the object's failure.
+            raise ControllerError(
+                f"controller {label_of(controller)}: reading its {name} raised "
+                f"{type(error).__name__}: {error}"
+            ) from error
     raw = _core.simulate_object(
         controller, loop, plant=plant, torque_limit=torque_limit, **recording
     )
