@@ -4,7 +4,10 @@
 over every sample, for three adaptive laws: the paper's eq. (34), with σ-modification and with
 projection. Each law runs in its own process, first for one minute and then for the hour, so
 the peak resident memory of the two can be compared: memory must not grow with the duration.
-Prints one table; exits 1 if a law's weights are not finite or memory grew by more than 10 %.
+Prints one table; exits 1 if a law's weights are not finite, memory grew by more than 10 %, the
+projection let a weight norm past its bound, or σ-modification let the norms of the second half
+of the run grow past 1.25 times the largest of the first half (bounded weights, as each law
+promises). The paper's law promises no bound: its drift (last minute over first) is reported.
 
     python tests/soak.py [--duration 3600] [--json out.json]
 """
@@ -21,6 +24,9 @@ from typing import Any
 
 import numpy as np
 
+#: Growth of the largest weight norm from the first half of the run to the second that still
+#: counts as bounded.
+GROWTH = 1.25
 #: The adaptive laws compared: the network table's leakage σ (1/s) and weight bound (‖Ŵ‖_F).
 LAWS: dict[str, dict[str, float]] = {
     "paper, eq. (34)": {},
@@ -58,6 +64,8 @@ def run(law: str, duration: float) -> dict[str, Any]:
         "max_weight_norm": float(norms.max()),
         "first_minute_weight_norm": float(norms[:, :minute].max()),
         "last_minute_weight_norm": float(norms[:, -minute:].max()),
+        "first_half_weight_norm": float(norms[:, : max(norms.shape[1] // 2, 1)].max()),
+        "second_half_weight_norm": float(norms[:, norms.shape[1] // 2 :].max()),
         "iae_per_s": float(result.metrics["iae"].sum() / duration),
         "finite": bool(np.isfinite(norms).all()),
     }
@@ -95,15 +103,30 @@ def main() -> int:
     )
     print(" | ".join(header))
     healthy = True
+    verdicts = []
     for law, (short, full) in rows.items():
         grew = full["peak_rss_mib"] > 1.1 * short["peak_rss_mib"]
         healthy &= full["finite"] and not grew and full["stopped"] is None
+        settings = LAWS[law]
+        if "weight_bound" in settings:
+            within = full["max_weight_norm"] <= settings["weight_bound"] * (1 + 1e-9)
+            verdicts.append(f"{law}: weights within the bound: {within}")
+            healthy &= within
+        elif "leakage" in settings:
+            bounded = full["second_half_weight_norm"] <= GROWTH * full["first_half_weight_norm"]
+            verdicts.append(f"{law}: weights bounded (second half ≤ {GROWTH}× first): {bounded}")
+            healthy &= bounded
+        else:
+            drift = full["last_minute_weight_norm"] / max(full["first_minute_weight_norm"], 1e-300)
+            verdicts.append(f"{law}: weights drift ×{drift:.3g} from the first minute to the last")
         print(
             f"{law} | {full['seconds']:.1f} | {short['peak_rss_mib']:.0f} / "
             f"{full['peak_rss_mib']:.0f} | {full['max_weight_norm']:.3g} | "
             f"{full['first_minute_weight_norm']:.3g} / {full['last_minute_weight_norm']:.3g} | "
             f"{full['iae_per_s']:.3g}"
         )
+    for verdict in verdicts:
+        print(verdict)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as handle:
             json.dump({law: {"short": s, "full": f} for law, (s, f) in rows.items()}, handle)

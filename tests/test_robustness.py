@@ -477,3 +477,20 @@ def test_controller_whose_update_raises_when_read_is_a_controller_error() -> Non
 
     with pytest.raises(ControllerError, match="reading its update raised ValueError: boom"):
         simulate(controller=Broken(), duration=0.01)
+
+
+def test_soak_checks_what_it_reports() -> None:
+    """`make soak` (tests/soak.py) on two simulated minutes: the projection and σ-modification
+    verdicts are printed and hold, the paper law's drift is reported, and the exit status is 0."""
+    soak = Path(__file__).parent / "soak.py"
+    done = subprocess.run(
+        [sys.executable, str(soak), "--duration", "120"],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "projection, ‖Ŵ‖ ≤ 5: weights within the bound: True" in done.stdout
+    assert "weights bounded (second half ≤ 1.25× first): True" in done.stdout
+    assert "paper, eq. (34): weights drift ×" in done.stdout
