@@ -447,12 +447,15 @@ except KeyboardInterrupt:
         '_core.simulate({"kind": "pid"}, {"duration": 9000.0}, record=())',
         # The pitch axis alone (decoupled): turning, with no gimbal lock ahead.
         "_core.simulate_open_loop(np.tile([0.0, 0.1, 0.0], (3_000_000, 1)), 1e-3)",
+        '_core.batch({"kind": "pid"}, {"duration": 5.0}, runs=20_000)',
+        '_core.batch_gains([{"kind": "pid"}] * 20_000, {"duration": 5.0})',
     ],
-    ids=["simulate", "simulate_open_loop"],
+    ids=["simulate", "simulate_open_loop", "batch", "batch_gains"],
 )
 def test_ctrl_c_stops_a_long_rust_loop(call: str) -> None:
-    """Ctrl-C a second into a run of minutes ends it with KeyboardInterrupt (the loop asks
-    Python for signals every 32768 samples), and the module runs again at once."""
+    """Ctrl-C a second into a run of minutes ends it with KeyboardInterrupt (a loop asks
+    Python for signals every 32768 samples; a batch's waiting thread every 20 ms, and its
+    workers stop after their current run), and the module runs again at once."""
     import signal
 
     process = subprocess.Popen(

@@ -4,6 +4,7 @@
 
 use gc::{ClosedLoop, MetricsAccumulator, RunMetrics, Signal3, Vector3};
 use gimbalctl_core as gc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crate::config::NEURONS;
 
@@ -282,38 +283,67 @@ impl Batch {
         })
     }
 
-    /// Runs `first .. first + count` over `threads` threads, in order.
+    /// Runs `first .. first + count` over `threads` threads, in order; `None` when
+    /// `interrupted` (asked while the threads work) said to stop.
     pub fn run_range(
         &self,
         first: u64,
         count: u64,
         threads: usize,
-    ) -> Result<Vec<RunOutcome>, gc::Error> {
+        interrupted: &mut dyn FnMut() -> bool,
+    ) -> Result<Option<Vec<RunOutcome>>, gc::Error> {
         let threads = threads.clamp(1, count.max(1) as usize);
         let per_thread = count.div_ceil(threads as u64);
+        let stop = AtomicBool::new(false);
         std::thread::scope(|scope| {
             let handles: Vec<_> = (0..threads as u64)
                 .map(|t| {
                     let start = first + t * per_thread;
                     let end = (start + per_thread).min(first + count);
+                    let stop = &stop;
                     scope.spawn(move || {
                         (start..end)
+                            .take_while(|_| !stop.load(Ordering::Relaxed))
                             .map(|i| self.run(i))
                             .collect::<Result<Vec<_>, _>>()
                     })
                 })
                 .collect();
-            let mut all = Vec::with_capacity(count as usize);
-            for handle in handles {
-                all.extend(
-                    handle
-                        .join()
-                        .unwrap_or_else(|panic| std::panic::resume_unwind(panic))?,
-                );
-            }
-            Ok(all)
+            let parts = join_all(handles, &stop, interrupted)?;
+            Ok(parts.map(|parts| parts.into_iter().flatten().collect()))
         })
     }
+}
+
+/// How often the thread that waits for a batch looks whether the workers are done (a batch
+/// ends at most this late), and every how many looks it asks whether to stop (about 20 ms).
+const POLL: std::time::Duration = std::time::Duration::from_millis(1);
+const ASK_EVERY: u32 = 20;
+
+/// The workers' results in order, or `None` when `interrupted` (asked every [`ASK_EVERY`]
+/// polls while they work) said to stop: `stop` is set so that each ends after its current run.
+fn join_all<T>(
+    handles: Vec<std::thread::ScopedJoinHandle<'_, Result<T, gc::Error>>>,
+    stop: &AtomicBool,
+    interrupted: &mut dyn FnMut() -> bool,
+) -> Result<Option<Vec<T>>, gc::Error> {
+    let mut polls = 0u32;
+    while !handles.iter().all(|h| h.is_finished()) {
+        polls = polls.wrapping_add(1);
+        if polls.is_multiple_of(ASK_EVERY) && !stop.load(Ordering::Relaxed) && interrupted() {
+            stop.store(true, Ordering::Relaxed);
+        }
+        std::thread::sleep(POLL);
+    }
+    let mut parts = Vec::with_capacity(handles.len());
+    for handle in handles {
+        parts.push(
+            handle
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic))?,
+        );
+    }
+    Ok((!stop.load(Ordering::Relaxed)).then_some(parts))
 }
 
 /// One scenario variant of a gain-set batch: a plant, its initial state and a loop.
@@ -369,20 +399,25 @@ impl GainSets {
     }
 
     /// Every run, controller-major, over `threads` threads that take the next run as they
-    /// finish one (runs that diverge end early, so a static split would leave threads idle).
-    pub fn run_all(&self, threads: usize) -> Result<Vec<RunOutcome>, gc::Error> {
-        use std::sync::atomic::{AtomicUsize, Ordering};
+    /// finish one (runs that diverge end early, so a static split would leave threads idle);
+    /// `None` when `interrupted` (asked while the threads work) said to stop.
+    pub fn run_all(
+        &self,
+        threads: usize,
+        interrupted: &mut dyn FnMut() -> bool,
+    ) -> Result<Option<Vec<RunOutcome>>, gc::Error> {
         let total = self.controllers.len() * self.variants.len();
         let next = AtomicUsize::new(0);
         let threads = threads.clamp(1, total.max(1));
-        let mut done: Vec<(usize, RunOutcome)> = std::thread::scope(|scope| {
+        let stop = AtomicBool::new(false);
+        let parts = std::thread::scope(|scope| {
             let handles: Vec<_> = (0..threads)
                 .map(|_| {
                     scope.spawn(|| {
                         let mut mine = Vec::new();
                         loop {
                             let index = next.fetch_add(1, Ordering::Relaxed);
-                            if index >= total {
+                            if index >= total || stop.load(Ordering::Relaxed) {
                                 return Ok(mine);
                             }
                             mine.push((index, self.run(index)?));
@@ -390,16 +425,12 @@ impl GainSets {
                     })
                 })
                 .collect();
-            let mut all = Vec::with_capacity(total);
-            for handle in handles {
-                let part: Result<Vec<_>, gc::Error> = handle
-                    .join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-                all.extend(part?);
-            }
-            Ok::<_, gc::Error>(all)
+            join_all(handles, &stop, interrupted)
         })?;
-        done.sort_unstable_by_key(|(index, _)| *index);
-        Ok(done.into_iter().map(|(_, outcome)| outcome).collect())
+        Ok(parts.map(|parts| {
+            let mut done: Vec<(usize, RunOutcome)> = parts.into_iter().flatten().collect();
+            done.sort_unstable_by_key(|(index, _)| *index);
+            done.into_iter().map(|(_, outcome)| outcome).collect()
+        }))
     }
 }

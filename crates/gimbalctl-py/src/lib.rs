@@ -280,10 +280,22 @@ mod _core {
             stop_when_unbounded,
             variation_limit: None,
         };
+        let mut pending = None;
         let outcomes = py
-            .detach(move || job.run_range(first_run, runs, thread_count(threads)))
+            .detach(|| {
+                let mut interrupted = || super::record::python_signals(&mut pending);
+                job.run_range(first_run, runs, thread_count(threads), &mut interrupted)
+            })
             .map_err(to_py_err)?;
+        let Some(outcomes) = outcomes else {
+            return Err(pending.unwrap_or_else(interrupt_error));
+        };
         super::record::batch_dict(py, &outcomes)
+    }
+
+    /// The error of a batch stopped by a signal whose exception was already taken.
+    fn interrupt_error() -> PyErr {
+        pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")
     }
 
     /// `threads`, or every core for 0.
@@ -416,9 +428,16 @@ mod _core {
             error_bound,
             stop_when_unbounded,
         };
+        let mut pending = None;
         let outcomes = py
-            .detach(move || job.run_all(thread_count(threads)))
+            .detach(|| {
+                let mut interrupted = || super::record::python_signals(&mut pending);
+                job.run_all(thread_count(threads), &mut interrupted)
+            })
             .map_err(to_py_err)?;
+        let Some(outcomes) = outcomes else {
+            return Err(pending.unwrap_or_else(interrupt_error));
+        };
         let out = super::record::outcome_dict(py, &outcomes, &[rows, columns])?;
         let stopped: Vec<Vec<Option<String>>> = outcomes
             .chunks(columns)
