@@ -113,18 +113,8 @@ impl<T: Real> Controller<T> for Ladrc<T> {
         let p = &self.params;
         let frame = p.nominal.frame(&measurement.angles, &measurement.rates)?;
         let mut differentiator = self.differentiator;
-        let derived = match (reference.rates, reference.accelerations) {
-            (Some(_), Some(_)) => None,
-            _ => Some(differentiator.update(&reference.angles, dt)?),
-        };
-        let rate_d = reference
-            .rates
-            .or(derived.map(|d| d.rate))
-            .unwrap_or_else(Vector3::zeros);
-        let accel_d = reference
-            .accelerations
-            .or(derived.map(|d| d.acceleration))
-            .unwrap_or_else(Vector3::zeros);
+        let used = differentiator.complete(reference, dt)?;
+        let (rate_d, accel_d) = (used.rate, used.acceleration);
         let mut observer = self.observer;
         if !observer.started() {
             observer.start(&measurement.angles, &measurement.rates)?;

@@ -8,7 +8,7 @@
 //! `fhan` (the paper's `fst` uses the sample step for both: `h0 = h`).
 
 use crate::Error;
-use crate::controller::MAX_STEP;
+use crate::controller::{MAX_STEP, Reference};
 use crate::math::{
     Real, Vector3, all_finite, ensure_bounded, ensure_control_step, has_finite_reciprocal, lit,
     sign,
@@ -192,6 +192,17 @@ pub struct Derivatives<T> {
     pub acceleration: Vector3<T>,
 }
 
+/// The reference derivatives a controller uses ([`TwoStageDifferentiator::complete`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct UsedDerivatives<T> {
+    /// `ẋd`, given or derived.
+    pub rate: Vector3<T>,
+    /// `ẍd`, given or derived.
+    pub acceleration: Vector3<T>,
+    /// The differentiator's output, when it was stepped.
+    pub derived: Option<Derivatives<T>>,
+}
+
 /// Two cascaded stages, eqs. (26)-(27): stage II tracks stage I's new rate `xd2(t + Δt)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TwoStageDifferentiator<T> {
@@ -200,6 +211,35 @@ pub struct TwoStageDifferentiator<T> {
 }
 
 impl<T: Real> TwoStageDifferentiator<T> {
+    /// The reference's rate and acceleration as a controller uses them: what the reference
+    /// gives, the rest from this differentiator, stepped on the reference angles only when one
+    /// is missing; and the differentiator's output when it was stepped. Inlined: called out of
+    /// line it cost the sliding-mode update 116 instructions a sample (benches/README.md counts).
+    #[inline(always)]
+    pub(crate) fn complete(
+        &mut self,
+        reference: &Reference<T>,
+        dt: T,
+    ) -> Result<UsedDerivatives<T>, Error> {
+        let derived = match (reference.rates, reference.accelerations) {
+            (Some(_), Some(_)) => None,
+            _ => Some(self.update(&reference.angles, dt)?),
+        };
+        let rate = reference
+            .rates
+            .or(derived.map(|d| d.rate))
+            .unwrap_or_else(Vector3::zeros);
+        let acceleration = reference
+            .accelerations
+            .or(derived.map(|d| d.acceleration))
+            .unwrap_or_else(Vector3::zeros);
+        Ok(UsedDerivatives {
+            rate,
+            acceleration,
+            derived,
+        })
+    }
+
     /// A cascade after validating `params`.
     pub fn new(params: TwoStageParams<T>) -> Result<Self, Error> {
         Ok(Self {
