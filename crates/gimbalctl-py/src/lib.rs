@@ -10,6 +10,7 @@ mod blocks;
 mod callback;
 mod config;
 mod export;
+mod open_loop;
 mod record;
 mod stepwise;
 
@@ -19,10 +20,10 @@ use pyo3::prelude::*;
 mod _core {
     use super::args::*;
     use super::config::{self, Section, field_error};
-    use super::record::{Recording, columns, into_dict, vector3};
+    use super::record::{Recording, into_dict, vector3};
     use gc::Vector3;
     use gimbalctl_core as gc;
-    use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+    use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1};
     use pyo3::prelude::*;
     use pyo3::types::PyDict;
 
@@ -91,71 +92,6 @@ mod _core {
         out.set_item("rates", d.rates.as_slice().to_vec().into_pyarray(py))?;
         out.set_item("friction", d.friction.as_slice().to_vec().into_pyarray(py))?;
         out.set_item("held", d.held.to_vec())?;
-        Ok(out)
-    }
-
-    /// Open-loop run: the torque rows `torques[k]` (shape `(n, 3)`, N·m) are held over samples of
-    /// `sample_time` s. Returns `time` (n + 1), `angles`, `rates` (3, n + 1) and `friction` (3, n).
-    /// The whole loop runs in Rust with the GIL released.
-    #[pyfunction]
-    #[pyo3(signature = (torques, sample_time, *, plant=None, disturbance=None))]
-    fn simulate_open_loop<'py>(
-        py: Python<'py>,
-        torques: PyReadonlyArray2<'py, f64>,
-        #[pyo3(from_py_with = arg_sample_time)] sample_time: f64,
-        plant: Option<&Bound<'py, PyAny>>,
-        disturbance: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let config = config::plant(plant, "plant")?;
-        let signal = config::signal(disturbance, "disturbance")?;
-        let torques = torques.as_array();
-        if torques.ncols() != 3 {
-            return Err(field_error("torques", "must have shape (n, 3)"));
-        }
-        let rows: Vec<Vector3<f64>> = torques
-            .rows()
-            .into_iter()
-            .map(|r| Vector3::new(r[0], r[1], r[2]))
-            .collect();
-        let mut model = gc::Plant::new(config.params, config.initial).map_err(to_py_err)?;
-        let slow = config
-            .params
-            .coarse_steps_resolve(signal.highest_frequency());
-        let prepared = gc::PreparedSignal::new(signal);
-        let mut pending = None;
-        let result = py.detach(|| {
-            let mut angles = vec![model.state().angles];
-            let mut rates = vec![model.state().rates];
-            let mut friction = Vec::with_capacity(rows.len());
-            for (k, torque) in rows.iter().enumerate() {
-                if k % super::record::INTERRUPT_PERIOD == super::record::INTERRUPT_PERIOD - 1
-                    && super::record::python_signals(&mut pending)
-                {
-                    break;
-                }
-                let t = sample_time * k as f64;
-                // Coarse plant steps only where the disturbance is smooth (see `Stepping`).
-                let smooth = slow && !signal.has_edge_in(t, t + sample_time);
-                // Anchored at each sample as the closed loop anchors it, so a closed-loop run's
-                // torques replayed here give its trajectory bit for bit.
-                let anchored = prepared.anchored(t);
-                let disturbance = |time| anchored.value_at(time);
-                friction.push(model.step_with(torque, t, sample_time, disturbance, smooth)?);
-                angles.push(model.state().angles);
-                rates.push(model.state().rates);
-            }
-            Ok::<_, gc::Error>((angles, rates, friction))
-        });
-        if let Some(error) = pending {
-            return Err(error);
-        }
-        let (angles, rates, friction) = result.map_err(to_py_err)?;
-        let out = PyDict::new(py);
-        let time: Vec<f64> = (0..angles.len()).map(|k| sample_time * k as f64).collect();
-        out.set_item("time", time.into_pyarray(py))?;
-        out.set_item("angles", columns(py, &angles))?;
-        out.set_item("rates", columns(py, &rates))?;
-        out.set_item("friction", columns(py, &friction))?;
         Ok(out)
     }
 
@@ -523,6 +459,9 @@ mod _core {
 
     #[pymodule_export]
     use super::callback::simulate_object;
+
+    #[pymodule_export]
+    use super::open_loop::simulate_open_loop;
 
     #[pymodule_export]
     use super::stepwise::{PyControlOutput, PyController, PyPlant};
