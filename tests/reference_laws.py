@@ -1,4 +1,5 @@
-"""Independent NumPy references of the baseline laws: PID, SMC, FTSMC, GFTSMC and LADRC.
+"""Independent NumPy references of the baseline laws: PID, SMC, FTSMC, GFTSMC and LADRC, and of
+the laws beyond the paper: GFTSMC and NNFTSMC with an extended state observer, and STSMC.
 
 Each is written from the equations, as plain loops over the axes, to check the Rust core's
 closed-loop runs against (``test_reference_laws.py``); the plant, G, H and Han's fhan come from
@@ -44,6 +45,18 @@ G⁻¹(T - H θ̇); its exact discretisation over h gives Φ and Γ; the current
 comes from Ackermann's formula for the observer poles all at e^(-ω_o h) (L = p(Φ) O⁻¹ e3 with
 O the observability matrix, then Lc = Φ⁻¹ L); the law is T = G (ẍd + ω_c² (xd - z1)
 + 2 ω_c (ẋd - z2) - z3) + H θ̇.
+
+Han's nonlinear observer (the ``fal`` form) corrects the rate and the disturbance with
+Lc_i δ^(1-α_i) fal(ε, α_i, δ), fal(ε, α, δ) = ε/δ^(1-α) for |ε| ≤ δ and |ε|^α sign ε beyond,
+α2 = 1/2, α3 = 1/4, the angle linearly (the repository's scaling, ``eso.rs``).
+
+The sliding-mode law with an observer adds -G z3 to the torque, z3 the total disturbance of
+θ̈ = G⁻¹ (T - Ŵᵀh - H θ̇) + f, the observer predicted with the torque applied; with the
+network too, Ŵᵀh is part of that known model. Super-twisting (Levant; Moreno and Osorio 2012)
+adds -k1 |s|^(1/2) sign s + v to the reaching law with v̇ = -k2 sign s, v stepped by forward
+Euler after the sample and held on an axis whose torque is at the limit. The network is eqs.
+(30)-(33) as ``reference.NnftsmcReference`` writes it (paper's centres, widths and Γ, zero
+initial weights, saturated axes not adapting).
 """
 
 from __future__ import annotations
@@ -52,7 +65,7 @@ from typing import Any
 
 import numpy as np
 
-from reference import TABLE1, fhan, g_matrix, h_matrix, spow
+from reference import TABLE1, NnftsmcReference, fhan, g_matrix, h_matrix, spow
 
 
 class TwoStageDifferentiator:
@@ -114,6 +127,9 @@ class SlidingModeLaw:
         torque_limit: float | None = None,
         error_from_differentiator: bool = False,
         nominal: dict[str, float] | None = None,
+        observer: Observer | None = None,
+        twisting: tuple[float, float] | None = None,
+        network: bool = False,
     ) -> None:
         self.alpha = np.asarray(alpha, float)
         self.beta = np.asarray(beta, float)
@@ -128,6 +144,10 @@ class SlidingModeLaw:
         self.error_from_differentiator = error_from_differentiator
         self.nominal = nominal  # the inertias of the controller's model of eq. (10), or Table 1's
         self.differentiator = TwoStageDifferentiator()
+        self.observer = observer
+        self.twisting = twisting  # (k1, k2) of the super-twisting term
+        self.v = np.zeros(3)
+        self.weights = np.zeros((7, 3)) if network else None
 
     @classmethod
     def gftsmc(cls, torque_limit: float | None = None, **options: Any) -> SlidingModeLaw:
@@ -149,8 +169,20 @@ class SlidingModeLaw:
     def ftsmc(cls, beta: float = 10.0, k: float = 10.0, layer: float = 0.05) -> SlidingModeLaw:
         return cls(alpha=(0.0,) * 3, beta=(beta,) * 3, switching=(k,) * 3, layer=layer)
 
+    @classmethod
+    def stsmc(cls, k1: float = 40.0, k2: float = 700.0, **options: Any) -> SlidingModeLaw:
+        """GFTSMC's surface and Ψ with the super-twisting term in place of Φ sig^(n/m)(s)."""
+        return cls(
+            alpha=(1.43, 3.20, 5.48),
+            beta=(1.95, 1.90, 2.02),
+            psi=(45.65, 33.78, 11.81),
+            twisting=(k1, k2),
+            **options,
+        )
+
     def update(self, theta, omega, xd, dt):
         tracked, rate_d, accel_d = self.differentiator.update(np.asarray(xd, float), dt)
+        z = None if self.observer is None else self.observer.correct(theta, omega, dt)
         b = np.linalg.inv(g_matrix(theta, inertia=self.nominal))
         a = -b @ h_matrix(theta, omega, inertia=self.nominal)
         # e = x1 - xd (eq. 17), or the reading e = x1 - xd1 with the differentiator's angle.
@@ -175,9 +207,33 @@ class SlidingModeLaw:
                 - self.phi[i] * spow(s[i], self.n_over_m)
                 - self.switching[i] * switch
             )
+            if self.twisting is not None:
+                wanted[i] += self.v[i] - self.twisting[0] * np.sqrt(abs(s[i])) * np.sign(s[i])
+        g = g_matrix(theta, inertia=self.nominal)
         torque = np.linalg.solve(b, wanted)
+        learned = np.zeros(3)
+        if self.weights is not None:
+            ref = NnftsmcReference
+            hx = np.exp(
+                -((omega[None, :] - ref.centres[:, None]) ** 2).sum(axis=1) / (2 * ref.width**2)
+            )
+            learned = self.weights.T @ hx
+        torque = torque + learned
+        if z is not None:
+            torque = torque - g @ z[2]
+        unlimited = torque
         if self.torque_limit is not None:
             torque = np.clip(torque, -self.torque_limit, self.torque_limit)
+        free = torque == unlimited
+        if self.observer is not None:
+            h = h_matrix(theta, omega, inertia=self.nominal)
+            self.observer.predict(np.linalg.solve(g, torque - learned - h @ omega), dt)
+        if self.twisting is not None:
+            self.v = np.where(free, self.v - self.twisting[1] * np.sign(s) * dt, self.v)
+        if self.weights is not None:
+            step = dt * (-np.outer(hx, (s @ b) * NnftsmcReference.gamma))
+            step[:, ~free] = 0.0
+            self.weights = self.weights + step
         return torque, s
 
 
@@ -240,31 +296,63 @@ def ladrc_gains(omega_o: float, h: float) -> tuple[np.ndarray, np.ndarray, np.nd
     return phi, gamma, np.linalg.solve(phi, predictive)
 
 
+def fal(e: float, alpha: float, delta: float) -> float:
+    """Han's fal(e, α, δ)."""
+    if abs(e) <= delta:
+        return e / delta ** (1.0 - alpha)
+    return abs(e) ** alpha * float(np.sign(e))
+
+
+class Observer:
+    """The extended state observer of every axis: rows θ, θ̇, f, one column per axis."""
+
+    def __init__(self, bandwidth=100.0, fal_band: float | None = None) -> None:
+        self.bandwidth = np.broadcast_to(np.asarray(bandwidth, float), (3,))
+        self.fal_band = fal_band
+        self.z: np.ndarray | None = None
+        self.beyond_band = 0  # corrections whose innovation was beyond the fal band
+        self.corrections = 0
+
+    def correct(self, theta, omega, dt) -> np.ndarray:
+        if self.z is None:
+            self.z = np.vstack([theta, omega, np.zeros(3)])
+        for i in range(3):
+            _, _, lc = ladrc_gains(self.bandwidth[i], dt)
+            e = theta[i] - self.z[0, i]
+            shaped = np.array([e, e, e])
+            self.corrections += 1
+            if self.fal_band is not None:
+                d = self.fal_band
+                self.beyond_band += abs(e) > d
+                shaped[1] = d**0.5 * fal(e, 0.5, d)
+                shaped[2] = d**0.75 * fal(e, 0.25, d)
+            self.z[:, i] += lc * shaped
+        return self.z
+
+    def predict(self, known, dt) -> None:
+        assert self.z is not None
+        for i in range(3):
+            phi, gamma, _ = ladrc_gains(self.bandwidth[i], dt)
+            self.z[:, i] = phi @ self.z[:, i] + gamma * known[i]
+
+
 class LadrcLaw:
     """Linear ADRC on the nominal model of Table 1 (module docs)."""
 
     def __init__(self, bandwidth=20.0, observer=100.0, torque_limit: float | None = None) -> None:
         self.bandwidth = np.broadcast_to(np.asarray(bandwidth, float), (3,))
-        self.observer = np.broadcast_to(np.asarray(observer, float), (3,))
         self.torque_limit = torque_limit
         self.differentiator = TwoStageDifferentiator()
-        self.z: np.ndarray | None = None  # rows θ, θ̇, f; one column per axis
+        self.estimator = Observer(observer)
 
     def update(self, theta, omega, xd, dt):
         _, rate_d, accel_d = self.differentiator.update(np.asarray(xd, float), dt)
-        if self.z is None:
-            self.z = np.vstack([theta, omega, np.zeros(3)])
-        for i in range(3):
-            _, _, lc = ladrc_gains(self.observer[i], dt)
-            self.z[:, i] += lc * (theta[i] - self.z[0, i])
+        z = self.estimator.correct(theta, omega, dt)
         g, h = g_matrix(theta), h_matrix(theta, omega)
         w = self.bandwidth
-        v = accel_d + w * w * (xd - self.z[0]) + 2 * w * (rate_d - self.z[1]) - self.z[2]
+        v = accel_d + w * w * (xd - z[0]) + 2 * w * (rate_d - z[1]) - z[2]
         torque = g @ v + h @ omega
         if self.torque_limit is not None:
             torque = np.clip(torque, -self.torque_limit, self.torque_limit)
-        known = np.linalg.solve(g, torque - h @ omega)
-        for i in range(3):
-            phi, gamma, _ = ladrc_gains(self.observer[i], dt)
-            self.z[:, i] = phi @ self.z[:, i] + gamma * known[i]
+        self.estimator.predict(np.linalg.solve(g, torque - h @ omega), dt)
         return torque, np.asarray(xd, float) - theta

@@ -1,5 +1,5 @@
-"""PID, SMC, FTSMC, GFTSMC and LADRC in the Rust core against the NumPy laws of
-``reference_laws.py``.
+"""PID, SMC, FTSMC, GFTSMC, LADRC, GFTSMC-ESO, NNFTSMC-ESO and STSMC in the Rust core against the
+NumPy laws of ``reference_laws.py``.
 
 Whole closed-loop runs of sine tracking (section 5.2: xd = sin(πt), d_t = sin(πt) + 0.1
 sin(20πt) as a torque) on the RK4 plant of ``reference.py`` with smooth friction and four fixed
@@ -21,7 +21,7 @@ import pytest
 
 from gimbalctl import _core
 from reference import rk4_sample
-from reference_laws import LadrcLaw, PidLaw, SlidingModeLaw
+from reference_laws import LadrcLaw, Observer, PidLaw, SlidingModeLaw
 
 SMOOTH_PLANT = {"friction": {"model": "smooth"}, "substeps": 4, "stepping": "fixed"}
 DT = 1e-3
@@ -172,5 +172,54 @@ def test_ladrc_matches_numpy_reference(limit: float | None) -> None:
     if limit is None:
         assert np.all(tracking_rms(rust, 1.0) < 0.1), tracking_rms(rust, 1.0)
     else:
+        saturated = np.abs(rust["torque"]) == limit
+        assert 0.01 < saturated.mean() < 0.9, f"saturated share {saturated.mean():.3f}"
+
+
+@pytest.mark.parametrize(
+    ("limit", "band", "bandwidth"), [(None, None, 150.0), (1.0, None, 150.0), (None, 1e-4, 300.0)]
+)
+def test_gftsmc_eso_matches_numpy_reference(
+    limit: float | None, band: float | None, bandwidth: float
+) -> None:
+    """The paper's GFTSMC with the observer's estimate as compensation (ω_o = 150 rad/s), 3 s;
+    with a 1 N·m limit; and with Han's fal form at δ = 1e-4 rad and ω_o = 300 rad/s, where
+    the innovations leave the band on 1-99 % of the corrections (so both branches of fal run).
+    The observer's compensation makes the paper's gains track
+    at least five times closer after the first second than GFTSMC alone (measured: 0.04-0.05
+    rad against 0.4-1.1 rad; the slow surface, α = 1.4-5.5 1/s, sets what remains)."""
+    table: dict[str, Any] = {"kind": "gftsmc_eso", "observer_bandwidth": bandwidth}
+    if limit is not None:
+        table["torque_limit"] = limit
+    if band is not None:
+        table |= {"observer_form": "fal", "observer_band": band}
+    observer = Observer(bandwidth, fal_band=band)
+    rust = compare(table, SlidingModeLaw.gftsmc(torque_limit=limit, observer=observer), 3.0)
+    if band is not None:
+        share = observer.beyond_band / observer.corrections
+        assert 0.01 < share < 0.99, share
+    if limit is None and band is None:
+        alone = _core.simulate({"kind": "gftsmc"}, sine_loop(3.0), plant=SMOOTH_PLANT)
+        ratio = tracking_rms(alone, 1.0) / tracking_rms(rust, 1.0)
+        assert np.all(ratio > 5.0), ratio
+
+
+def test_nnftsmc_eso_matches_numpy_reference() -> None:
+    """NNFTSMC with the network and the observer together (ω_o = 100 rad/s), 3 s, with a
+    1 N·m limit: the observer's known model includes the network's torque."""
+    table = {"kind": "nnftsmc_eso", "torque_limit": 1.0}
+    law = SlidingModeLaw.gftsmc(torque_limit=1.0, observer=Observer(100.0), network=True)
+    compare(table, law, 3.0)
+
+
+@pytest.mark.parametrize("limit", [None, 1.0])
+def test_stsmc_matches_numpy_reference(limit: float | None) -> None:
+    """Super-twisting on GFTSMC's surface and Ψ with the default k1 = 40, k2 = 700, 3 s; with a
+    1 N·m limit as well (the integral held where the torque is at the limit)."""
+    table: dict[str, Any] = {"kind": "stsmc"}
+    if limit is not None:
+        table["torque_limit"] = limit
+    rust = compare(table, SlidingModeLaw.stsmc(torque_limit=limit), 3.0)
+    if limit is not None:
         saturated = np.abs(rust["torque"]) == limit
         assert 0.01 < saturated.mean() < 0.9, f"saturated share {saturated.mean():.3f}"

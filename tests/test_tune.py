@@ -149,8 +149,18 @@ def test_search_space_covers_every_gain_of_each_law() -> None:
     counts = {kind: len(tune.gains_of(kind)) for kind in tune.SEARCH_SPACE}
     # PID kp, ki, kd per axis and the filter; SMC/FTSMC surface and switching per axis and
     # the layer; GFTSMC α, β, Ψ, Φ per axis; NNFTSMC also Γ per axis; LADRC both bandwidths
-    # per axis.
-    assert counts == {"pid": 10, "smc": 7, "ftsmc": 7, "gftsmc": 12, "nnftsmc": 15, "ladrc": 6}
+    # per axis; the *_eso kinds also the observer's bandwidth per axis; STSMC α, β, Ψ, k1, k2.
+    assert counts == {
+        "pid": 10,
+        "smc": 7,
+        "ftsmc": 7,
+        "gftsmc": 12,
+        "nnftsmc": 15,
+        "gftsmc_eso": 15,
+        "nnftsmc_eso": 18,
+        "stsmc": 15,
+        "ladrc": 6,
+    }
     table: dict[str, object] = {"network": {"gain": 0.02}}
     gain = tune.Gain("network.gain", 1, 1e-4, 10.0)
     gain.write(table, 0.5)
@@ -310,7 +320,7 @@ def test_summary_names_every_part(short: gimbalctl.Scenario) -> None:
     parts = ("Tuning of NNFTSMC", "worst restart", "on a bound", "Sensitivity", "Ablation")
     for part in (*parts, "not converged (one restart: nothing to agree with)"):
         assert part in text
-    assert result.ablation is not None
+    assert set(result.ablations) == {"network"}
     assert len(result.sensitivity) == 15
 
 

@@ -16,6 +16,7 @@ __all__ = [
     "Controller",
     "ExtendedStateObserver",
     "Plant",
+    "RbfEstimator",
     "TrackingDifferentiator",
     "__version__",
     "batch",
@@ -201,8 +202,29 @@ class TrackingDifferentiator:
 
 @final
 class ExtendedStateObserver:
-    def __new__(cls, bandwidth: float | _Vec3 | None = None) -> ExtendedStateObserver: ...
+    def __new__(
+        cls,
+        bandwidth: float | _Vec3 | None = None,
+        *,
+        form: str = "linear",
+        band: float | None = None,
+    ) -> ExtendedStateObserver: ...
     def start(self, angles: _Vec3, rates: _Vec3) -> None: ...
     def correct(self, angles: _Vec3, dt: float) -> _Triple: ...
     def predict(self, known_acceleration: _Vec3, dt: float) -> None: ...
+    def reset(self) -> None: ...
+
+@final
+class RbfEstimator:
+    def __new__(cls, network: Mapping[str, Any] | None = None) -> RbfEstimator: ...
+    def estimate(self, rates: _Vec3) -> _F64: ...
+    def adapt(
+        self,
+        rates: _Vec3,
+        surface_b: _Vec3,
+        dt: float,
+        frozen: tuple[bool, bool, bool] = ...,
+    ) -> None: ...
+    @property
+    def weights(self) -> list[list[float]]: ...
     def reset(self) -> None: ...

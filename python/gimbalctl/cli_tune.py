@@ -38,8 +38,8 @@ def add_parser(verbs: Any, scenario_help: str) -> None:
             "linearised loop must be stable. The search is converged when the polished restarts "
             "agree within 2 %. Writes per controller LABEL.toml (a drop-in [controllers.LABEL] "
             "table), LABEL.md (restarts, convergence, gains on a bound, held-out results, ±10 % "
-            "sensitivity, network ablation), LABEL.json and LABEL_convergence.png. Reproducible "
-            "bit for bit for a seed."
+            "sensitivity, network and observer ablations), LABEL.json and LABEL_convergence.png. "
+            "Reproducible bit for bit for a seed."
         ),
     )
     _shared_options(tn, scenario_help)

@@ -18,7 +18,10 @@ from .scenario import Scenario
 #: are inside a sub-table (``network.gain`` is Γ). Units: PID kp N·m/rad, ki N·m/(rad·s), kd
 #: N·m·s/rad, derivative_filter s; alpha, psi 1/s; beta rad^(1-q/p)/s; phi (rad/s)^(1-n/m)/s;
 #: switching rad/s²; boundary_layer rad/s; Γ per axis of the adaptive law (33); LADRC's control
-#: and observer bandwidths rad/s (the observer's up to 3000 rad/s, three at a 1 kHz sample).
+#: and observer bandwidths rad/s (the observer's up to 3000 rad/s, three at a 1 kHz sample);
+#: STSMC's root_gain (rad/s)^(1/2)/s and integral_gain rad/s³ (the defaults 40 and 700, from
+#: Levant's rule, near the middle of their logarithmic ranges). The observer's ``fal`` band is not
+#: searched: a tuner would trade it against the bandwidth; set it in the table.
 SEARCH_SPACE: dict[str, tuple[tuple[str, float, float, bool], ...]] = {
     "pid": (
         ("kp", 1e-2, 1e4, True),
@@ -48,6 +51,28 @@ SEARCH_SPACE: dict[str, tuple[tuple[str, float, float, bool], ...]] = {
         ("psi", 1e-1, 1e3, True),
         ("phi", 1e-2, 1e4, True),
         ("network.gain", 1e-4, 1e1, True),
+    ),
+    "gftsmc_eso": (
+        ("alpha", 1e-2, 1e3, True),
+        ("beta", 1e-2, 1e3, True),
+        ("psi", 1e-1, 1e3, True),
+        ("phi", 1e-2, 1e4, True),
+        ("observer_bandwidth", 5e0, 3e3, True),
+    ),
+    "nnftsmc_eso": (
+        ("alpha", 1e-2, 1e3, True),
+        ("beta", 1e-2, 1e3, True),
+        ("psi", 1e-1, 1e3, True),
+        ("phi", 1e-2, 1e4, True),
+        ("network.gain", 1e-4, 1e1, True),
+        ("observer_bandwidth", 5e0, 3e3, True),
+    ),
+    "stsmc": (
+        ("alpha", 1e-2, 1e3, True),
+        ("beta", 1e-2, 1e3, True),
+        ("psi", 1e-1, 1e3, True),
+        ("root_gain", 1e-1, 1e4, True),
+        ("integral_gain", 1e-1, 1e6, True),
     ),
     "ladrc": (
         ("bandwidth", 1e0, 3e2, True),

@@ -16,7 +16,7 @@ from .scenario import Scenario, from_dict
 from .simulate import AXES
 
 #: Controller kinds with a model of the platform (``nominal``), set to the identified one.
-MODEL_BASED = ("smc", "ftsmc", "gftsmc", "nnftsmc", "ladrc")
+MODEL_BASED = ("smc", "ftsmc", "gftsmc", "nnftsmc", "gftsmc_eso", "nnftsmc_eso", "stsmc", "ladrc")
 _UNITS = {"max_static": "N·m", "coulomb": "N·m", "viscous": "N·m·s/rad"}
 
 

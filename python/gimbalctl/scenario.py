@@ -78,7 +78,17 @@ DIFFERENTIATOR_FIELDS: dict[str, tuple[float, float, bool]] = {
     "filter_factor_second": (1.0, 1.0, False),
     "settling_time": (1.0, 0.0, False),
 }
-CONTROLLER_KINDS = ("pid", "smc", "ftsmc", "gftsmc", "nnftsmc", "ladrc")
+CONTROLLER_KINDS = (
+    "pid",
+    "smc",
+    "ftsmc",
+    "gftsmc",
+    "nnftsmc",
+    "gftsmc_eso",
+    "nnftsmc_eso",
+    "stsmc",
+    "ladrc",
+)
 
 
 @dataclass(frozen=True)

@@ -210,10 +210,13 @@ def simulate(
     others replace it whole (``substeps`` and ``actuator`` only that key of the plant table).
 
     controller
-        ``{"kind": "pid" | "smc" | "ftsmc" | "gftsmc" | "nnftsmc", ...}`` with its gains:
-        ``bandwidth`` (baselines), or ``kp``, ``ki``, ``kd`` (PID); ``alpha``, ``beta``, ``p``,
-        ``q``, ``psi``, ``phi``, ``m``, ``n``, ``switching``, ``boundary_layer``, ``network``,
-        ``differentiator``, ``nominal`` (sliding-mode laws); ``torque_limit`` (N·m). Missing
+        ``{"kind": "pid" | "smc" | "ftsmc" | "gftsmc" | "nnftsmc" | "gftsmc_eso" |
+        "nnftsmc_eso" | "stsmc" | "ladrc", ...}`` with its gains: ``bandwidth`` (baselines,
+        LADRC), or ``kp``, ``ki``, ``kd`` (PID); ``alpha``, ``beta``, ``p``, ``q``, ``psi``,
+        ``phi``, ``m``, ``n``, ``switching``, ``boundary_layer``, ``network``,
+        ``differentiator``, ``nominal`` (sliding-mode laws); ``observer_bandwidth``,
+        ``observer_form``, ``observer_band`` (``*_eso``, LADRC); ``root_gain``,
+        ``integral_gain`` (STSMC); ``torque_limit`` (N·m). Missing
         gains take the paper's values (``gimbalctl._core.defaults()["controllers"]``).
     plant
         ``integrator`` (``"rk4"``, ``"euler"``), ``substeps``, ``stepping`` (``"adaptive"``:

@@ -30,7 +30,8 @@ Population evaluations go through ``_core.batch_gains`` (all cores, GIL released
 chunk through any ``concurrent.futures.Executor`` (a process pool, a ``dask.distributed``
 client). A seed gives the same result bit for bit. The problem and its evaluation are in
 :mod:`gimbalctl.tune_problem`; :mod:`gimbalctl.tune_report` adds the checks
-(held-out scenarios, gain sensitivity, the network ablation) and writes the outputs.
+(held-out scenarios, gain sensitivity, the network and observer ablations) and writes the
+outputs.
 """
 
 from __future__ import annotations
@@ -147,7 +148,7 @@ class TuneResult:
     on_bound: list[str]
     held_out: dict[str, dict[str, Any]]
     sensitivity: list[dict[str, Any]]
-    ablation: dict[str, Any] | None
+    ablations: dict[str, dict[str, Any]]
     seconds: float = 0.0
     checks: list[str] = field(default_factory=list)
 
@@ -218,6 +219,24 @@ def _sensitivity(problem: Problem, best: Array, best_score: float) -> list[dict[
     return rows
 
 
+#: The observer's keys of a sliding-mode table (dropped with the observer).
+OBSERVER_KEYS = ("observer_bandwidth", "observer_form", "observer_band")
+
+
+def ablated(table: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """The tuned ``table`` without each part it adds to the paper's surface, by the part's
+    name: the network (NNFTSMC, NNFTSMC-ESO) and the observer (GFTSMC-ESO, NNFTSMC-ESO), every
+    other gain as tuned."""
+    kind = table["kind"]
+    parts: dict[str, dict[str, Any]] = {}
+    if kind in ("nnftsmc", "nnftsmc_eso"):
+        parts["network"] = {**table, "network": None}
+    if kind in ("gftsmc_eso", "nnftsmc_eso"):
+        plain = {k: v for k, v in table.items() if k not in OBSERVER_KEYS}
+        parts["observer"] = {**plain, "kind": kind.removesuffix("_eso")}
+    return parts
+
+
 def tune(
     scenario: Scenario,
     label: str,
@@ -248,7 +267,7 @@ def tune(
     population. The result holds the tuned table (a drop-in
     ``[controllers.<label>]``), every restart, the gains that ended within 1 % (in log space) of
     a bound, the held-out metrics, the ±10 % sensitivity of the score to each gain and, for
-    NNFTSMC, the same gains without the network.
+    the laws with a network or an observer, the same gains without each (:func:`ablated`).
     """
     import time as clock
 
@@ -298,11 +317,10 @@ def tune(
     near = (best.best <= problem.lower + margin) | (best.best >= problem.upper - margin)
     on_bound = [g.name for g, flag in zip(problem.gains, near, strict=True) if flag]
     held = list(held_out) if held_out is not None else held_out_variants(scenario)
-    ablation = None
-    if table["kind"] == "nnftsmc":
-        without = {**tuned, "network": None}
+    ablations = {}
+    for part, without in ablated(tuned).items():
         scores, feasible, _ = problem.score_tables([without])
-        ablation = {
+        ablations[part] = {
             "score": float(scores[0]),
             "feasible": bool(feasible[0]),
             "held_out": _held_out(problem, without, held),
@@ -327,7 +345,7 @@ def tune(
         on_bound=on_bound,
         held_out=_held_out(problem, tuned, held),
         sensitivity=_sensitivity(problem, best.best, best.score),
-        ablation=ablation,
+        ablations=ablations,
         seconds=clock.perf_counter() - started,
         checks=[v.name for v in checks],
     )

@@ -88,7 +88,7 @@ def _percent(value: float | None) -> str:
 
 def summary(result: TuneResult) -> str:
     """A Markdown account of the tuning: procedure, restarts, gains, held-out results,
-    sensitivity and (NNFTSMC) the network ablation."""
+    sensitivity and the network and observer ablations."""
     low, high = result.spread
     limit = "none" if result.torque_limit is None else f"{result.torque_limit:g} N·m"
     lines = [
@@ -139,16 +139,16 @@ def summary(result: TuneResult) -> str:
             f"| {row['gain']} | {row['value']:.5g} | {_percent(row['minus'])} | "
             f"{_percent(row['plus'])} |"
         )
-    if result.ablation is not None:
+    for part, ablation in result.ablations.items():
         lines += [
             "",
-            "## Ablation: the tuned gains without the network",
+            f"## Ablation: the tuned gains without the {part}",
             "",
-            f"Score on the tuning variants: {score_text(result.ablation['score'])} "
-            f"(with the network: {score_text(low)}).",
+            f"Score on the tuning variants: {score_text(ablation['score'])} "
+            f"(with the {part}: {score_text(low)}).",
             "",
         ]
-        lines += _held_out_table(result.ablation["held_out"])
+        lines += _held_out_table(ablation["held_out"])
     return "\n".join(lines) + "\n"
 
 
@@ -208,7 +208,7 @@ def as_json(result: TuneResult) -> dict[str, Any]:
         "table": _without_none(result.table),
         "held_out": result.held_out,
         "sensitivity": result.sensitivity,
-        "ablation": result.ablation,
+        "ablations": result.ablations,
         "axes": list(AXES),
         "seconds": result.seconds,
     }

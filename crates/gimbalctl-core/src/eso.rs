@@ -23,22 +23,106 @@
 //! `q = 1 - β`: `Lc = (1 - β³, 3q²(1 + β)/(2h), q³/h²)`, which tends to the Euler gains as
 //! `h → 0` (derived by matching `det(zI - Φ(I - Lc C)) = (z - β)³`; the tests check the
 //! eigenvalues).
+//!
+//! # Han's nonlinear form
+//! With [`EsoForm::Fal`] the rate and disturbance corrections take the innovation `ε = y - z1`
+//! through Han's `fal(ε, α, δ)` (`ε δ^(α-1)` for `|ε| ≤ δ`, `|ε|^α sign ε` beyond; Han, "From
+//! PID to active disturbance rejection control", IEEE TIE 2009), scaled by `δ^(1-α)`:
+//! `z2 += Lc2 δ^(1-α2) fal(ε, α2, δ)`, `z3 += Lc3 δ^(1-α3) fal(ε, α3, δ)` (the angle's
+//! correction stays linear, `α1 = 1`, as in Han's). The scaling is this crate's choice: inside
+//! the band the observer is the linear one above, poles and all, so `ω_o` keeps its meaning for
+//! the small innovations of steady tracking; beyond it the gain falls as `(δ/|ε|)^(1-α)`, which
+//! tempers the peaking of a large initial error or a sudden burst. Han's exponents
+//! `α2 = 1/2`, `α3 = 1/4` are the defaults.
 
 use crate::Error;
 use crate::math::{Real, Vector3, all_finite, ensure_bounded, ensure_control_step, lit};
 
-/// Observer bandwidths per axis.
+/// How the innovation enters the rate and disturbance corrections (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum EsoForm<T> {
+    /// Linear in the innovation (Gao's linear ESO). Default.
+    #[default]
+    Linear,
+    /// Han's `fal` beyond a band `δ`, linear within it.
+    Fal {
+        /// `δ`, rad: the innovation up to which the observer is linear. Default 1e-3 rad.
+        band: T,
+        /// `α2` of the rate's correction, in (0, 1]. Han's: 1/2.
+        rate_exponent: T,
+        /// `α3` of the disturbance's correction, in (0, 1]. Han's: 1/4.
+        disturbance_exponent: T,
+    },
+}
+
+impl<T: Real> EsoForm<T> {
+    /// The `fal` form with Han's exponents and a band of `band` rad.
+    pub fn fal(band: T) -> Self {
+        Self::Fal {
+            band,
+            rate_exponent: lit(0.5),
+            disturbance_exponent: lit(0.25),
+        }
+    }
+
+    /// The rate's and the disturbance's corrections' innovations for the innovation `e`:
+    /// `(e, e)` in the linear form, `δ^(1-α) fal(e, α, δ)` for each in Han's (module docs).
+    fn shaped(&self, e: T) -> (T, T) {
+        match *self {
+            Self::Fal {
+                band,
+                rate_exponent,
+                disturbance_exponent,
+            } if e.abs() > band => {
+                // δ^(1-α) |e|^α sign e = e (δ/|e|)^(1-α): finite for any finite e.
+                let ratio = band / e.abs();
+                let shape = |alpha: T| e * ratio.powf(T::one() - alpha);
+                (shape(rate_exponent), shape(disturbance_exponent))
+            }
+            _ => (e, e),
+        }
+    }
+
+    fn validate(&self) -> Result<(), crate::Error> {
+        if let Self::Fal {
+            band,
+            rate_exponent,
+            disturbance_exponent,
+        } = *self
+        {
+            if !(band.is_finite() && band > T::zero()) {
+                return Err(crate::Error::invalid(
+                    "observer_band",
+                    "finite and > 0 (rad)",
+                ));
+            }
+            let exponent = |a: T| a > T::zero() && a <= T::one();
+            if !(exponent(rate_exponent) && exponent(disturbance_exponent)) {
+                return Err(crate::Error::invalid(
+                    "observer_exponents",
+                    "in (0, 1] (rate's and disturbance's)",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Observer bandwidths per axis and the form of its corrections.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EsoParams<T> {
     /// `ω_o`, rad/s: all three observer poles at `-ω_o` (module docs). Default 100 rad/s, five
     /// times the default control bandwidth (Gao's rule of thumb: three to ten).
     pub bandwidth: Vector3<T>,
+    /// Linear (default) or Han's `fal` corrections.
+    pub form: EsoForm<T>,
 }
 
 impl<T: Real> Default for EsoParams<T> {
     fn default() -> Self {
         Self {
             bandwidth: Vector3::repeat(lit(100.0)),
+            form: EsoForm::Linear,
         }
     }
 }
@@ -56,7 +140,7 @@ impl<T: Real> EsoParams<T> {
                 ));
             }
         }
-        Ok(())
+        self.form.validate()
     }
 
     /// The current-estimator gains `Lc` for the sample step `h` (module docs), per axis:
@@ -154,8 +238,11 @@ impl<T: Real> ExtendedStateObserver<T> {
         let s = &mut next.state;
         let innovation = angles - s.angle;
         s.angle += l1.component_mul(&innovation);
-        s.rate += l2.component_mul(&innovation);
-        s.disturbance += l3.component_mul(&innovation);
+        for i in 0..3 {
+            let (rate, disturbance) = self.params.form.shaped(innovation[i]);
+            s.rate[i] += l2[i] * rate;
+            s.disturbance[i] += l3[i] * disturbance;
+        }
         next.checked()?;
         *self = next;
         Ok(self.state)
@@ -214,6 +301,7 @@ mod tests {
     fn error_matrix(w: f64, h: f64) -> Matrix3<f64> {
         let params = EsoParams {
             bandwidth: Vector3::repeat(w),
+            ..EsoParams::default()
         };
         let [l1, l2, l3] = params.gains(h);
         #[rustfmt::skip]
@@ -263,6 +351,7 @@ mod tests {
             let constant = 0.7;
             let mut observer = ExtendedStateObserver::new(EsoParams {
                 bandwidth: Vector3::repeat(w),
+                ..EsoParams::default()
             })
             .unwrap();
             let (mut angle, mut rate) = (0.1, 0.0);
@@ -305,7 +394,104 @@ mod tests {
         assert_eq!(observer, before);
         let bad = EsoParams {
             bandwidth: Vector3::new(1.0, 0.0, 1.0),
+            ..EsoParams::default()
         };
         assert!(ExtendedStateObserver::new(bad).is_err());
+        for form in [
+            EsoForm::fal(0.0),
+            EsoForm::fal(f64::INFINITY),
+            EsoForm::Fal {
+                band: 1e-3,
+                rate_exponent: 1.5,
+                disturbance_exponent: 0.25,
+            },
+            EsoForm::Fal {
+                band: 1e-3,
+                rate_exponent: 0.5,
+                disturbance_exponent: 0.0,
+            },
+        ] {
+            let params = EsoParams {
+                form,
+                ..EsoParams::default()
+            };
+            assert!(ExtendedStateObserver::new(params).is_err(), "{form:?}");
+        }
+    }
+
+    fn observer(form: EsoForm<f64>) -> ExtendedStateObserver<f64> {
+        ExtendedStateObserver::new(EsoParams {
+            bandwidth: Vector3::repeat(80.0),
+            form,
+        })
+        .unwrap()
+    }
+
+    /// Han's `fal(e, α, δ)` written from its definition.
+    fn fal(e: f64, alpha: f64, delta: f64) -> f64 {
+        if e.abs() <= delta {
+            e / delta.powf(1.0 - alpha)
+        } else {
+            e.abs().powf(alpha) * e.signum()
+        }
+    }
+
+    /// Inside the band the `fal` observer is the linear one to the last bit; beyond it, one
+    /// correction adds `Lc2 δ^(1-α2) fal(ε, α2, δ)` and `Lc3 δ^(1-α3) fal(ε, α3, δ)`.
+    #[test]
+    fn fal_corrections_are_linear_in_the_band_and_hans_beyond() {
+        let (h, delta) = (1e-3, 1e-3);
+        let [l1, l2, l3] = observer(EsoForm::Linear).params.gains(h);
+        for innovation in [3e-4, -9.9e-4, 2e-3, -0.05, 0.7] {
+            let mut linear = observer(EsoForm::Linear);
+            let mut nonlinear = observer(EsoForm::fal(delta));
+            for o in [&mut linear, &mut nonlinear] {
+                o.start(&Vector3::zeros(), &Vector3::repeat(0.1)).unwrap();
+            }
+            let y = Vector3::new(innovation, -innovation, innovation / 2.0);
+            let a = linear.correct(&y, h).unwrap();
+            let b = nonlinear.correct(&y, h).unwrap();
+            assert_eq!(a.angle, b.angle);
+            if innovation.abs() <= delta {
+                assert_eq!(a, b, "inside the band at {innovation}");
+                continue;
+            }
+            for i in 0..3 {
+                let e = y[i];
+                let rate = 0.1 + l2[i] * delta.powf(0.5) * fal(e, 0.5, delta);
+                let disturbance = l3[i] * delta.powf(0.75) * fal(e, 0.25, delta);
+                assert!((b.rate[i] - rate).abs() < 1e-12 * rate.abs().max(1.0));
+                assert!((b.disturbance[i] - disturbance).abs() < 1e-9 * disturbance.abs());
+                assert!((b.angle[i] - l1[i] * e).abs() < 1e-15);
+            }
+        }
+    }
+
+    /// On the exactly sampled double integrator with a constant disturbance and a 0.2 rad error
+    /// at the start, both forms converge to the disturbance exactly; the `fal` observer's
+    /// estimate overshoots it less (Han's reason for the form).
+    #[test]
+    fn fal_observer_converges_with_less_peaking() {
+        let (h, f) = (1e-3, 3.0);
+        let mut peaks = [0.0f64; 2];
+        for (k, form) in [EsoForm::Linear, EsoForm::fal(1e-3)]
+            .into_iter()
+            .enumerate()
+        {
+            let mut o = observer(form);
+            o.start(&Vector3::repeat(0.2), &Vector3::zeros()).unwrap();
+            let (mut angle, mut rate) = (0.0, 0.0);
+            let mut last = 0.0;
+            for _ in 0..6000 {
+                let z = o.correct(&Vector3::repeat(angle), h).unwrap();
+                peaks[k] = peaks[k].max((z.disturbance.x - f).abs());
+                last = z.disturbance.x - f;
+                o.predict(&Vector3::zeros(), h).unwrap();
+                angle += rate * h + f * h * h / 2.0;
+                rate += f * h;
+            }
+            assert!(last.abs() < 1e-6, "{form:?}: error {last:e}");
+        }
+        assert!(peaks[1] < 0.5 * peaks[0], "peaks {peaks:?}");
     }
 }

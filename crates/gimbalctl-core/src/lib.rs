@@ -28,7 +28,7 @@ pub use controller::{
     AnyController, ControlOutput, Controller, MAX_STEP, Measurement, Reference, TorqueLimit,
 };
 pub use error::Error;
-pub use eso::{EsoParams, EsoState, ExtendedStateObserver};
+pub use eso::{EsoForm, EsoParams, EsoState, ExtendedStateObserver};
 pub use friction::{FrictionModel, FrictionParams, StribeckForm};
 pub use ladrc::{Ladrc, LadrcParams};
 pub use math::{Axis, Matrix3, Real, Vector3};
@@ -47,7 +47,10 @@ pub use signal::{
     AnchoredSignal, AxisSignal, Chirp, Interpolation, NoiseKind, NoiseParams, NoiseSource,
     PreparedSignal, Profile, Ramp, Recorded, Series, Signal3, SineTerm, Step, Sweep, Waveform,
 };
-pub use sliding::{ErrorReference, ReachingParams, SlidingMode, SlidingModeParams, SurfaceParams};
+pub use sliding::{
+    ErrorReference, ReachingParams, SlidingMode, SlidingModeParams, SuperTwistingParams,
+    SurfaceParams,
+};
 pub use td::{
     Derivatives, TdParams, TrackingDifferentiator, TwoStageDifferentiator, TwoStageParams, fhan,
 };

@@ -19,9 +19,9 @@ use common::{eps, every_term_finite, f64_of, ftsmc_params, output_terms, smc_par
 use gimbalctl_core::math::{lit, magnitude_limit};
 use gimbalctl_core::{
     AnyController, ControlOutput, Controller, DerivativeOn, DisturbanceInput, ErrorReference,
-    FrictionModel, Integrator, MAX_STEP, Measurement, Pid, PidParams, Plant, PlantParams,
-    PlantState, RbfParams, Real, Reference, SlidingMode, SlidingModeParams, TorqueLimit, Vector3,
-    fhan,
+    EsoForm, EsoParams, FrictionModel, Integrator, Ladrc, LadrcParams, MAX_STEP, Measurement, Pid,
+    PidParams, Plant, PlantParams, PlantState, RbfParams, Real, Reference, SlidingMode,
+    SlidingModeParams, TorqueLimit, Vector3, fhan,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
@@ -156,7 +156,8 @@ fn valid<T: Real>(k: u64) -> (Measurement<T>, Reference<T>) {
 
 /// Every controller kind, with the variants that take other code paths: PID (default; torque
 /// limit with the derivative on the unfiltered error), SMC, FTSMC, GFTSMC, NNFTSMC (default;
-/// projection, leakage and a torque limit; error from the differentiator with a filter factor).
+/// projection, leakage and a torque limit; error from the differentiator with a filter factor),
+/// NNFTSMC-ESO limited, GFTSMC with Han's observer, STSMC limited, LADRC limited.
 fn controller<T: Real>(kind: usize) -> AnyController<T> {
     let sliding = |p| AnyController::SlidingMode(SlidingMode::new(p).expect("valid parameters"));
     match kind {
@@ -183,15 +184,37 @@ fn controller<T: Real>(kind: usize) -> AnyController<T> {
             torque_limit: TorqueLimit::uniform(lit(0.5)),
             ..SlidingModeParams::nnftsmc()
         }),
-        _ => {
+        7 => {
             let mut p = SlidingModeParams::nnftsmc();
             p.error_reference = ErrorReference::Differentiator;
             p.differentiator.first.filter_factor = lit(3.0);
             sliding(p)
         }
+        8 => sliding(SlidingModeParams {
+            torque_limit: TorqueLimit::uniform(lit(0.5)),
+            ..SlidingModeParams::nnftsmc_eso()
+        }),
+        9 => sliding(SlidingModeParams {
+            observer: Some(EsoParams {
+                form: EsoForm::fal(lit(1e-3)),
+                ..EsoParams::default()
+            }),
+            ..SlidingModeParams::gftsmc()
+        }),
+        10 => sliding(SlidingModeParams {
+            torque_limit: TorqueLimit::uniform(lit(0.5)),
+            ..SlidingModeParams::stsmc()
+        }),
+        _ => AnyController::Ladrc(
+            Ladrc::new(LadrcParams {
+                torque_limit: TorqueLimit::uniform(lit(0.5)),
+                ..LadrcParams::default()
+            })
+            .expect("valid LADRC"),
+        ),
     }
 }
-const CONTROLLER_KINDS: usize = 8;
+const CONTROLLER_KINDS: usize = 12;
 
 /// Two outputs equal bit for bit (`-0.0` differs from `0.0`).
 fn same_bits<T: Real>(a: &ControlOutput<T>, b: &ControlOutput<T>) -> bool {

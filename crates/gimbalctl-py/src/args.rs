@@ -31,6 +31,7 @@ readers! {
     arg_base_rate: [f64; 3] = config::triple, "base_rate";
     arg_base_acceleration: [f64; 3] = config::triple, "base_acceleration";
     arg_known_acceleration: [f64; 3] = config::triple, "known_acceleration";
+    arg_surface_b: [f64; 3] = config::triple, "surface_b";
     arg_reference: [f64; 3] = config::triple, "reference";
     arg_reference_rate: Option<[f64; 3]> = optional_triple, "reference_rate";
     arg_reference_acceleration: Option<[f64; 3]> = optional_triple, "reference_acceleration";

@@ -1,5 +1,6 @@
 //! Building blocks of the laws, stepped one sample at a time from Python, for a user's own
-//! controller: the tracking differentiator (eqs. 26-27) and the extended state observer.
+//! controller: the tracking differentiator (eqs. 26-27), the extended state observer and the RBF
+//! friction estimator (eqs. 30-33).
 
 use crate::args::*;
 use crate::config;
@@ -104,13 +105,32 @@ pub(crate) struct PyExtendedStateObserver {
 #[pymethods]
 impl PyExtendedStateObserver {
     #[new]
-    #[pyo3(signature = (bandwidth=None))]
-    fn new(bandwidth: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+    #[pyo3(signature = (bandwidth=None, *, form="linear", band=None))]
+    fn new(
+        bandwidth: Option<&Bound<'_, PyAny>>,
+        form: &str,
+        band: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
         let mut params = gc::EsoParams::<f64>::default();
         if let Some(value) = bandwidth {
             params.bandwidth = config::vector_from(value, "bandwidth")?;
         }
-        let inner = gc::ExtendedStateObserver::new(params).map_err(to_py_err)?;
+        let band = band.map(|b| config::number(b, "band")).transpose()?;
+        params.form = match (form, band) {
+            ("linear", None) => gc::EsoForm::Linear,
+            ("linear", Some(_)) => {
+                return Err(config::field_error("band", "only with form=\"fal\""));
+            }
+            ("fal", band) => gc::EsoForm::fal(band.unwrap_or(config::DEFAULT_OBSERVER_BAND)),
+            _ => return Err(config::field_error("form", "must be one of linear, fal")),
+        };
+        let inner = gc::ExtendedStateObserver::new(params).map_err(|e| match e {
+            gc::Error::InvalidParameter {
+                name: "observer_band",
+                allowed,
+            } => config::field_error("band", format!("must be {allowed}")),
+            other => to_py_err(other),
+        })?;
         Ok(Self { inner })
     }
 
@@ -158,6 +178,86 @@ impl PyExtendedStateObserver {
     }
 
     /// Back to the state right after construction.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+}
+
+/// `values` as a vector, refused unless finite and within the core's input magnitude.
+fn bounded(values: [f64; 3], name: &'static str) -> PyResult<gc::Vector3<f64>> {
+    let v = vector3(values);
+    gc::math::ensure_bounded(&v, name).map_err(to_py_err)?;
+    Ok(v)
+}
+
+/// The RBF friction estimator of NNFTSMC (eqs. 30-33) on three axes: `estimate` the torque
+/// `Ŵᵀ h(x)` at the rates `x`, then `adapt` the weights by one step of eq. (33).
+#[pyclass(name = "RbfEstimator")]
+pub(crate) struct PyRbfEstimator {
+    inner: gc::RbfNetwork<f64, { config::NEURONS }>,
+}
+
+#[pymethods]
+impl PyRbfEstimator {
+    /// From a `network` table of a scenario file (`centres`, `widths`, `gain`, `leakage`,
+    /// `weight_bound`, `initial_weights`; missing keys take the paper's values), or the paper's
+    /// network without one.
+    #[new]
+    #[pyo3(signature = (network=None))]
+    fn new(network: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let params = match network {
+            None => gc::RbfParams::default(),
+            Some(table) => config::network_table(table, "network")?,
+        };
+        let inner = gc::RbfNetwork::new(params).map_err(|e| config::core_error("network", e))?;
+        Ok(Self { inner })
+    }
+
+    /// The estimated friction torque `Ŵᵀ h(rates)` (eqs. 31-32), N·m, an array of 3.
+    fn estimate<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = arg_rates)] rates: [f64; 3],
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let rates = bounded(rates, "rates")?;
+        let basis = self.inner.basis(&rates);
+        Ok(array(py, &self.inner.estimate(&basis)))
+    }
+
+    /// One forward-Euler step of the adaptive law (33) at `rates` over `dt`, driven by
+    /// `surface_b` = `Bᵀ s` (3 values); axes whose `frozen` entry is true keep their weights.
+    /// On an error nothing changes.
+    #[pyo3(signature = (rates, surface_b, dt, frozen=(false, false, false)))]
+    fn adapt(
+        &mut self,
+        #[pyo3(from_py_with = arg_rates)] rates: [f64; 3],
+        #[pyo3(from_py_with = arg_surface_b)] surface_b: [f64; 3],
+        #[pyo3(from_py_with = arg_dt)] dt: f64,
+        frozen: (bool, bool, bool),
+    ) -> PyResult<()> {
+        gc::math::ensure_control_step(dt, "dt").map_err(to_py_err)?;
+        let basis = self.inner.basis(&bounded(rates, "rates")?);
+        self.inner
+            .adapt(
+                &basis,
+                &bounded(surface_b, "surface_b")?,
+                dt,
+                [frozen.0, frozen.1, frozen.2],
+            )
+            .map_err(to_py_err)
+    }
+
+    /// The weights `Ŵ`, 7 rows (neurons) of 3 (axes).
+    #[getter]
+    fn weights(&self) -> Vec<Vec<f64>> {
+        self.inner
+            .weights()
+            .row_iter()
+            .map(|row| row.iter().copied().collect())
+            .collect()
+    }
+
+    /// Back to the initial weights.
     fn reset(&mut self) {
         self.inner.reset();
     }

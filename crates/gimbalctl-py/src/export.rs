@@ -147,6 +147,13 @@ fn sliding<'py>(
         }
     };
     d.set_item("network", network)?;
+    if let Some(o) = &p.observer {
+        observer(&d, o)?;
+    }
+    if let Some(st) = &r.super_twisting {
+        d.set_item("root_gain", vec3(&st.root))?;
+        d.set_item("integral_gain", vec3(&st.integral))?;
+    }
     d.set_item("nominal", platform(py, &p.nominal)?)?;
     d.set_item("differentiator", differentiator(py, &p.differentiator)?)?;
     d.set_item(
@@ -169,11 +176,23 @@ fn differentiator<'py>(
     Ok(td)
 }
 
+/// The observer's keys of a controller table (`observer_band` only in the `fal` form).
+fn observer(d: &Bound<'_, PyDict>, p: &gc::EsoParams<f64>) -> PyResult<()> {
+    d.set_item("observer_bandwidth", vec3(&p.bandwidth))?;
+    match p.form {
+        gc::EsoForm::Linear => d.set_item("observer_form", "linear"),
+        gc::EsoForm::Fal { band, .. } => {
+            d.set_item("observer_form", "fal")?;
+            d.set_item("observer_band", band)
+        }
+    }
+}
+
 fn ladrc<'py>(py: Python<'py>, p: &gc::LadrcParams<f64>) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("kind", "ladrc")?;
     d.set_item("bandwidth", vec3(&p.bandwidth))?;
-    d.set_item("observer_bandwidth", vec3(&p.observer.bandwidth))?;
+    observer(&d, &p.observer)?;
     d.set_item("nominal", platform(py, &p.nominal)?)?;
     d.set_item("differentiator", differentiator(py, &p.differentiator)?)?;
     d.set_item("torque_limit", limit(&p.torque_limit))?;

@@ -467,5 +467,5 @@ mod _core {
     use super::stepwise::{PyControlOutput, PyController, PyPlant};
 
     #[pymodule_export]
-    use super::blocks::{PyExtendedStateObserver, PyTrackingDifferentiator};
+    use super::blocks::{PyExtendedStateObserver, PyRbfEstimator, PyTrackingDifferentiator};
 }

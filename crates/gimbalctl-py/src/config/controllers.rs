@@ -1,5 +1,5 @@
-//! Controller tables: PID, the sliding-mode kinds with their network and differentiator, and
-//! LADRC.
+//! Controller tables: PID, the sliding-mode kinds with their network, observer, super-twisting
+//! term and differentiator, and LADRC.
 
 use gc::Vector3;
 use gimbalctl_core as gc;
@@ -60,14 +60,32 @@ const SLIDING_KEYS: &[&str] = &[
     "error_reference",
     "torque_limit",
 ];
+/// The observer's keys, in the sliding-mode kinds with an observer and in LADRC.
+const OBSERVER_KEYS: &[&str] = &["observer_bandwidth", "observer_form", "observer_band"];
+/// The super-twisting term's keys (`stsmc`).
+const TWISTING_KEYS: &[&str] = &["root_gain", "integral_gain"];
 const LADRC_KEYS: &[&str] = &[
     "kind",
     "bandwidth",
-    "observer_bandwidth",
     "nominal",
     "differentiator",
     "torque_limit",
 ];
+/// Names of the observer's forms in a table.
+const OBSERVER_FORM: &[(&str, ObserverForm)] =
+    &[("linear", ObserverForm::Linear), ("fal", ObserverForm::Fal)];
+
+/// The observer's form as a table names it (the `fal` band is a key of its own).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum ObserverForm {
+    /// Linear corrections.
+    Linear,
+    /// Han's `fal` corrections.
+    Fal,
+}
+
+/// Band `δ` of a `fal` observer whose table does not give one, rad (`gc::EsoForm::Fal`).
+pub const DEFAULT_OBSERVER_BAND: f64 = 1e-3;
 const NETWORK_KEYS: &[&str] = &[
     "centres",
     "widths",
@@ -96,8 +114,9 @@ pub const DEFAULT_DURATION: f64 = 5.0;
 /// derive theirs from a bandwidth (`gimbalctl.baselines`).
 const SWITCHING_PRESET: (f64, f64, f64) = (10.0, 10.0, 0.05);
 
-/// The sliding-mode kinds and their presets: the paper's gains for gftsmc and nnftsmc.
-pub fn sliding_presets() -> [(&'static str, gc::SlidingModeParams<f64, NEURONS>); 4] {
+/// The sliding-mode kinds and their presets: the paper's gains for gftsmc and nnftsmc, and the
+/// same with an observer (`*_eso`) or a super-twisting reaching law (`stsmc`).
+pub fn sliding_presets() -> [(&'static str, gc::SlidingModeParams<f64, NEURONS>); 7] {
     let (slope, switching, layer) = SWITCHING_PRESET;
     [
         (
@@ -110,11 +129,30 @@ pub fn sliding_presets() -> [(&'static str, gc::SlidingModeParams<f64, NEURONS>)
         ),
         ("gftsmc", gc::SlidingModeParams::gftsmc()),
         ("nnftsmc", gc::SlidingModeParams::nnftsmc()),
+        ("gftsmc_eso", gc::SlidingModeParams::gftsmc_eso()),
+        ("nnftsmc_eso", gc::SlidingModeParams::nnftsmc_eso()),
+        ("stsmc", gc::SlidingModeParams::stsmc()),
     ]
 }
 
-/// Reads a controller table. `kind` is one of pid, smc, ftsmc, gftsmc, nnftsmc, ladrc; missing
-/// keys take the core's preset for that kind (the paper's gains for gftsmc and nnftsmc).
+/// Every controller kind a table may name.
+pub const CONTROLLER_KINDS: &str =
+    "pid, smc, ftsmc, gftsmc, nnftsmc, gftsmc_eso, nnftsmc_eso, stsmc, ladrc";
+
+/// The keys a table of `kind` takes beyond the common sliding-mode ones.
+fn extra_keys(preset: &gc::SlidingModeParams<f64, NEURONS>) -> Vec<&'static str> {
+    let mut keys = SLIDING_KEYS.to_vec();
+    if preset.observer.is_some() {
+        keys.extend_from_slice(OBSERVER_KEYS);
+    }
+    if preset.reaching.super_twisting.is_some() {
+        keys.extend_from_slice(TWISTING_KEYS);
+    }
+    keys
+}
+
+/// Reads a controller table. `kind` is one of [`CONTROLLER_KINDS`]; missing keys take the
+/// core's preset for that kind (the paper's gains for gftsmc and nnftsmc).
 pub fn controller(
     object: &Bound<'_, PyAny>,
     path: &str,
@@ -128,6 +166,9 @@ pub fn controller(
             ("ftsmc", "ftsmc"),
             ("gftsmc", "gftsmc"),
             ("nnftsmc", "nnftsmc"),
+            ("gftsmc_eso", "gftsmc_eso"),
+            ("nnftsmc_eso", "nnftsmc_eso"),
+            ("stsmc", "stsmc"),
             ("ladrc", "ladrc"),
         ],
         "",
@@ -167,21 +208,22 @@ pub fn controller(
             gc::Pid::new(p).map(gc::AnyController::Pid)
         }
         "ladrc" => {
-            let s = Section::new(object, path, LADRC_KEYS)?;
+            let keys = [LADRC_KEYS, OBSERVER_KEYS].concat();
+            let s = Section::new(object, path, &keys)?;
             gc::Ladrc::new(ladrc(&s)?).map(gc::AnyController::Ladrc)
         }
         "" => {
             return Err(field_error(
                 &join(path, "kind"),
-                "missing; must be one of pid, smc, ftsmc, gftsmc, nnftsmc, ladrc",
+                format!("missing; must be one of {CONTROLLER_KINDS}"),
             ));
         }
         _ => {
-            let s = Section::new(object, path, SLIDING_KEYS)?;
             let base = sliding_presets()
                 .into_iter()
                 .find_map(|(name, preset)| (name == kind).then_some(preset))
                 .ok_or_else(|| field_error(&join(path, "kind"), "unknown sliding-mode kind"))?;
+            let s = Section::new(object, path, &extra_keys(&base))?;
             let sliding = sliding_mode(&s, base)?;
             gc::SlidingMode::new(sliding).map(gc::AnyController::SlidingMode)
         }
@@ -193,12 +235,35 @@ fn ladrc(s: &Section<'_>) -> PyResult<gc::LadrcParams<f64>> {
     let d = gc::LadrcParams::<f64>::default();
     Ok(gc::LadrcParams {
         bandwidth: s.vector("bandwidth", d.bandwidth)?,
-        observer: gc::EsoParams {
-            bandwidth: s.vector("observer_bandwidth", d.observer.bandwidth)?,
-        },
+        observer: observer(s, d.observer)?,
         nominal: platform(s.section("nominal", PLATFORM_KEYS)?)?,
         differentiator: differentiator(s, d.differentiator)?,
         torque_limit: torque_limit(s)?,
+    })
+}
+
+/// The observer's keys of a table over `base`: `observer_bandwidth` (rad/s), `observer_form`
+/// (`linear` or `fal`) and `observer_band` (δ of the `fal` form, rad; only with it).
+fn observer(s: &Section<'_>, base: gc::EsoParams<f64>) -> PyResult<gc::EsoParams<f64>> {
+    let (form, band) = match base.form {
+        gc::EsoForm::Linear => (ObserverForm::Linear, DEFAULT_OBSERVER_BAND),
+        gc::EsoForm::Fal { band, .. } => (ObserverForm::Fal, band),
+    };
+    let form = match s.choice("observer_form", OBSERVER_FORM, form)? {
+        ObserverForm::Linear => {
+            if s.raw("observer_band")?.is_some() {
+                return Err(field_error(
+                    &join(s.path(), "observer_band"),
+                    "only with observer_form = \"fal\"",
+                ));
+            }
+            gc::EsoForm::Linear
+        }
+        ObserverForm::Fal => gc::EsoForm::fal(s.float("observer_band", band)?),
+    };
+    Ok(gc::EsoParams {
+        bandwidth: s.vector("observer_bandwidth", base.bandwidth)?,
+        form,
     })
 }
 
@@ -250,6 +315,14 @@ fn sliding_mode(
         (None, defaults) => defaults,
     };
     let differentiator = differentiator(s, base.differentiator)?;
+    let observer = base.observer.map(|o| observer(s, o)).transpose()?;
+    let super_twisting = match rl.super_twisting {
+        None => None,
+        Some(st) => Some(gc::SuperTwistingParams {
+            root: s.vector("root_gain", st.root)?,
+            integral: s.vector("integral_gain", st.integral)?,
+        }),
+    };
     Ok(gc::SlidingModeParams {
         surface: gc::SurfaceParams {
             linear: s.vector("alpha", sf.linear)?,
@@ -265,8 +338,10 @@ fn sliding_mode(
             m: small_int(s, "m", rl.m)?,
             switching: s.vector("switching", rl.switching)?,
             boundary_layer: s.float("boundary_layer", rl.boundary_layer)?,
+            super_twisting,
         },
         network,
+        observer,
         nominal: platform(s.section("nominal", PLATFORM_KEYS)?)?,
         differentiator,
         error_reference: s.choice("error_reference", ERROR_REFERENCE, base.error_reference)?,
@@ -287,6 +362,19 @@ pub fn stage_error(path: &str, suffix: &str, error: gc::Error) -> PyErr {
         }
         other => field_error(path, other),
     }
+}
+
+/// A `network` table at `path` over the paper's network, validated.
+pub fn network_table(
+    object: &Bound<'_, PyAny>,
+    path: &str,
+) -> PyResult<gc::RbfParams<f64, NEURONS>> {
+    let params = network(
+        &Section::new(object, path, NETWORK_KEYS)?,
+        gc::RbfParams::default(),
+    )?;
+    params.validate().map_err(|e| core_error(path, e))?;
+    Ok(params)
 }
 
 fn network(

@@ -1,4 +1,6 @@
-//! Sliding-mode controllers: SMC, FTSMC, GFTSMC and NNFTSMC, one law with presets.
+//! Sliding-mode controllers: SMC, FTSMC, GFTSMC and NNFTSMC, one law with presets, and beyond
+//! the paper the same law with an extended state observer (GFTSMC-ESO, NNFTSMC-ESO) and with a
+//! super-twisting reaching law (STSMC).
 //!
 //! With `e = x1 - xd`, `ė = x2 - ẋd` (eq. 17), the surface is (eq. 18)
 //! `s = ė + α e + β sig^(q/p)(e)`; `β = 0` gives the linear SMC surface, `α = 0` the fast terminal
@@ -9,6 +11,21 @@
 //! classical SMC reaching term (zero for the paper's GFTSMC/NNFTSMC) and `Ŵᵀh` the RBF
 //! compensation of eqs. (30)-(34) (NNFTSMC only).
 //!
+//! # Beyond the paper
+//! - **Observer** (`observer`): an [`ExtendedStateObserver`](crate::eso) on the nominal model
+//!   estimates the total disturbance `z3` of `θ̈ = Ĝ⁻¹ (T_M - Ŵᵀh - Ĥ θ̇) + f`, and `-Ĝ z3` joins
+//!   the compensation: `T_M = … + Ŵᵀ h(x2) - Ĝ z3`. The network's torque is part of the
+//!   observer's known model, so with both the observer estimates what the network has not
+//!   learned. On the exact model with `z3 = f` the reaching law (21) is again exact.
+//! - **Super-twisting** (`reaching.super_twisting`; Levant 1993, in the form of Moreno and
+//!   Osorio, "Strict Lyapunov functions for the super-twisting algorithm", IEEE TAC 2012): the
+//!   reaching law gains `-k1 sig^(1/2)(s) + v`, `v̇ = -k2 sign(s)`, so `ṡ = … - k1 sig^(1/2)(s) + v`
+//!   (with `Ψ s` beside it, the linear term of Moreno's generalised form).
+//!   Its torque is continuous (the discontinuity is integrated), and for a perturbation of `ṡ`
+//!   whose rate is at most `L` it reaches `s = ṡ = 0` in finite time for gains such as
+//!   Levant's `k1 = 1.5 √L`, `k2 = 1.1 L`. `v` takes one forward-Euler step a sample and is held
+//!   on an axis at the torque limit (conditional integration, against wind-up).
+//!
 //! # The terminal singularity
 //! `d/dt sig^(q/p)(e) = (q/p)|e|^(q/p-1) ė` is unbounded at `e = 0`. Inside `|e| < ε`
 //! (`singularity_band`) `sig^(q/p)` is replaced by the quadratic `l1 e + l2 e|e|` with
@@ -16,14 +33,19 @@
 //! `|e| = ε` (the usual nonsingular switch to a polynomial). Surface and derivative use the same
 //! function, so the reaching law stays exact; at `e = 0` the slope is `l1`, finite.
 
+mod law;
+mod terminal;
+
+pub use law::SlidingMode;
+pub use terminal::TerminalPower;
+
 use crate::Error;
-use crate::controller::{
-    ControlOutput, Controller, Measurement, Reference, TorqueLimit, check_inputs,
-};
-use crate::math::{Real, Vector3, ensure_non_negative, lit, sat, sig, sign};
+use crate::controller::TorqueLimit;
+use crate::eso::EsoParams;
+use crate::math::{Real, Vector3, ensure_non_negative, ensure_positive, lit};
 use crate::platform::PlatformParams;
-use crate::rbf::{RbfNetwork, RbfParams};
-use crate::td::{TwoStageDifferentiator, TwoStageParams};
+use crate::rbf::RbfParams;
+use crate::td::TwoStageParams;
 
 /// The sliding surface `s = ė + α e + β sig^(q/p)(e)` (eq. 18).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,6 +78,29 @@ pub struct ReachingParams<T> {
     pub switching: Vector3<T>,
     /// Boundary layer `φ` of the switching term, rad/s; 0 uses `sign(s)`. Default 0.
     pub boundary_layer: T,
+    /// The super-twisting term (module docs); `None` for the paper's laws.
+    pub super_twisting: Option<SuperTwistingParams<T>>,
+}
+
+/// The super-twisting term `-k1 sig^(1/2)(s) + v`, `v̇ = -k2 sign(s)` of the reaching law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SuperTwistingParams<T> {
+    /// `k1`, (rad/s)^(1/2)/s. Default 40.
+    pub root: Vector3<T>,
+    /// `k2`, rad/s³. Default 700.
+    pub integral: Vector3<T>,
+}
+
+impl<T: Real> Default for SuperTwistingParams<T> {
+    /// Levant's `k1 = 1.5 √L`, `k2 = 1.1 L` for the paper's plant and disturbance: `d_t =
+    /// sin(πt) + 0.1 sin(20πt)` N·m changes at up to 3π N·m/s, over the smallest axis inertia
+    /// (JRxx = 1.579e-2 kg·m²) `L ≈ 600` rad/s³, rounded up.
+    fn default() -> Self {
+        Self {
+            root: Vector3::repeat(lit(40.0)),
+            integral: Vector3::repeat(lit(700.0)),
+        }
+    }
 }
 
 /// Which desired angle the error `e` is formed with (an open reading, docs/readings.md).
@@ -77,6 +122,9 @@ pub struct SlidingModeParams<T, const N: usize = 7> {
     pub reaching: ReachingParams<T>,
     /// RBF friction estimator; `None` for SMC, FTSMC and GFTSMC.
     pub network: Option<RbfParams<T, N>>,
+    /// Extended state observer whose estimate joins the compensation (module docs); `None`
+    /// for the paper's laws.
+    pub observer: Option<EsoParams<T>>,
     /// The controller's own nominal platform model (may differ from the plant's).
     pub nominal: PlatformParams<T>,
     /// Differentiator that supplies `ẋd`, `ẍd` when the reference does not.
@@ -105,8 +153,10 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
                 m: 5,
                 switching: Vector3::zeros(),
                 boundary_layer: T::zero(),
+                super_twisting: None,
             },
             network: None,
+            observer: None,
             nominal: PlatformParams::default(),
             differentiator: TwoStageParams::default(),
             error_reference: ErrorReference::Signal,
@@ -119,6 +169,39 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
         Self {
             network: Some(RbfParams::default()),
             ..Self::gftsmc()
+        }
+    }
+
+    /// GFTSMC with an extended state observer (module docs) of the default bandwidth.
+    pub fn gftsmc_eso() -> Self {
+        Self {
+            observer: Some(EsoParams::default()),
+            ..Self::gftsmc()
+        }
+    }
+
+    /// NNFTSMC with an extended state observer beside the network.
+    pub fn nnftsmc_eso() -> Self {
+        Self {
+            observer: Some(EsoParams::default()),
+            ..Self::nnftsmc()
+        }
+    }
+
+    /// Super-twisting on GFTSMC's surface (eq. 18 with the paper's α, β): the super-twisting
+    /// term with the default gains in place of the paper's power term `Φ sig^(n/m)(s)`, the
+    /// paper's linear `Ψ s` kept: `ṡ = -Ψ s - k1 sig^(1/2)(s) + v`, `v̇ = -k2 sign(s)`. Without
+    /// `Ψ s` the default gains lose the sine tracking of section 5.2 to gimbal lock on the
+    /// stick-slip plant (the integral overshoots while `s` keeps its sign from the start).
+    pub fn stsmc() -> Self {
+        let base = Self::gftsmc();
+        Self {
+            reaching: ReachingParams {
+                power: Vector3::zeros(),
+                super_twisting: Some(SuperTwistingParams::default()),
+                ..base.reaching
+            },
+            ..base
         }
     }
 
@@ -184,10 +267,18 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
                 "alpha + beta > 0 on every axis",
             ));
         }
-        if (0..3).any(|i| r.proportional[i] + r.power[i] + r.switching[i] <= T::zero()) {
+        let root = match &r.super_twisting {
+            Some(st) => {
+                ensure_positive(&st.root, "root_gain")?;
+                ensure_non_negative(&st.integral, "integral_gain")?;
+                st.root
+            }
+            None => Vector3::zeros(),
+        };
+        if (0..3).any(|i| r.proportional[i] + r.power[i] + r.switching[i] + root[i] <= T::zero()) {
             return Err(Error::invalid(
                 "psi, phi, switching",
-                "psi + phi + switching > 0 on every axis",
+                "psi + phi + switching > 0 on every axis (or a super-twisting term)",
             ));
         }
         if !(s.singularity_band.is_finite() && s.singularity_band > T::zero()) {
@@ -199,6 +290,9 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
         }
         if let Some(network) = &self.network {
             network.validate()?;
+        }
+        if let Some(observer) = &self.observer {
+            observer.validate()?;
         }
         self.nominal.validate()?;
         self.differentiator.validate()?;
@@ -224,204 +318,5 @@ impl<T: Real, const N: usize> Default for SlidingModeParams<T, N> {
     /// [`SlidingModeParams::nnftsmc`]: the paper's controller.
     fn default() -> Self {
         Self::nnftsmc()
-    }
-}
-
-/// `sig^r(e)` regularised inside `|e| < ε` (module docs), with its constants computed once.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TerminalPower<T> {
-    exponent: T,
-    band: T,
-    l1: T,
-    l2: T,
-}
-
-impl<T: Real> TerminalPower<T> {
-    /// The function for exponent `r = q/p` and band half-width `ε > 0`.
-    pub fn new(exponent: T, band: T) -> Self {
-        let two: T = lit(2.0);
-        Self {
-            exponent,
-            band,
-            l1: (two - exponent) * band.powf(exponent - T::one()),
-            l2: (exponent - T::one()) * band.powf(exponent - two),
-        }
-    }
-
-    /// Value and slope at `e`.
-    pub fn eval(&self, e: T) -> (T, T) {
-        let magnitude = e.abs();
-        if magnitude >= self.band {
-            // One power serves both: |e|^(r-1) = |e|^r / |e| (|e| ≥ ε > 0 here).
-            let power = magnitude.powf(self.exponent);
-            (power * sign(e), self.exponent * power / magnitude)
-        } else {
-            let two: T = lit(2.0);
-            (
-                self.l1 * e + self.l2 * e * magnitude,
-                self.l1 + two * self.l2 * magnitude,
-            )
-        }
-    }
-}
-
-/// State of a sliding-mode controller: its network weights and its differentiator.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SlidingMode<T: Real, const N: usize = 7> {
-    params: SlidingModeParams<T, N>,
-    terminal: TerminalPower<T>,
-    reaching_exponent: T,
-    network: Option<RbfNetwork<T, N>>,
-    differentiator: TwoStageDifferentiator<T>,
-}
-
-impl<T: Real, const N: usize> SlidingMode<T, N> {
-    /// A controller after validating `params`.
-    pub fn new(params: SlidingModeParams<T, N>) -> Result<Self, Error> {
-        params.validate()?;
-        let network = params.network.map(RbfNetwork::new).transpose()?;
-        let differentiator = TwoStageDifferentiator::new(params.differentiator)?;
-        let rl = &params.reaching;
-        Ok(Self {
-            params,
-            terminal: params.terminal_power()?,
-            reaching_exponent: lit(f64::from(rl.n) / f64::from(rl.m)),
-            network,
-            differentiator,
-        })
-    }
-
-    /// The parameters.
-    pub fn params(&self) -> &SlidingModeParams<T, N> {
-        &self.params
-    }
-
-    /// The network, if any.
-    pub fn network(&self) -> Option<&RbfNetwork<T, N>> {
-        self.network.as_ref()
-    }
-}
-
-impl<T: Real, const N: usize> Controller<T> for SlidingMode<T, N> {
-    /// One sample. The network is evaluated with the current weights, then adapted by one
-    /// forward-Euler step of eq. (33) (from `Ŵ(0)` = `initial_weights`); the columns of
-    /// saturated axes are frozen. The differentiator is stepped on a copy and the weights adapted
-    /// last (an adaptation that fails leaves them unchanged), so a failed update changes nothing.
-    fn update(
-        &mut self,
-        measurement: &Measurement<T>,
-        reference: &Reference<T>,
-        dt: T,
-    ) -> Result<ControlOutput<T>, Error> {
-        check_inputs(measurement, reference, dt)?;
-        let p = &self.params;
-        let frame = p.nominal.frame(&measurement.angles, &measurement.rates)?;
-        let mut differentiator = self.differentiator;
-        let used = differentiator.complete(reference, dt)?;
-        let (derived, rate_d, accel_d) = (used.derived, used.rate, used.acceleration);
-        let angle_d = match (p.error_reference, derived) {
-            (ErrorReference::Differentiator, Some(d)) => d.value,
-            _ => reference.angles,
-        };
-
-        let (sf, rl) = (&p.surface, &p.reaching);
-        let e = measurement.angles - angle_d;
-        let e_dot = measurement.rates - rate_d;
-        let mut surface = Vector3::zeros();
-        let mut model_accel = Vector3::zeros();
-        let mut reach_accel = Vector3::zeros();
-        // A x2 = -G⁻¹ H x2 (eq. 10).
-        let a_x2 = -frame.solve(&(frame.h * measurement.rates));
-        for i in 0..3 {
-            let (power, slope) = self.terminal.eval(e[i]);
-            let s = e_dot[i] + sf.linear[i] * e[i] + sf.terminal[i] * power;
-            surface[i] = s;
-            model_accel[i] =
-                accel_d[i] - a_x2[i] - sf.linear[i] * e_dot[i] - sf.terminal[i] * slope * e_dot[i];
-            let switch = if rl.boundary_layer > T::zero() {
-                sat(s / rl.boundary_layer)
-            } else {
-                sign(s)
-            };
-            reach_accel[i] = -rl.proportional[i] * s
-                - rl.power[i] * sig(s, self.reaching_exponent)
-                - rl.switching[i] * switch;
-        }
-        let equivalent = frame.g * model_accel;
-        let reaching = frame.g * reach_accel;
-        let basis = self
-            .network
-            .as_ref()
-            .map(|net| net.basis(&measurement.rates));
-        let compensation = match (&self.network, &basis) {
-            (Some(net), Some(h)) => net.estimate(h),
-            _ => Vector3::zeros(),
-        };
-        let (torque, saturated) = p.torque_limit.apply(equivalent + reaching + compensation);
-        let output = ControlOutput {
-            torque,
-            surface,
-            equivalent,
-            reaching,
-            compensation,
-            reference_rate: rate_d,
-            reference_acceleration: accel_d,
-            saturated,
-            ..ControlOutput::zero()
-        };
-        output.check()?;
-        // `adapt` leaves the weights as they were when it fails, and is the last step that can.
-        if let (Some(net), Some(h)) = (&mut self.network, &basis) {
-            net.adapt(h, &frame.solve_transposed(&surface), dt, saturated)?;
-        }
-        self.differentiator = differentiator;
-        Ok(output)
-    }
-
-    fn reset(&mut self) {
-        if let Some(net) = &mut self.network {
-            net.reset();
-        }
-        self.differentiator.reset();
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn regularised_terminal_power_is_c1_at_the_band_edge() {
-        let (r, eps) = (5.0f64 / 9.0, 1e-3);
-        let terminal = TerminalPower::new(r, eps);
-        for sign in [1.0, -1.0] {
-            let edge = sign * eps;
-            let (outside, outside_slope) = terminal.eval(edge);
-            let (inside, inside_slope) = terminal.eval(edge * (1.0 - 1e-12));
-            // sig^r(ε) = ε^r = 0.02154...; slope r ε^(r-1) = 12.0 (both matched from inside).
-            assert!((outside - sign * eps.powf(r)).abs() < 1e-15);
-            assert!((outside_slope - r * eps.powf(r - 1.0)).abs() < 1e-9);
-            assert!((inside - outside).abs() < 1e-12);
-            assert!((inside_slope - outside_slope).abs() < 1e-6);
-        }
-        // At e = 0 the slope is l1 = (2 - r) ε^(r-1) = (13/9)·21.54 = 31.1, finite.
-        let (value, slope) = terminal.eval(0.0);
-        assert_eq!(value, 0.0);
-        assert!((slope - (2.0 - r) * eps.powf(r - 1.0)).abs() < 1e-9);
-    }
-
-    #[test]
-    fn torque_is_finite_at_zero_error_with_nonzero_rate() {
-        let mut controller = SlidingMode::<f64, 7>::new(SlidingModeParams::nnftsmc()).unwrap();
-        let measured = Measurement {
-            angles: Vector3::zeros(),
-            rates: Vector3::new(1.0, -1.0, 0.5),
-        };
-        let reference =
-            Reference::with_derivatives(Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
-        let out = controller.update(&measured, &reference, 1e-3).unwrap();
-        assert!(out.torque.iter().all(|t| t.is_finite()));
-        // e = 0 exactly: s = ė.
-        assert_eq!(out.surface, measured.rates);
     }
 }
