@@ -11,7 +11,7 @@ STAMPS := .stamps
 RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name 'Cargo.toml' -o -name 'README.md')
 PY_DEPENDENCIES := "maturin>=1.9,<2" "numpy>=1.24" "matplotlib>=3.7" "scipy>=1.15" "cma>=4" "tomli-w>=1.0" "tomli>=2; python_version < '3.11'" "pytest>=8" "mypy>=1.10" "ruff>=0.5" "dask[distributed]>=2024.1" "control>=0.10" "pandas>=2"
 
-.PHONY: all setup test test-rust test-firmware test-python test-wheel lint reproduce tune vehicle front bench firmware soak mutants coverage clean
+.PHONY: all setup test test-rust test-firmware test-python test-wheel lint reproduce tune vehicle beyond front bench firmware soak mutants coverage clean
 
 all: test
 
@@ -70,7 +70,8 @@ test-wheel: setup
 FIRMWARE_TOOLS := command -v qemu-system-arm >/dev/null && rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf
 test-firmware:
 	@if $(FIRMWARE_TOOLS); then \
-	    cd benches/firmware && cargo clippy --release --quiet -- -D warnings && cargo run --release --quiet; \
+	    cd benches/firmware && cargo clippy --release --quiet --all-features -- -D warnings && \
+	    cargo run --release --quiet --all-features; \
 	elif [ -n "$${GIMBALCTL_REQUIRE_FIRMWARE:-}" ]; then \
 	    echo "test-firmware: needs qemu-system-arm and the Rust target thumbv7em-none-eabihf" >&2; exit 1; \
 	else \
@@ -100,6 +101,24 @@ vehicle: setup
 	$(BIN)/python -c "from gimbalctl import load, vehicle; from gimbalctl.scenario import \
 	    bundled_dir; vehicle.write_scenario(load('$(TUNED)'), bundled_dir() / vehicle.SHIPPED_FILE)"
 
+# The laws beyond the paper (gimbalctl.beyond): GFTSMC-ESO, NNFTSMC-ESO, STSMC and LADRC in sine
+# tracking, tuned by the one procedure (restart 0 warm-started from the gains shipped before, or
+# the search's own start), then their fronts. At the budgets of `make tune` the three with 15-18
+# gains did not converge (restarts 7-121 % apart), so these are 2.5 times those.
+BEYOND_OPTIONS := --budget 1000 --polish-budget 2500 --restarts 5 --seed 1
+BEYOND_TUNED := python/gimbalctl/scenarios/beyond_paper_tuned.toml
+beyond: setup
+	mkdir -p target
+	$(BIN)/python -c "from gimbalctl import beyond, load; from gimbalctl.scenario import \
+	    bundled_dir; beyond.write_tuning_scenario(load(bundled_dir() / 'sine_tracking.toml'), \
+	    'target/beyond_paper.toml')"
+	if [ -f $(BEYOND_TUNED) ]; then cp $(BEYOND_TUNED) target/previous_beyond.toml; \
+	else cp target/beyond_paper.toml target/previous_beyond.toml; fi
+	MPLBACKEND=Agg $(BIN)/gimbalctl tune target/beyond_paper.toml $(BEYOND_OPTIONS) --out tune-beyond \
+	    --warm-start target/previous_beyond.toml --scenario-out $(BEYOND_TUNED)
+	MPLBACKEND=Agg $(BIN)/gimbalctl front $(BEYOND_TUNED) --seed 1 --out docs/beyond
+	cp docs/beyond/front.csv python/gimbalctl/scenarios/beyond_paper_front.csv
+
 # The fronts of the shipped tuned controllers (docs/front.{csv,md,png}): best error against the
 # torque-variation budget, with and without sensor noise; the CSV also beside the tuned scenario,
 # where the report reads it.
@@ -121,12 +140,13 @@ bench: setup
 	$(BIN)/python benches/hardware_cost.py
 	$(MAKE) firmware
 
-# The f32 NNFTSMC update built for a Cortex-M4F and counted under QEMU (benches/firmware). Needs
+# The f32 update of NNFTSMC and of each law beyond the paper, each built alone for a Cortex-M4F and
+# counted under QEMU (benches/firmware; the default build, NNFTSMC alone, is left in place). Needs
 # the Rust target (`rustup target add thumbv7em-none-eabihf`) and QEMU (Debian's qemu-system-arm).
 firmware:
 	@$(FIRMWARE_TOOLS) || { echo "make firmware: needs qemu-system-arm (Debian: apt-get install qemu-system-arm) and rustup target add thumbv7em-none-eabihf" >&2; exit 1; }
+	python3 benches/firmware/count.py --each-law --json benches/results/firmware.json
 	cd benches/firmware && cargo build --release --quiet
-	python3 benches/firmware/count.py --json benches/results/firmware.json
 
 # Mutation testing of the core with cargo-mutants (docs/testing.md; `cargo install --locked
 # cargo-mutants`). Long, so not part of `make test`: one build and test at a time, at low priority,
@@ -178,4 +198,4 @@ coverage: setup $(STAMPS)/coverage-py
 	    -q -d $(COVERAGE_OUT)/python
 
 clean:
-	rm -rf $(STAMPS) report tune target $(VENV)
+	rm -rf $(STAMPS) report tune tune-beyond target $(VENV)

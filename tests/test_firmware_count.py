@@ -110,3 +110,17 @@ def test_readme_states_the_measured_firmware_cost() -> None:
         f"| estimated cycles, the dearest update, at most | {most} |",
     ):
         assert figure in benches, figure
+    names = {"nnftsmc": "NNFTSMC", "gftsmc": "GFTSMC", "gftsmc_eso": "GFTSMC-ESO"}
+    names |= {"nnftsmc_eso": "NNFTSMC-ESO", "stsmc": "STSMC", "ladrc": "LADRC"}
+    assert list(measured["laws"]) == list(names)
+    for law, r in measured["laws"].items():
+        low, high = r["cycles_per_update"]
+        fewest, most = r["instructions_range"]
+        row = (
+            f"| {names[law]} | {r['instructions_per_update']:.0f} ({fewest}-{most}) "
+            f"| {low:.0f}-{high:.0f} | {r['most_cycles_of_one_update']} |"
+        )
+        assert row in benches, row
+        if law != "nnftsmc" and law != "gftsmc":
+            readme_figure = f"{r['instructions_per_update'] / 1000:.1f} k ({names[law]})"
+            assert readme_figure in readme, readme_figure

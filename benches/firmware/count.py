@@ -1,21 +1,26 @@
-"""Instructions and estimated cycles of one f32 NNFTSMC update on an emulated Cortex-M4F.
+"""Instructions and estimated cycles of one f32 update of each law on an emulated Cortex-M4F.
 
-Runs the firmware program (`src/main.rs`, built for thumbv7em-none-eabihf) under QEMU's
-mps2-an386 machine one instruction per translation block, with QEMU logging every instruction
-it translates (`in_asm`) and every block it executes (`exec`). Every instruction executed from
-the entry of `control` until execution is back in `main` belongs to an update; they are counted
+Runs the firmware program (`src/main.rs`, built for thumbv7em-none-eabihf) under QEMU's mps2-an386
+machine one instruction per translation block, with QEMU logging every instruction it translates
+(`in_asm`) and every block it executes (`exec`). Every instruction executed from the entry of
+`control` until execution is back in the program's own code belongs to an update; they are counted
 by kind and by function, and priced with the instruction timings of the Cortex-M4 Technical
-Reference Manual (ARM DDI 0439B, tables 3-1 and 7-1). QEMU executes the code exactly but does
-not model time, so the cycles are a model's range, not a measurement: the low end takes the
-cheapest case of each timing (a branch refill of 1 cycle, a load or store next to another
-memory access pipelined, IT folded, integer divisions in 2 cycles), the high end the dearest
-(a refill of 3, every load 2 cycles, IT 1 cycle, divisions 12, and one stall cycle wherever an
-FPU instruction reads the register the FPU instruction before it wrote). Immediate-offset
-stores take 1 cycle in both. Memory has no wait states (code and data in zero-wait SRAM, or
-flash behind an accelerator that keeps up). The mean over the updates is reported beside the
-dearest single update, which is what a control period must budget for.
+Reference Manual (ARM DDI 0439B, tables 3-1 and 7-1). QEMU executes the code exactly but does not
+model time, so the cycles are a model's range, not a measurement: the low end takes the cheapest
+case of each timing (a branch refill of 1 cycle, a load or store next to another memory access
+pipelined, IT folded, integer divisions in 2 cycles), the high end the dearest (a refill of 3, every
+load 2 cycles, IT 1 cycle, divisions 12, and one stall cycle wherever an FPU instruction reads the
+register the FPU instruction before it wrote). Immediate-offset stores take 1 cycle in both. Memory
+has no wait states (code and data in zero-wait SRAM, or flash behind an accelerator that keeps up).
+The mean over the updates is reported beside the dearest single update, which is what a control
+period must budget for. The program runs the laws one after another and prints a line `<law>: <n>
+updates, ...` for each: the updates are attributed to the laws in that order. The top level of the
+JSON is the first law (the paper's NNFTSMC), `laws` has every law.
 
-    python3 benches/firmware/count.py [--elf PATH] [--clock-mhz 168] [--json OUT]
+    python3 benches/firmware/count.py [--elf PATH | --each-law] [--clock-mhz 168] [--json OUT]
+
+With ``--each-law`` it builds the program once per law of :data:`LAWS`, that law alone (the
+crate's features), and counts each: a law's inlining then does not depend on the others'.
 """
 
 from __future__ import annotations
@@ -162,7 +167,14 @@ def cycles(
     return base[0] + refill[0], base[1] + refill[1] + stall
 
 
-def trace(elf: Path) -> Path:
+#: The laws of the program's features, the paper's NNFTSMC first.
+LAWS = ("nnftsmc", "gftsmc", "gftsmc_eso", "nnftsmc_eso", "stsmc", "ladrc")
+#: A law's line in the program's output.
+LAW_LINE = re.compile(r"^(\w+): (\d+) updates, torques summed")
+
+
+def trace(elf: Path) -> tuple[Path, list[tuple[str, int]]]:
+    """The QEMU log of the program and its laws with their update counts, in order."""
     log = Path(tempfile.mkdtemp(prefix="gimbalctl-fw-")) / "qemu.log"
     run = subprocess.run(
         [*QEMU, "-d", "in_asm,exec,nochain", "-D", str(log), "-kernel", str(elf)],
@@ -174,10 +186,14 @@ def trace(elf: Path) -> Path:
     sys.stdout.write(run.stdout)
     if run.returncode != 0:
         sys.exit(f"count.py: the firmware program failed under QEMU (exit {run.returncode})")
-    return log
+    laws = [
+        (m.group(1), int(m.group(2))) for m in map(LAW_LINE.match, run.stdout.splitlines()) if m
+    ]
+    return log, laws
 
 
-def count(log: Path) -> dict[str, object]:
+def count(log: Path, laws: list[tuple[str, int]]) -> dict[str, object]:
+    """The first law's summary (:func:`summary`) with every law's under ``laws``."""
     translated: dict[int, tuple[str, str, int]] = {}
     executed: list[tuple[int, bool, str]] = []  # (pc, inside an update, function)
     inside = False
@@ -191,13 +207,18 @@ def count(log: Path) -> dict[str, object]:
                 fields = line.split()
                 pc = int(fields[3].strip("[").split("/")[1], 16)
                 symbol = fields[-1]
+                # An update runs from control's entry until the program's own code (main, or
+                # the loop that calls control) runs again.
                 if "firmware_bench7control" in symbol:
                     inside = True
-                elif "cortex_m_rt_main" in symbol:
+                elif "cortex_m_rt_main" in symbol or "gimbalctl_firmware_bench" in symbol:
                     inside = False
                 executed.append((pc, inside, readable(symbol)))
-    kinds: collections.Counter[str] = collections.Counter()
-    functions: collections.Counter[str] = collections.Counter()
+    if not laws:
+        sys.exit("count.py: the program reported no law")
+    # Kinds and functions of the first law's updates only.
+    first_kinds: collections.Counter[str] = collections.Counter()
+    first_functions: collections.Counter[str] = collections.Counter()
     # Per update: instructions, fewest and most cycles.
     per_update: list[list[int]] = []
     previous_memory, previous_written = False, None
@@ -209,7 +230,9 @@ def count(log: Path) -> dict[str, object]:
         if not was_inside:
             per_update.append([0, 0, 0])
             was_inside = True
-        functions[function] += 1
+        first = len(per_update) <= laws[0][1]
+        if first:
+            first_functions[function] += 1
         mnemonic, operands, size = translated[pc]
         name = base_mnemonic(mnemonic)
         written, read = fpu_registers(name, operands)
@@ -218,11 +241,31 @@ def count(log: Path) -> dict[str, object]:
         previous_memory = name.startswith(MEMORY_ACCESSES)
         if name.startswith("v"):
             previous_written = written
-        kinds[name] += 1
+        if first:
+            first_kinds[name] += 1
         totals = per_update[-1]
         totals[0] += 1
         totals[1] += fewest
         totals[2] += most
+    if len(per_update) != sum(n for _, n in laws):
+        sys.exit(f"count.py: {len(per_update)} updates traced, the program reported {laws}")
+    starts = list(itertools.accumulate([0] + [n for _, n in laws]))
+    by_law = {
+        name: _summary(per_update[starts[k] : starts[k + 1]]) for k, (name, _) in enumerate(laws)
+    }
+    first = laws[0][0]
+    totals = len(per_update[: starts[1]])
+    return {
+        **by_law[first],
+        "law": first,
+        "kinds_per_update": {k: v / totals for k, v in first_kinds.most_common()},
+        "functions_per_update": {k: v / totals for k, v in first_functions.most_common()},
+        "laws": by_law,
+    }
+
+
+def _summary(per_update: list[list[int]]) -> dict[str, object]:
+    """Means and extremes of per-update (instructions, fewest cycles, most cycles)."""
     updates = len(per_update)
     columns = list(zip(*per_update, strict=True))
     return {
@@ -231,9 +274,31 @@ def count(log: Path) -> dict[str, object]:
         "cycles_per_update": [sum(columns[1]) / updates, sum(columns[2]) / updates],
         "instructions_range": [min(columns[0]), max(columns[0])],
         "most_cycles_of_one_update": max(columns[2]),
-        "kinds_per_update": {k: v / updates for k, v in kinds.most_common()},
-        "functions_per_update": {k: v / updates for k, v in functions.most_common()},
     }
+
+
+def traced(elf: Path) -> dict[str, object]:
+    """:func:`count` of one run of ``elf``."""
+    log, laws = trace(elf)
+    result = count(log, laws)
+    log.unlink()
+    return result
+
+
+def each_law() -> dict[str, object]:
+    """The first law's full count with every law's summary under ``laws``, each law built and
+    run alone."""
+    results = {}
+    for law in LAWS:
+        subprocess.run(
+            ["cargo", "build", "--release", "--quiet", "--no-default-features", "--features", law],
+            cwd=HERE,
+            check=True,
+        )
+        results[law] = traced(ELF)
+    first = dict(results[LAWS[0]])
+    first["laws"] = {law: r["laws"][law] for law, r in results.items()}  # type: ignore[index]
+    return first
 
 
 def main() -> None:
@@ -241,15 +306,17 @@ def main() -> None:
     parser.add_argument("--elf", type=Path, default=ELF)
     parser.add_argument("--clock-mhz", type=float, default=168.0)
     parser.add_argument("--json", type=Path)
+    parser.add_argument("--each-law", action="store_true", help="build and count each law alone")
     args = parser.parse_args()
-    if not args.elf.is_file():
-        sys.exit(
-            f"count.py: {args.elf} not found: build it with "
-            "`cargo build --release` in benches/firmware"
-        )
-    log = trace(args.elf)
-    result = count(log)
-    log.unlink()
+    if args.each_law:
+        result = each_law()
+    else:
+        if not args.elf.is_file():
+            sys.exit(
+                f"count.py: {args.elf} not found: build it with "
+                "`cargo build --release` in benches/firmware"
+            )
+        result = traced(args.elf)
     low, high = result["cycles_per_update"]  # type: ignore[misc]
     dearest = result["most_cycles_of_one_update"]
     per_us = args.clock_mhz
@@ -267,6 +334,13 @@ def main() -> None:
     print("most executed: " + ", ".join(f"{k} {v:.0f}" for k, v in top))
     functions = result["functions_per_update"].items()  # type: ignore[attr-defined]
     print("by function: " + ", ".join(f"{k} {v:.0f}" for k, v in functions))
+    for name, law in result["laws"].items():  # type: ignore[attr-defined]
+        low, high = law["cycles_per_update"]
+        fewest, most = law["instructions_range"]
+        print(
+            f"{name}: {law['instructions_per_update']:.0f} instructions ({fewest}-{most}), "
+            f"{low:.0f}-{high:.0f} cycles, the dearest {law['most_cycles_of_one_update']} cycles"
+        )
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n")
 

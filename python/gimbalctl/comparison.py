@@ -47,22 +47,29 @@ class Valued(Protocol):
 def controller_sets(
     paper_scenario: Scenario, tuned: Scenario, torque_limit: float = TORQUE_LIMIT
 ) -> dict[str, dict[str, dict[str, Any]]]:
-    """Controller tables of each comparison, by label, every one under ``torque_limit``. Every
-    tuned table must have its ``[tuning]`` record: a controller that was not tuned cannot stand
-    in a comparison of tuned controllers."""
+    """Controller tables of each comparison, by label, every one under ``torque_limit`` (the
+    tuned ones as :func:`tuned_tables` gives them)."""
+    shared = {label: copy.deepcopy(paper_scenario.controllers[label]) for label in PAPER_GAINS}
+    for table in shared.values():
+        table["torque_limit"] = torque_limit
+    tables = tuned_tables(tuned, torque_limit)
+    first = {label: copy.deepcopy(tables[label]) for label in ("PID", "SMC", "FTSMC")} | shared
+    return {"paper gains": first, "all tuned": tables}
+
+
+def tuned_tables(tuned: Scenario, torque_limit: float = TORQUE_LIMIT) -> dict[str, dict[str, Any]]:
+    """The tuned controller tables of ``tuned``, by label, each under ``torque_limit``. Every
+    one must have its ``[tuning]`` record: a controller that was not tuned cannot stand in a
+    comparison of tuned controllers."""
     missing = [label for label in tuned.controllers if label not in tuned.tuning]
     if missing:
         raise ScenarioError(
             tuned.source, f"tuning: no record for {', '.join(missing)} (tune every controller)"
         )
-    shared = {label: copy.deepcopy(paper_scenario.controllers[label]) for label in PAPER_GAINS}
-    tuned_tables = {label: copy.deepcopy(t) for label, t in tuned.controllers.items()}
-    first = {label: tuned_tables[label] for label in ("PID", "SMC", "FTSMC")} | shared
-    sets = {"paper gains": first, "all tuned": tuned_tables}
-    for tables in sets.values():
-        for table in tables.values():
-            table["torque_limit"] = torque_limit
-    return sets
+    tables = {label: copy.deepcopy(t) for label, t in tuned.controllers.items()}
+    for table in tables.values():
+        table["torque_limit"] = torque_limit
+    return tables
 
 
 def with_controllers(scenario: Scenario, controllers: Mapping[str, Any]) -> Scenario:

@@ -200,8 +200,11 @@ def markdown(points: list[FrontPoint]) -> str:
     return "\n".join(["# Tracking against torque variation", "", *markdown_lines(points, 2)])
 
 
-def markdown_lines(points: list[FrontPoint], level: int) -> list[str]:
-    """The body of :func:`markdown`, its headings at ``level``."""
+def markdown_lines(
+    points: list[FrontPoint], level: int, pairs: Iterable[tuple[str, str]] | None = None
+) -> list[str]:
+    """The body of :func:`markdown`, its headings at ``level``; the dominance of ``pairs``
+    (default: every pair)."""
     factors = sorted({p.factor for p in points})
     labels = list(dict.fromkeys(p.label for p in points))
     by_key = {(p.label, p.noise, p.factor): p for p in points}
@@ -226,7 +229,7 @@ def markdown_lines(points: list[FrontPoint], level: int) -> list[str]:
         lines += ["| **lowest** | " + " | ".join(lows) + " |", ""]
     lines += [f"{heading} Dominance", "", "| pair | without noise | with noise |", "|---|---|---|"]
     rows = dominance(points)
-    for a, b in combinations(labels, 2):
+    for a, b in combinations(labels, 2) if pairs is None else pairs:
         cells = []
         for noise in NOISE_MODES:
             found = [r for r in rows if r["noise"] == noise and r["pair"] == (a, b)]
@@ -246,8 +249,9 @@ def plot(points: list[FrontPoint], sample_time: float) -> tuple[Any, Any]:
     axes = fig.subplots(1, 2, sharey=True)
     labels = list(dict.fromkeys(p.label for p in points))
     factors = sorted({p.factor for p in points})
+    styles = ("-", "--", "-.", ":")
     for ax, noise in zip(axes, NOISE_MODES, strict=True):
-        for label in labels:
+        for index, label in enumerate(labels):
             line = sorted(
                 (p.factor, p.iae_sum)
                 for p in points
@@ -255,7 +259,7 @@ def plot(points: list[FrontPoint], sample_time: float) -> tuple[Any, Any]:
             )
             if line:
                 x, y = zip(*line, strict=True)
-                ax.plot(x, y, marker="o", label=label)
+                ax.plot(x, y, marker="o", label=label, linestyle=styles[index % len(styles)])
         for factor in factors:
             if not any(p.feasible for p in points if p.noise == noise and p.factor == factor):
                 ax.annotate(

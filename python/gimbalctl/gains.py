@@ -22,6 +22,15 @@ from .scenario import Scenario
 #: STSMC's root_gain (rad/s)^(1/2)/s and integral_gain rad/s³ (the defaults 40 and 700, from
 #: Levant's rule, near the middle of their logarithmic ranges). The observer's ``fal`` band is not
 #: searched: a tuner would trade it against the bandwidth; set it in the table.
+#: The paper's surface and reaching law: α, β, Ψ, Φ.
+_PAPER_LAW: tuple[tuple[str, float, float, bool], ...] = (
+    ("alpha", 1e-2, 1e3, True),
+    ("beta", 1e-2, 1e3, True),
+    ("psi", 1e-1, 1e3, True),
+    ("phi", 1e-2, 1e4, True),
+)
+_NETWORK = (("network.gain", 1e-4, 1e1, True),)
+_OBSERVER = (("observer_bandwidth", 5e0, 3e3, True),)
 SEARCH_SPACE: dict[str, tuple[tuple[str, float, float, bool], ...]] = {
     "pid": (
         ("kp", 1e-2, 1e4, True),
@@ -39,45 +48,16 @@ SEARCH_SPACE: dict[str, tuple[tuple[str, float, float, bool], ...]] = {
         ("switching", 1e-1, 1e5, True),
         ("boundary_layer", 1e-4, 1e1, False),
     ),
-    "gftsmc": (
-        ("alpha", 1e-2, 1e3, True),
-        ("beta", 1e-2, 1e3, True),
-        ("psi", 1e-1, 1e3, True),
-        ("phi", 1e-2, 1e4, True),
-    ),
-    "nnftsmc": (
-        ("alpha", 1e-2, 1e3, True),
-        ("beta", 1e-2, 1e3, True),
-        ("psi", 1e-1, 1e3, True),
-        ("phi", 1e-2, 1e4, True),
-        ("network.gain", 1e-4, 1e1, True),
-    ),
-    "gftsmc_eso": (
-        ("alpha", 1e-2, 1e3, True),
-        ("beta", 1e-2, 1e3, True),
-        ("psi", 1e-1, 1e3, True),
-        ("phi", 1e-2, 1e4, True),
-        ("observer_bandwidth", 5e0, 3e3, True),
-    ),
-    "nnftsmc_eso": (
-        ("alpha", 1e-2, 1e3, True),
-        ("beta", 1e-2, 1e3, True),
-        ("psi", 1e-1, 1e3, True),
-        ("phi", 1e-2, 1e4, True),
-        ("network.gain", 1e-4, 1e1, True),
-        ("observer_bandwidth", 5e0, 3e3, True),
-    ),
+    "gftsmc": _PAPER_LAW,
+    "nnftsmc": _PAPER_LAW + _NETWORK,
+    "gftsmc_eso": _PAPER_LAW + _OBSERVER,
+    "nnftsmc_eso": _PAPER_LAW + _NETWORK + _OBSERVER,
     "stsmc": (
-        ("alpha", 1e-2, 1e3, True),
-        ("beta", 1e-2, 1e3, True),
-        ("psi", 1e-1, 1e3, True),
+        *_PAPER_LAW[:3],
         ("root_gain", 1e-1, 1e4, True),
         ("integral_gain", 1e-1, 1e6, True),
     ),
-    "ladrc": (
-        ("bandwidth", 1e0, 3e2, True),
-        ("observer_bandwidth", 5e0, 3e3, True),
-    ),
+    "ladrc": (("bandwidth", 1e0, 3e2, True), *_OBSERVER),
 }
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from . import plots, report_front
+from . import plots, report_beyond, report_front
 from .tune import TORQUE_LIMIT
 
 if TYPE_CHECKING:
@@ -130,6 +130,8 @@ def figures(report: Report, out: Path) -> dict[str, str]:
         _save(fig, fig_dir / name)
         made[f"torque {experiment}"] = f"figures/{name}"
     report_front.figure(out)
+    if report.beyond is not None:
+        report_beyond.figure(out)
     # The second comparison: every controller tuned by the same procedure.
     for experiment, runs in report.comparisons["all tuned"].items():
         title = experiment.replace("_", " ")

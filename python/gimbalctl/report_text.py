@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import paper, paper_fit, report_front, vehicle
+from . import paper, paper_fit, report_beyond, report_front, vehicle
 from .comparison import COMPARISONS, FAILS, HOLDS, NO_VERDICT, TIE
 from .metrics import DESCRIPTIONS
 from .report_figures import caption
@@ -309,6 +309,7 @@ def render(report: Report) -> str:
         *_held_out_section(report),
         *report_front.section(),
         *_vehicle_section(report),
+        *report_beyond.section(report.beyond, report.vehicle),
         "",
         "## Sensitivity to the open readings",
         "",
