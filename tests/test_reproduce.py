@@ -51,6 +51,10 @@ def test_reproduce_writes_every_promised_file(tmp_path: Path) -> None:
     assert "## Tracking against torque variation, with and without sensor noise" in report
     assert "### Without sensor noise" in report and "### With sensor noise" in report
     assert (out / "figures" / "front.png").is_file()
+    # The laws beyond the paper beside the tuned five, with the fronts of all nine.
+    assert "## Beyond the paper: observer-based and super-twisting laws" in report
+    assert "### Verdict" in report and "The hypothesis (an observer-based law" in report
+    assert (out / "figures" / "beyond_front.png").is_file()
     # Every figure has a one-line caption under it.
     lines = report.splitlines()
     images = [i for i, line in enumerate(lines) if line.startswith("![")]
@@ -63,6 +67,8 @@ def test_reproduce_writes_every_promised_file(tmp_path: Path) -> None:
         assert len(comparison["claims"]) == 12
         assert {c["nnftsmc_lowest"] for c in comparison["claims"]} <= {"yes", "tie", "no", "n/a"}
     assert set(results["tuned"]) == {"PID", "SMC", "FTSMC", "GFTSMC", "NNFTSMC"}
+    beyond = results["beyond_the_paper"]
+    assert beyond["labels"][5:] == ["GFTSMC-ESO", "NNFTSMC-ESO", "STSMC", "LADRC"]
     for path in results["figures"].values():
         assert (out / path).is_file()
     for experiment in ("sine_tracking", "attitude_locking"):

@@ -343,4 +343,40 @@ mod tests {
         );
         assert_eq!(*plant.state(), before);
     }
+
+    /// The rates a coarse sample ends at are the "previous" rates the next fine sample's first
+    /// stick check compares against. Roll is driven through zero in a fine sample (from -0.6
+    /// to +0.045 rad/s: its last sub-step starts below zero), pitch and yaw sliding, and all
+    /// three slide on through a coarse sample; roll then meets a torque static friction could hold in a fine one (a disturbance said to
+    /// jump). It is not in the stick band and has not reversed, so it must keep sliding; with
+    /// the coarse sample's rates forgotten, the first check would see a sign change from the
+    /// fine sample's last sub-step and stop it dead.
+    #[test]
+    fn a_coarse_sample_updates_the_rates_the_next_stick_check_compares() {
+        let start = PlantState {
+            angles: Vector3::zeros(),
+            rates: Vector3::new(-0.60, 0.5, 0.5),
+        };
+        let mut plant = Plant::<f64>::new(PlantParams::default(), start).unwrap();
+        let none = |_| Vector3::zeros();
+        let dt = 1e-3;
+        plant
+            .step(&Vector3::new(10.0, 0.5, 0.5), 0.0, dt, none)
+            .unwrap();
+        assert!(plant.previous_rates.x < 0.0 && plant.state().rates.x > 0.02);
+        plant
+            .step(&Vector3::new(0.5, 0.5, 0.5), dt, dt, none)
+            .unwrap();
+        // The coarse sample: one smooth branch, its end rates remembered.
+        assert_eq!(plant.previous_rates, plant.state().rates);
+        let sliding = plant.state().rates.x;
+        plant
+            .step_with(&Vector3::new(0.01, 0.5, 0.5), 2.0 * dt, dt, none, false)
+            .unwrap();
+        let after = plant.state().rates.x;
+        assert!(
+            after > 0.9 * sliding && after < sliding,
+            "{sliding} -> {after}"
+        );
+    }
 }
