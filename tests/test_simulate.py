@@ -159,3 +159,18 @@ def test_argument_mistakes_name_the_argument() -> None:
     assert result.estimated_friction is result.signals["compensation"]
     with pytest.raises(AttributeError, match=r"^no_such_signal$"):
         _ = result.no_such_signal
+
+
+def test_import_leaves_matplotlib_until_a_figure_is_drawn() -> None:
+    """``import gimbalctl`` does not import matplotlib (most of its import time); drawing a
+    figure does."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, gimbalctl; before = 'matplotlib' in sys.modules; "
+        "gimbalctl.simulate(gimbalctl.load('sine_tracking'), 'PID', duration=0.01).plot(); "
+        "print(before, 'matplotlib' in sys.modules)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.split() == ["False", "True"]

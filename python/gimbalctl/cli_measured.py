@@ -7,12 +7,13 @@ import argparse
 import csv
 import math
 from pathlib import Path
-from typing import Any
-
-from matplotlib.figure import Figure
+from typing import TYPE_CHECKING, Any
 
 from . import measured
 from .errors import ScenarioError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def add_arguments(bode: Any) -> None:
@@ -102,6 +103,8 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _plot(response: measured.MeasuredResponse, what: str) -> Figure:
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(8, 7), layout="constrained")
     gain, phase, coherence = fig.subplots(3, 1, sharex=True)
     gain.semilogx(response.frequencies, response.gain_db, "o-", ms=3, lw=1.0)

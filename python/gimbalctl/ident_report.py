@@ -6,14 +6,15 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
-
-from matplotlib.figure import Figure
+from typing import TYPE_CHECKING, Any
 
 from .errors import ScenarioError
 from .ident_data import INERTIAS, Identification
 from .scenario import Scenario, from_dict
 from .simulate import AXES
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Controller kinds with a model of the platform (``nominal``), set to the identified one.
 MODEL_BASED = ("smc", "ftsmc", "gftsmc", "nnftsmc", "gftsmc_eso", "nnftsmc_eso", "stsmc", "ladrc")
@@ -145,6 +146,8 @@ def _finite(value: Any) -> Any:
 def plot(result: Identification, experiment: int = 0) -> Figure:
     """Measured and simulated rates of one experiment, one panel per axis, with the segment
     starts marked (each segment is simulated from the measured state there)."""
+    from matplotlib.figure import Figure
+
     run = result.experiments[experiment]
     simulated = result.simulated[experiment]
     fig = Figure(figsize=(11.0, 7.0), layout="constrained")

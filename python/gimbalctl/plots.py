@@ -8,11 +8,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
-from matplotlib.figure import Figure
 
 from .simulate import AXES, SIGNALS
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from .simulate import SimulationResult
 
 Array = npt.NDArray[np.float64]
@@ -26,6 +27,14 @@ def _label(signal: str) -> str:
     return f"{signal.replace('_', ' ')} [{SIGNALS.get(signal, '')}]"
 
 
+def _figure(**options: Any) -> Figure:
+    """A new figure; matplotlib is imported only when one is drawn (``import gimbalctl`` stays
+    fast)."""
+    from matplotlib.figure import Figure
+
+    return Figure(**options)
+
+
 def _legend_below(fig: Figure, ax: Any) -> None:
     """One legend for the figure, below the panels, outside the data (the title is above)."""
     handles, labels = ax.get_legend_handles_labels()
@@ -34,7 +43,7 @@ def _legend_below(fig: Figure, ax: Any) -> None:
 
 def plot_result(result: SimulationResult, signals: Sequence[str]) -> tuple[Figure, Any]:
     """One row per signal, one column per axis; angles and rates with their reference dashed."""
-    fig = Figure(figsize=(11, 2.4 * len(signals)), layout="constrained")
+    fig = _figure(figsize=(11, 2.4 * len(signals)), layout="constrained")
     axes = fig.subplots(len(signals), 3, squeeze=False, sharex=True)
     for row, name in enumerate(signals):
         values = result.signals[name]
@@ -65,7 +74,7 @@ def compare(
     """One panel per axis, one line per controller; with ``reference`` the desired value of an
     angle or rate signal (:data:`REFERENCES`; other signals have none) dashed. One legend below
     the panels."""
-    fig = Figure(figsize=(8, 7.5), layout="constrained")
+    fig = _figure(figsize=(8, 7.5), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     for col, (ax, axis) in enumerate(zip(axes, AXES, strict=True)):
         if reference and results and signal in REFERENCES:
@@ -90,7 +99,7 @@ def signals_panel(
     time: Array, series: Sequence[tuple[str, Array, str]], title: str
 ) -> tuple[Figure, Any]:
     """One panel per axis with several named ``(3, n)`` series ``(label, values, unit)``."""
-    fig = Figure(figsize=(8, 7.5), layout="constrained")
+    fig = _figure(figsize=(8, 7.5), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     units = " | ".join(dict.fromkeys(unit for _, _, unit in series))
     for col, (ax, axis) in enumerate(zip(axes, AXES, strict=True)):
@@ -109,7 +118,7 @@ def differentiator(
 ) -> tuple[Figure, Any]:
     """Figures 4 and 5: (a) the tracking differentiator, (b) the difference quotient, each against
     the true derivative."""
-    fig = Figure(figsize=(8, 6.5), layout="constrained")
+    fig = _figure(figsize=(8, 6.5), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
     for ax, estimate, name in (
         (axes[0], td_rate, "(a) nonlinear tracking differentiator"),
@@ -128,7 +137,7 @@ def differentiator(
 
 def boxplot(values: dict[str, Array], ylabel: str, title: str) -> tuple[Figure, Any]:
     """One box per label (Monte Carlo distributions)."""
-    fig = Figure(figsize=(8, 4.5), layout="constrained")
+    fig = _figure(figsize=(8, 4.5), layout="constrained")
     ax = fig.subplots()
     labels = list(values)
     ax.boxplot([values[k] for k in labels], tick_labels=labels)

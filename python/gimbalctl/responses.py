@@ -24,17 +24,19 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from matplotlib.figure import Figure
 
 from . import _core
 from .custom import ControllerObject
 from .errors import ScenarioError
 from .scenario import Scenario
 from .simulate import AXES, SimulationResult, simulate
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 Array = npt.NDArray[np.float64]
 Controller = str | Mapping[str, Any] | ControllerObject | None
@@ -355,6 +357,8 @@ def frequency_response(
 
 def plot_steps(responses: Sequence[StepResponse]) -> tuple[Figure, Any]:
     """The angle of each response against time, the step reference dashed."""
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(8, 4.5), layout="constrained")
     ax = fig.subplots()
     if responses:
@@ -372,6 +376,8 @@ def plot_steps(responses: Sequence[StepResponse]) -> tuple[Figure, Any]:
 
 def plot_bode(responses: Sequence[FrequencyResponse]) -> tuple[Figure, Any]:
     """Bode plot: gain (dB) and phase (degrees) against frequency, one line per response."""
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(8, 6), layout="constrained")
     gain_ax, phase_ax = fig.subplots(2, 1, sharex=True)
     for r in responses:
