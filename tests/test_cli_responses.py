@@ -20,7 +20,9 @@ def test_step_prints_the_characteristics_and_writes_the_files(
     assert code == 0
     out = capsys.readouterr().out
     assert "rise [s]" in out and "settling [s]" in out and "overshoot [%]" in out
-    stem = tmp_path / "sine_tracking_step_pitch"
+    # Named after the argument: sine_tracking_tuned's internal name is sine_tracking.
+    stem = tmp_path / "sine_tracking_tuned_step_pitch"
+    assert not (tmp_path / "sine_tracking_step_pitch.csv").exists()
     with stem.with_suffix(".csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert [r["controller"] for r in rows] == ["PID", "SMC"]

@@ -144,7 +144,9 @@ def main(args: argparse.Namespace) -> int:
     scenario = load_limited(args)
     labels = _labels(scenario, args)
     args.out.mkdir(parents=True, exist_ok=True)
-    stem = args.out / f"{scenario.name}_{args.verb}_{args.axis}"
+    # Named after the scenario argument, not the file's `name` (a tuned scenario keeps the name
+    # of the one it was tuned from, and its files would overwrite that one's).
+    stem = args.out / f"{Path(str(args.scenario)).stem}_{args.verb}_{args.axis}"
     options: dict[str, Any] = {"axis": args.axis, "amplitude": amplitude}
     try:
         if args.verb == "step":
