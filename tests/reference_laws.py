@@ -170,7 +170,7 @@ class SlidingModeLaw:
         return cls(alpha=(0.0,) * 3, beta=(beta,) * 3, switching=(k,) * 3, layer=layer)
 
     @classmethod
-    def stsmc(cls, k1: float = 40.0, k2: float = 700.0, **options: Any) -> SlidingModeLaw:
+    def stsmc(cls, k1: float = 45.0, k2: float = 950.0, **options: Any) -> SlidingModeLaw:
         """GFTSMC's surface and Ψ with the super-twisting term in place of Φ sig^(n/m)(s)."""
         return cls(
             alpha=(1.43, 3.20, 5.48),

@@ -76,9 +76,13 @@ def test_verdict_ranks_and_judges_the_hypothesis() -> None:
     assert rows["a"]["observer"] == "LADRC" and rows["a"]["factor"] == pytest.approx(2.5)
     assert rows["a"]["holds"] is True
     assert rows["b"]["observer"] == "NNFTSMC-ESO" and rows["b"]["holds"] is False
-    assert rows["c"]["holds"] is None  # NNFTSMC diverged: no factor to judge
+    # NNFTSMC diverged where LADRC did not: the hypothesis holds, with no factor.
+    assert rows["c"]["holds"] is True and rows["c"]["factor"] is None
+    rows["d"] = beyond.verdict({"d": {"NNFTSMC": 1.0, "LADRC": None}})[0]
+    assert rows["d"]["holds"] is None  # no observer-based law to judge
     text = "\n".join(report_beyond.verdict_lines(list(rows.values())))
-    assert "holds on 1 of 2 held-out runs" in text
+    assert "holds on 2 of 3 held-out runs" in text
+    assert "c NNFTSMC diverged, LADRC did not" in text
     assert "STSMC is best, 1.3× better than the next, LADRC" in text
 
 

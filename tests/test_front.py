@@ -150,3 +150,17 @@ def test_report_section_reads_the_shipped_front(
     report_front.figure(tmp_path / "report")
     assert (tmp_path / "report" / report_front.FIGURE).stat().st_size > 0
     assert f"]({report_front.FIGURE})" in text
+
+
+def test_dominance_table_reads_a_pair_in_either_order() -> None:
+    """A pair asked for in the other order than the points list it still gets its verdict."""
+    from gimbalctl.front import FrontPoint, markdown_lines
+
+    points = [
+        FrontPoint(label, noise, factor, True, value * factor, 0.0, {})
+        for label, value in (("A", 1.0), ("B", 2.0))
+        for noise in (False, True)
+        for factor in (2.0, 3.0)
+    ]
+    text = "\n".join(markdown_lines(points, 2, [("B", "A")]))
+    assert "| B / A | A dominates | A dominates |" in text

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from gimbalctl import _core, tune
+from gimbalctl import _core, beyond, tune
 from gimbalctl.scenario import bundled_dir, load
 
 #: A still reference and a constant disturbance torque per axis on a frictionless plant whose
@@ -49,9 +49,10 @@ def test_super_twisting_integral_settles_on_the_disturbance() -> None:
 
 
 def test_network_and_observer_share_the_compensation() -> None:
-    """NNFTSMC-ESO: the network's torque is part of the observer's known model, so the two
-    together compensate the disturbance once (not twice): at the end the compensation is -d
-    within 1e-6 N·m, as without the network."""
+    """NNFTSMC-ESO: the network and the observer together compensate the disturbance once: at
+    the end the compensation is -d within 1e-6 N·m, as without the network. (That the
+    network's torque is part of the observer's known model, sample by sample, the NumPy
+    reference checks: test_reference_laws.py.)"""
     run = constant_run({"kind": "nnftsmc_eso"})
     np.testing.assert_allclose(run["compensation"][:, -1], -np.array(TORQUE), rtol=0, atol=1e-6)
 
@@ -80,23 +81,17 @@ def test_bad_tables_name_the_field(table: dict[str, Any], message: str) -> None:
 
 
 def test_defaults_round_trip() -> None:
-    """The defaults of every new kind read back as the same controller, and a fal observer's
-    table keeps its band."""
+    """The defaults of every new kind (and LADRC's) read back as the same controller."""
     defaults = _core.defaults()["controllers"]
-    assert defaults["stsmc"]["root_gain"] == [40.0] * 3
-    assert defaults["stsmc"]["integral_gain"] == [700.0] * 3
+    assert defaults["stsmc"]["root_gain"] == [45.0] * 3
+    assert defaults["stsmc"]["integral_gain"] == [950.0] * 3
     assert defaults["gftsmc_eso"]["observer_form"] == "linear"
     assert defaults["nnftsmc_eso"]["network"] is not None
     loop = {"reference": {"terms": [[1.0, 0.5]]}, "duration": 0.5}
-    for kind in ("gftsmc_eso", "nnftsmc_eso", "stsmc"):
+    for kind in ("gftsmc_eso", "nnftsmc_eso", "stsmc", "ladrc"):
         given = _core.simulate(defaults[kind], loop)
         preset = _core.simulate({"kind": kind}, loop)
         np.testing.assert_array_equal(given["torque"], preset["torque"])
-
-
-#: A feasible start for STSMC: its default k2 = 700 rad/s³ (Levant's rule for the disturbance)
-#: chatters past the variation budget of sine tracking; k2 = 10 with a faster surface does not.
-STSMC_START = {"kind": "stsmc", "root_gain": 20.0, "integral_gain": 10.0, "alpha": 14.3}
 
 
 @pytest.mark.parametrize("kind", ["gftsmc_eso", "stsmc"])
@@ -106,13 +101,14 @@ def test_tuner_searches_the_new_gains(kind: str) -> None:
     scenario = load(bundled_dir() / "sine_tracking.toml").with_changes(
         controllers={"X": {"kind": kind}}
     )
-    warm = STSMC_START if kind == "stsmc" else None
+    # STSMC's defaults chatter past the variation budget: start where gimbalctl.beyond does.
+    warm = beyond.CONTROLLERS["STSMC"] if kind == "stsmc" else None
     result = tune.tune(
         scenario, "X", evaluations=20, polish_evaluations=10, restarts=1, warm_start=warm
     )
     assert result.best.feasible
     searched = {"gftsmc_eso": "observer_bandwidth", "stsmc": "integral_gain"}[kind]
-    assert searched in result.table
+    assert {g.key for g in result.gains} >= {searched, "alpha", "beta", "psi"}
 
 
 def test_rbf_estimator_block_follows_eqs_31_to_33() -> None:

@@ -185,9 +185,9 @@ def test_gftsmc_eso_matches_numpy_reference(
     """The paper's GFTSMC with the observer's estimate as compensation (ω_o = 150 rad/s), 3 s;
     with a 1 N·m limit; and with Han's fal form at δ = 1e-4 rad and ω_o = 300 rad/s, where
     the innovations leave the band on 1-99 % of the corrections (so both branches of fal run).
-    The observer's compensation makes the paper's gains track
-    at least five times closer after the first second than GFTSMC alone (measured: 0.04-0.05
-    rad against 0.4-1.1 rad; the slow surface, α = 1.4-5.5 1/s, sets what remains)."""
+    The observer's compensation makes the paper's gains track at least eight times closer
+    after the first second than GFTSMC alone (measured: RMS 0.040-0.051 rad against
+    0.39-0.50 rad per axis, 8.3-12×; the slow surface, α = 1.4-5.5 1/s, sets what remains)."""
     table: dict[str, Any] = {"kind": "gftsmc_eso", "observer_bandwidth": bandwidth}
     if limit is not None:
         table["torque_limit"] = limit
@@ -201,7 +201,7 @@ def test_gftsmc_eso_matches_numpy_reference(
     if limit is None and band is None:
         alone = _core.simulate({"kind": "gftsmc"}, sine_loop(3.0), plant=SMOOTH_PLANT)
         ratio = tracking_rms(alone, 1.0) / tracking_rms(rust, 1.0)
-        assert np.all(ratio > 5.0), ratio
+        assert np.all(ratio > 8.0), ratio
 
 
 def test_nnftsmc_eso_matches_numpy_reference() -> None:
@@ -214,7 +214,7 @@ def test_nnftsmc_eso_matches_numpy_reference() -> None:
 
 @pytest.mark.parametrize("limit", [None, 1.0])
 def test_stsmc_matches_numpy_reference(limit: float | None) -> None:
-    """Super-twisting on GFTSMC's surface and Ψ with the default k1 = 40, k2 = 700, 3 s; with a
+    """Super-twisting on GFTSMC's surface and Ψ with the default k1 = 45, k2 = 950, 3 s; with a
     1 N·m limit as well (the integral held where the torque is at the limit)."""
     table: dict[str, Any] = {"kind": "stsmc"}
     if limit is not None:

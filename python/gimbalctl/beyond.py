@@ -16,18 +16,21 @@ import copy
 import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .scenario import Scenario
+
+if TYPE_CHECKING:
+    from .front import FrontPoint
 
 #: The shipped tuned scenario of the four, beside the paper's tuned one.
 TUNED_FILE = "beyond_paper_tuned.toml"
 #: Their fronts (``gimbalctl front`` of :data:`TUNED_FILE`), beside it.
 FRONT_FILE = "beyond_paper_front.csv"
 #: The laws beyond the paper by label, with the gains their search starts from: the defaults,
-#: but for STSMC, whose default integral gain (Levant's rule for the disturbance, 700 rad/s³)
-#: chatters past the variation budget on every tuning variant; k2 = 10 with a ten times
-#: faster surface does not.
+#: but for STSMC, whose default integral gain (Levant's rule for the disturbance, 950 rad/s³)
+#: chatters past the variation budget on every tuning variant; k2 = 10, k1 = 20 with
+#: α = 14.3 1/s on every axis (ten times the paper's α on roll) does not.
 CONTROLLERS: dict[str, dict[str, Any]] = {
     "GFTSMC-ESO": {"kind": "gftsmc_eso"},
     "NNFTSMC-ESO": {"kind": "nnftsmc_eso"},
@@ -78,13 +81,13 @@ def tuned_scenario(folder: Path | None = None) -> Scenario | None:
     return None
 
 
-def fronts(folder: Path | None = None) -> list[Any]:
+def fronts(folder: Path | None = None) -> list[FrontPoint]:
     """The fronts of the paper's tuned five and of the four beyond (both shipped CSVs, those
     that exist), one list of :class:`gimbalctl.front.FrontPoint`."""
     from . import front
     from .scenario import bundled_dir
 
-    points: list[Any] = []
+    points: list[FrontPoint] = []
     for name in (front.SHIPPED_FILE, FRONT_FILE):
         for directory in (folder, bundled_dir()):
             if directory is not None and (directory / name).is_file():
@@ -162,7 +165,8 @@ def verdict(values: Mapping[str, Mapping[str, float | None]]) -> list[dict[str, 
     """Per run: the best law and its value, the runner-up's factor over it, and the hypothesis
     (an observer-based law beats NNFTSMC by :data:`HYPOTHESIS_FACTOR` or more): the best
     observer-based law, NNFTSMC's value over its value, and whether that reaches the factor
-    (``None`` when either diverged)."""
+    (it holds where NNFTSMC diverged and an observer-based law did not, with no factor; ``None``
+    where every observer-based law diverged)."""
     rows = []
     for run, by_label in values.items():
         ranked = sorted(
@@ -171,8 +175,12 @@ def verdict(values: Mapping[str, Mapping[str, float | None]]) -> list[dict[str, 
         observers = [(v, label) for v, label in ranked if label in OBSERVER_BASED]
         nnftsmc = by_label.get("NNFTSMC")
         factor = None
-        if observers and nnftsmc is not None and observers[0][0] > 0:
+        holds = None
+        if observers and nnftsmc is None:
+            holds = True  # NNFTSMC diverged where an observer-based law did not
+        elif observers and nnftsmc is not None and observers[0][0] > 0:
             factor = nnftsmc / observers[0][0]
+            holds = factor >= HYPOTHESIS_FACTOR
         rows.append(
             {
                 "run": run,
@@ -184,7 +192,7 @@ def verdict(values: Mapping[str, Mapping[str, float | None]]) -> list[dict[str, 
                 "runner_up": ranked[1][1] if len(ranked) > 1 else None,
                 "observer": observers[0][1] if observers else None,
                 "factor": factor,
-                "holds": None if factor is None else factor >= HYPOTHESIS_FACTOR,
+                "holds": holds,
             }
         )
     return rows

@@ -232,7 +232,8 @@ def markdown_lines(
     for a, b in combinations(labels, 2) if pairs is None else pairs:
         cells = []
         for noise in NOISE_MODES:
-            found = [r for r in rows if r["noise"] == noise and r["pair"] == (a, b)]
+            # Either order: `dominance` keys a pair in the order the labels first appear.
+            found = [r for r in rows if r["noise"] == noise and r["pair"] in ((a, b), (b, a))]
             winner = found[0]["dominates"] if found else None
             cells.append(f"{winner} dominates" if winner else "fronts cross")
         lines.append(f"| {a} / {b} | " + " | ".join(cells) + " |")

@@ -19,7 +19,7 @@ from .scenario import Scenario
 #: N·m·s/rad, derivative_filter s; alpha, psi 1/s; beta rad^(1-q/p)/s; phi (rad/s)^(1-n/m)/s;
 #: switching rad/s²; boundary_layer rad/s; Γ per axis of the adaptive law (33); LADRC's control
 #: and observer bandwidths rad/s (the observer's up to 3000 rad/s, three at a 1 kHz sample);
-#: STSMC's root_gain (rad/s)^(1/2)/s and integral_gain rad/s³ (the defaults 40 and 700, from
+#: STSMC's root_gain (rad/s)^(1/2)/s and integral_gain rad/s³ (the defaults 45 and 950, from
 #: Levant's rule, near the middle of their logarithmic ranges). The observer's ``fal`` band is not
 #: searched: a tuner would trade it against the bandwidth; set it in the table.
 #: The paper's surface and reaching law: α, β, Ψ, Φ.

@@ -85,7 +85,12 @@ def verdict_lines(rows: list[dict[str, Any]]) -> list[str]:
         lines.append(f"- **{row['run']}**: {row['best']} is best{margin}.")
     judged = [r for r in rows if r["holds"] is not None]
     held = [r for r in judged if r["holds"]]
-    factors = ", ".join(f"{r['run']} {r['factor']:.2g}× ({r['observer']})" for r in judged)
+    factors = ", ".join(
+        f"{r['run']} {r['factor']:.2g}× ({r['observer']})"
+        if r["factor"] is not None
+        else f"{r['run']} NNFTSMC diverged, {r['observer']} did not"
+        for r in judged
+    )
     outcome = (
         "holds on every held-out run"
         if judged and len(held) == len(judged)

@@ -1,4 +1,5 @@
-//! Linear extended state observer (ESO), per axis, for active disturbance rejection (Han;
+//! Extended state observer (ESO), linear or in Han's `fal` form, per axis, for active disturbance
+//! rejection (Han;
 //! Gao's bandwidth parameterisation, "Scaling and bandwidth-parameterization based controller
 //! tuning", ACC 2003).
 //!
@@ -46,7 +47,8 @@ pub enum EsoForm<T> {
     Linear,
     /// Han's `fal` beyond a band `δ`, linear within it.
     Fal {
-        /// `δ`, rad: the innovation up to which the observer is linear. Default 1e-3 rad.
+        /// `δ`, rad: the innovation up to which the observer is linear (a table without one:
+        /// [`EsoForm::DEFAULT_BAND`]).
         band: T,
         /// `α2` of the rate's correction, in (0, 1]. Han's: 1/2.
         rate_exponent: T,
@@ -56,6 +58,10 @@ pub enum EsoForm<T> {
 }
 
 impl<T: Real> EsoForm<T> {
+    /// The band `δ` of a `fal` observer that is given none, rad (0.06°). Narrower bands can
+    /// destabilise a loop: docs/observers.md has the measurements.
+    pub const DEFAULT_BAND: f64 = 1e-3;
+
     /// The `fal` form with Han's exponents and a band of `band` rad.
     pub fn fal(band: T) -> Self {
         Self::Fal {
@@ -99,8 +105,8 @@ impl<T: Real> EsoForm<T> {
             let exponent = |a: T| a > T::zero() && a <= T::one();
             if !(exponent(rate_exponent) && exponent(disturbance_exponent)) {
                 return Err(crate::Error::invalid(
-                    "observer_exponents",
-                    "in (0, 1] (rate's and disturbance's)",
+                    "rate_exponent, disturbance_exponent",
+                    "in (0, 1]",
                 ));
             }
         }

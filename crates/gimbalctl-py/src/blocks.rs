@@ -121,14 +121,15 @@ impl PyExtendedStateObserver {
             ("linear", Some(_)) => {
                 return Err(config::field_error("band", "only with form=\"fal\""));
             }
-            ("fal", band) => gc::EsoForm::fal(band.unwrap_or(config::DEFAULT_OBSERVER_BAND)),
+            ("fal", band) => gc::EsoForm::fal(band.unwrap_or(gc::EsoForm::<f64>::DEFAULT_BAND)),
             _ => return Err(config::field_error("form", "must be one of linear, fal")),
         };
+        // The core names the table's keys; the constructor's arguments drop their prefix.
         let inner = gc::ExtendedStateObserver::new(params).map_err(|e| match e {
-            gc::Error::InvalidParameter {
-                name: "observer_band",
-                allowed,
-            } => config::field_error("band", format!("must be {allowed}")),
+            gc::Error::InvalidParameter { name, allowed } => config::field_error(
+                name.strip_prefix("observer_").unwrap_or(name),
+                format!("must be {allowed}"),
+            ),
             other => to_py_err(other),
         })?;
         Ok(Self { inner })

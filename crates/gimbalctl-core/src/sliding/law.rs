@@ -208,4 +208,46 @@ mod tests {
         // e = 0 exactly: s = ė.
         assert_eq!(out.surface, measured.rates);
     }
+
+    /// The two steps beyond the paper that can fail after the torque is known leave the
+    /// controller as it was: the observer's prediction, when the known acceleration is out of
+    /// range (rates of 6e153 rad/s, just within what a controller accepts, make `Ψ s` about
+    /// 3e155 rad/s², finite but out of range), and the super-twisting integral, when `k2 dt`
+    /// overflows.
+    #[test]
+    fn a_failed_observer_or_twisting_step_changes_nothing() {
+        let mut observed = SlidingMode::<f64, 7>::new(SlidingModeParams::gftsmc_eso()).unwrap();
+        let mut twisting = SlidingModeParams::<f64, 7>::stsmc();
+        if let Some(st) = &mut twisting.reaching.super_twisting {
+            st.integral = Vector3::repeat(f64::MAX);
+        }
+        let mut twisting = SlidingMode::new(twisting).unwrap();
+        let reference = Reference::angles(Vector3::new(0.1, 0.0, -0.1));
+        let calm = Measurement {
+            angles: Vector3::zeros(),
+            rates: Vector3::zeros(),
+        };
+        for controller in [&mut observed, &mut twisting] {
+            controller.update(&calm, &reference, 1e-3).unwrap();
+        }
+        assert!(observed.observer().is_some_and(|o| o.started()));
+        let (before_observed, before_twisting) = (observed, twisting);
+        let spinning = Measurement {
+            angles: Vector3::zeros(),
+            rates: Vector3::repeat(6e153),
+        };
+        assert!(observed.update(&spinning, &reference, 1e-3).is_err());
+        assert_eq!(observed, before_observed);
+        assert_eq!(
+            twisting.update(&calm, &reference, 1.0),
+            Err(Error::NonFinite {
+                name: "super-twisting integral"
+            })
+        );
+        assert_eq!(twisting, before_twisting);
+        assert_eq!(
+            *twisting.twisting_integral(),
+            *before_twisting.twisting_integral()
+        );
+    }
 }

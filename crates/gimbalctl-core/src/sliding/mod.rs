@@ -63,7 +63,8 @@ pub struct SurfaceParams<T> {
     pub singularity_band: T,
 }
 
-/// The reaching law `ṡ = -Ψ s - Φ sig^(n/m)(s) - K sat(s/φ)` (eq. 21 plus a switching term).
+/// The reaching law `ṡ = -Ψ s - Φ sig^(n/m)(s) - K sat(s/φ)` (eq. 21 plus a switching term), and
+/// beyond the paper the super-twisting term `- k1 sig^(1/2)(s) + v` (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReachingParams<T> {
     /// `Ψ = diag(...)`, 1/s. Paper: `diag(45.65, 33.78, 11.81)`.
@@ -78,27 +79,28 @@ pub struct ReachingParams<T> {
     pub switching: Vector3<T>,
     /// Boundary layer `φ` of the switching term, rad/s; 0 uses `sign(s)`. Default 0.
     pub boundary_layer: T,
-    /// The super-twisting term (module docs); `None` for the paper's laws.
+    /// The super-twisting term `-k1 sig^(1/2)(s) + v` (module docs); `None` for the paper's laws.
     pub super_twisting: Option<SuperTwistingParams<T>>,
 }
 
 /// The super-twisting term `-k1 sig^(1/2)(s) + v`, `v̇ = -k2 sign(s)` of the reaching law.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SuperTwistingParams<T> {
-    /// `k1`, (rad/s)^(1/2)/s. Default 40.
+    /// `k1`, (rad/s)^(1/2)/s. Default 45.
     pub root: Vector3<T>,
-    /// `k2`, rad/s³. Default 700.
+    /// `k2`, rad/s³. Default 950.
     pub integral: Vector3<T>,
 }
 
 impl<T: Real> Default for SuperTwistingParams<T> {
     /// Levant's `k1 = 1.5 √L`, `k2 = 1.1 L` for the paper's plant and disturbance: `d_t =
-    /// sin(πt) + 0.1 sin(20πt)` N·m changes at up to 3π N·m/s, over the smallest axis inertia
-    /// (JRxx = 1.579e-2 kg·m²) `L ≈ 600` rad/s³, rounded up.
+    /// sin(πt) + 0.1 sin(20πt)` N·m changes at up to 3π N·m/s, over the smallest diagonal entry
+    /// of G at the zero pose (JPyy = 1.112e-2 kg·m²) `L ≈ 850` rad/s³: `k1 ≈ 44`, `k2 ≈ 930`,
+    /// rounded up.
     fn default() -> Self {
         Self {
-            root: Vector3::repeat(lit(40.0)),
-            integral: Vector3::repeat(lit(700.0)),
+            root: Vector3::repeat(lit(45.0)),
+            integral: Vector3::repeat(lit(950.0)),
         }
     }
 }
@@ -277,8 +279,8 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
         };
         if (0..3).any(|i| r.proportional[i] + r.power[i] + r.switching[i] + root[i] <= T::zero()) {
             return Err(Error::invalid(
-                "psi, phi, switching",
-                "psi + phi + switching > 0 on every axis (or a super-twisting term)",
+                "psi, phi, switching, root_gain",
+                "psi + phi + switching + root_gain > 0 on every axis",
             ));
         }
         if !(s.singularity_band.is_finite() && s.singularity_band > T::zero()) {

@@ -84,8 +84,6 @@ enum ObserverForm {
     Fal,
 }
 
-/// Band `δ` of a `fal` observer whose table does not give one, rad (`gc::EsoForm::Fal`).
-pub const DEFAULT_OBSERVER_BAND: f64 = 1e-3;
 const NETWORK_KEYS: &[&str] = &[
     "centres",
     "widths",
@@ -139,8 +137,9 @@ pub fn sliding_presets() -> [(&'static str, gc::SlidingModeParams<f64, NEURONS>)
 pub const CONTROLLER_KINDS: &str =
     "pid, smc, ftsmc, gftsmc, nnftsmc, gftsmc_eso, nnftsmc_eso, stsmc, ladrc";
 
-/// The keys a table of `kind` takes beyond the common sliding-mode ones.
-fn extra_keys(preset: &gc::SlidingModeParams<f64, NEURONS>) -> Vec<&'static str> {
+/// The keys a sliding-mode table over `preset` takes: the common ones, and the observer's and the
+/// super-twisting term's where the preset has them.
+fn sliding_keys(preset: &gc::SlidingModeParams<f64, NEURONS>) -> Vec<&'static str> {
     let mut keys = SLIDING_KEYS.to_vec();
     if preset.observer.is_some() {
         keys.extend_from_slice(OBSERVER_KEYS);
@@ -223,7 +222,7 @@ pub fn controller(
                 .into_iter()
                 .find_map(|(name, preset)| (name == kind).then_some(preset))
                 .ok_or_else(|| field_error(&join(path, "kind"), "unknown sliding-mode kind"))?;
-            let s = Section::new(object, path, &extra_keys(&base))?;
+            let s = Section::new(object, path, &sliding_keys(&base))?;
             let sliding = sliding_mode(&s, base)?;
             gc::SlidingMode::new(sliding).map(gc::AnyController::SlidingMode)
         }
@@ -246,7 +245,7 @@ fn ladrc(s: &Section<'_>) -> PyResult<gc::LadrcParams<f64>> {
 /// (`linear` or `fal`) and `observer_band` (δ of the `fal` form, rad; only with it).
 fn observer(s: &Section<'_>, base: gc::EsoParams<f64>) -> PyResult<gc::EsoParams<f64>> {
     let (form, band) = match base.form {
-        gc::EsoForm::Linear => (ObserverForm::Linear, DEFAULT_OBSERVER_BAND),
+        gc::EsoForm::Linear => (ObserverForm::Linear, gc::EsoForm::<f64>::DEFAULT_BAND),
         gc::EsoForm::Fal { band, .. } => (ObserverForm::Fal, band),
     };
     let form = match s.choice("observer_form", OBSERVER_FORM, form)? {

@@ -8,8 +8,8 @@ mod series;
 mod signals;
 
 pub use controllers::{
-    DEFAULT_DURATION, DEFAULT_OBSERVER_BAND, DEFAULT_SAMPLE_TIME, NEURONS, controller,
-    network_table, sliding_presets, stage_error, torque_limit_at,
+    DEFAULT_DURATION, DEFAULT_SAMPLE_TIME, NEURONS, controller, network_table, sliding_presets,
+    stage_error, torque_limit_at,
 };
 pub use hardware::FILTER_ORDER;
 pub use reader::{
