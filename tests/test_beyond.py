@@ -83,7 +83,7 @@ def test_verdict_ranks_and_judges_the_hypothesis() -> None:
     text = "\n".join(report_beyond.verdict_lines(list(rows.values())))
     assert "holds on 2 of 3 held-out runs" in text
     assert "c NNFTSMC diverged, LADRC did not" in text
-    assert "STSMC is best, 1.3× better than the next, LADRC" in text
+    assert "STSMC is best, 1.33× better than the next, LADRC" in text
 
 
 def test_section_renders_every_part(result: dict[str, Any]) -> None:

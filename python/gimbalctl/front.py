@@ -246,7 +246,7 @@ def plot(points: list[FrontPoint], sample_time: float) -> tuple[Any, Any]:
     marked."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(10, 4.2), layout="constrained")
+    fig = Figure(figsize=(10, 4.8), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
     labels = list(dict.fromkeys(p.label for p in points))
     factors = sorted({p.factor for p in points})
@@ -284,7 +284,9 @@ def plot(points: list[FrontPoint], sample_time: float) -> tuple[Any, Any]:
     )
     right.set_ylabel("∫|e|dt [s·rad]")
     axes[0].set_ylabel("best mean total Σ|e| [rad]")
-    axes[0].legend()
+    # Below the panels: inside, it hides curves and the "none feasible" marks.
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=min(len(names), 5))
     return fig, axes
 
 

@@ -78,7 +78,7 @@ def verdict_lines(rows: list[dict[str, Any]]) -> list[str]:
             lines.append(f"- **{row['run']}**: every law diverged.")
             continue
         margin = (
-            f", {row['margin']:.2g}× better than the next, {row['runner_up']}"
+            f", {row['margin']:.3g}× better than the next, {row['runner_up']}"
             if row["margin"] is not None
             else ""
         )
@@ -124,9 +124,11 @@ def section(result: Mapping[str, Any] | None, paper_vehicle: Mapping[str, Any]) 
         "(docs/observers.md): GFTSMC and NNFTSMC with an extended state observer whose "
         "estimate joins the compensation (GFTSMC-ESO, NNFTSMC-ESO), super-twisting on the "
         "paper's surface (STSMC), and linear ADRC (LADRC). Each was tuned on sine tracking by "
-        "the same procedure, budgets, 3 N·m torque limit and variation budget as the paper's "
-        "five (`make beyond`; the five are the shipped `make tune` results). Mean total Σ|e| "
-        "over the tuning variants:",
+        "the procedure, 3 N·m torque limit and variation budget that tuned the paper's five "
+        "(the shipped `make tune` results), first at the five's budgets, then, because three "
+        "of the four did not converge there, again at 2.5 times them, warm-started from the "
+        "first (`make beyond`; docs/observers.md has both). Mean total Σ|e| over the tuning "
+        "variants:",
         "",
         *_tuning_rows(result),
         "",
