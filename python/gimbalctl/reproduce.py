@@ -308,6 +308,7 @@ def reproduce(
     report.vehicle = vehicle.study(tuned, duration)
     beyond_tuned = beyond.tuned_scenario(folder)
     if beyond_tuned is not None:
+        report.scenarios["beyond the paper"] = beyond_tuned.source
         report.beyond = beyond.study(
             tuned, beyond_tuned, closed["sine_tracking"], closed["attitude_locking"], duration
         )
