@@ -164,3 +164,14 @@ def test_dominance_table_reads_a_pair_in_either_order() -> None:
     ]
     text = "\n".join(markdown_lines(points, 2, [("B", "A")]))
     assert "| B / A | A dominates | A dominates |" in text
+
+
+def test_plot_of_fronts_with_no_feasible_point_draws_the_marks() -> None:
+    """Every point infeasible (a budget of 1× for every factor): the panels say "none feasible"
+    and the figure has no legend to draw, instead of failing."""
+    from gimbalctl.front import FrontPoint, plot
+
+    points = [FrontPoint("PID", noise, 1.0, False, 1e9, 1e6, {}) for noise in (False, True)]
+    fig, axes = plot(points, 1e-3)
+    assert not fig.legends
+    assert all("none\nfeasible" in [t.get_text() for t in ax.texts] for ax in axes)

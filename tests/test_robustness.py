@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -396,8 +397,10 @@ def test_numpy_booleans_are_not_numbers() -> None:
 def test_a_run_without_a_sample_is_refused_and_undefined_metrics_say_why(tmp_path: Path) -> None:
     import gimbalctl
 
-    with pytest.raises(gimbalctl.ScenarioError, match="shorter than one sample"):
-        gimbalctl.simulate(controller={"kind": "pid"}, duration=1e-12)
+    for duration in (1e-12, 5e-4, 9.99e-4):  # below the 1 ms sample: only t = 0 would run
+        with pytest.raises(gimbalctl.ScenarioError, match="shorter than one sample"):
+            gimbalctl.simulate(controller={"kind": "pid"}, duration=duration)
+    assert gimbalctl.simulate(controller={"kind": "pid"}, duration=1e-3).time.shape == (1,)
     path = tmp_path / "half.toml"
     path.write_text('[loop]\nduration = 0.5\n[controllers.PID]\nkind = "pid"\n', encoding="utf-8")
     proc = _gimbalctl("run", str(path))
@@ -497,3 +500,79 @@ def test_soak_checks_what_it_reports() -> None:
     assert "projection, ‖Ŵ‖ ≤ 5: weights within the bound: True" in done.stdout
     assert "weights bounded (second half ≤ 1.25× first): True" in done.stdout
     assert "paper, eq. (34): weights drift ×" in done.stdout
+
+
+def test_ctrl_c_on_the_command_line_is_one_line() -> None:
+    """Ctrl-C a second into a long Monte Carlo sweep ends the command with one line and the
+    shell's status for SIGINT, 130, not a traceback."""
+    import signal
+
+    process = subprocess.Popen(
+        [sys.executable, "-m", "gimbalctl.cli", "montecarlo", "sine_tracking", "--runs",
+         "100000", "--quiet", "--out", tempfile.mkdtemp()],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )  # fmt: skip
+    time.sleep(3.0)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert err == "gimbalctl: interrupted\n"
+
+
+@pytest.mark.parametrize(
+    ("args", "option"),
+    [
+        (["reproduce", "--duration", "0", "--quiet"], "--duration"),
+        (["reproduce", "--duration", "nan", "--quiet"], "--duration"),
+        (["reproduce", "--duration", "1e30", "--quiet"], "--duration"),
+        (["tune", "sine_tracking", "--variation-factor", "1e308", "--quiet"], "--variation-factor"),
+    ],
+)
+def test_options_out_of_range_are_refused_before_work(args: list[str], option: str) -> None:
+    done = _gimbalctl(*args)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith(f"gimbalctl: error: {option}: ") and done.stderr.count("\n") == 1
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_work(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--out and --scenario-out where nothing may be written are refused before the work (a
+    sweep of 3000 runs here, or a search): the nearest existing folder is asked. (Faked with
+    os.access: the tests may run as root, whom permissions do not stop.)"""
+    import os
+
+    from gimbalctl import cli
+
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: Path(p) != locked and real(p, mode))
+    cases = [
+        (["montecarlo", "sine_tracking", "--runs", "3000", "--out", str(locked / "sub")], "--out"),
+        (["tune", "sine_tracking", "--out", str(locked)], "--out"),
+        (["tune", "sine_tracking", "--scenario-out", str(locked / "x.toml")], "--scenario-out"),
+        (["front", "sine_tracking", "--out", str(locked / "a" / "b")], "--out"),
+    ]
+    for args, option in cases:
+        started = time.perf_counter()
+        assert cli.main(args) == 2
+        assert time.perf_counter() - started < 5.0
+        err = capsys.readouterr().err
+        assert err.startswith(f"gimbalctl: error: {option}: ") and "Permission denied" in err
+    assert not any(locked.iterdir())
+
+
+def test_block_arguments_name_themselves() -> None:
+    block = _core.RbfEstimator()
+    rates, surface = [0.1, 0.2, 0.3], [1.0, 1.0, 1.0]
+    block.adapt(rates, surface, 1e-3, frozen=[True, False, True])
+    block.adapt(rates, surface, 1e-3, frozen=np.array([True, False, False]))
+    for bad in ((1, 0, 1), [True, False], 0, "abc"):
+        with pytest.raises(ValueError, match="frozen: must be 3 booleans"):
+            block.adapt(rates, surface, 1e-3, frozen=bad)
+    assert _core.ExtendedStateObserver(50.0, form=None) is not None
+    with pytest.raises(ValueError, match="form: must be one of linear, fal"):
+        _core.ExtendedStateObserver(50.0, form=3)

@@ -206,7 +206,7 @@ class ExtendedStateObserver:
         cls,
         bandwidth: float | _Vec3 | None = None,
         *,
-        form: str = "linear",
+        form: str | None = None,
         band: float | None = None,
     ) -> ExtendedStateObserver: ...
     def start(self, angles: _Vec3, rates: _Vec3) -> None: ...
@@ -223,7 +223,7 @@ class RbfEstimator:
         rates: _Vec3,
         surface_b: _Vec3,
         dt: float,
-        frozen: tuple[bool, bool, bool] = ...,
+        frozen: Sequence[bool] | None = None,
     ) -> None: ...
     @property
     def weights(self) -> list[list[float]]: ...

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, _core, cli_excite, cli_identify, cli_responses, cli_tune, metrics
-from .cli_common import EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE
+from .cli_common import EXIT_INTERRUPTED, EXIT_OK, EXIT_RUN_FAILED, EXIT_USAGE
 from .errors import ScenarioError
 from .limits import MAX_SEED, MAX_THREADS
 from .scenario import bundled, load
@@ -57,7 +57,8 @@ def _parser() -> argparse.ArgumentParser:
         "--duration",
         type=float,
         default=None,
-        help="shorten every run to this many seconds (quick checks)",
+        help=f"shorten every run to this many seconds, {MIN_REPRODUCE_DURATION:g} to "
+        f"{MAX_REPRODUCE_DURATION:g} (quick checks)",
     )
     rep.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -223,8 +224,24 @@ def _scenarios(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: The range of ``reproduce --duration``, s: ten samples at 1 kHz, and a minute (it shortens
+#: the report's runs of 5 s; longer ones only take memory and time).
+MIN_REPRODUCE_DURATION = 0.01
+MAX_REPRODUCE_DURATION = 60.0
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import iter_claim_summary, reproduce
+
+    duration = args.duration
+    if duration is not None and not (
+        math.isfinite(duration) and MIN_REPRODUCE_DURATION <= duration <= MAX_REPRODUCE_DURATION
+    ):
+        raise ScenarioError(
+            "--duration",
+            f"must be a number of seconds from {MIN_REPRODUCE_DURATION:g} to "
+            f"{MAX_REPRODUCE_DURATION:g}",
+        )
 
     report = reproduce(
         args.out, args.scenarios, args.duration, show_progress=not args.quiet, write=print
@@ -244,10 +261,24 @@ FILE_OUTPUTS = ("excite",)
 
 
 def _check_out(args: argparse.Namespace) -> None:
-    """An output folder that is an existing file, refused naming --out before any work."""
+    """Output paths refused naming their option before any work: an output folder that is an
+    existing file, and an output (``--out``, ``--scenario-out``) where nothing may be written."""
     out = getattr(args, "out", None)
     if out is not None and args.verb not in FILE_OUTPUTS and Path(out).is_file():
         raise ScenarioError("--out", f"{out} is a file, not a folder")
+    for option, path in (("--out", out), ("--scenario-out", getattr(args, "scenario_out", None))):
+        if path is not None and not _writable(Path(path)):
+            raise ScenarioError(option, f"{path}: Permission denied (cannot be written)")
+
+
+def _writable(path: Path) -> bool:
+    """Whether ``path`` could be written or made: it, or the nearest folder that exists above it,
+    may be written."""
+    for place in (path, *path.absolute().parents):
+        if place.exists():
+            wanted = os.W_OK | (os.X_OK if place.is_dir() else 0)
+            return os.access(place, wanted)
+    return True
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -285,6 +316,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UnicodeDecodeError as error:
         print(f"gimbalctl: error: not UTF-8 text: {error.reason}", file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        # Ctrl-C: the runs stop where they are (the core asks for signals); no traceback.
+        print("gimbalctl: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # Whoever read the output went away (`gimbalctl ... | head`): stop quietly.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

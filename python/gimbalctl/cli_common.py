@@ -9,6 +9,8 @@ from .errors import ScenarioError
 EXIT_OK = 0
 EXIT_RUN_FAILED = 1
 EXIT_USAGE = 2
+#: Ctrl-C (128 + SIGINT, as a shell reports it).
+EXIT_INTERRUPTED = 130
 #: How to get the dask extra, gimbalctl being on no package index.
 DASK_INSTALL = (
     'pip install "dask[distributed]>=2024.1", or reinstall gimbalctl with the extra: '

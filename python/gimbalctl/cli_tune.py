@@ -23,6 +23,10 @@ MAX_RESTARTS = 100
 MAX_SEED = 2**31 - 2
 
 
+#: Largest --variation-factor: a budget of a million times the feedforward torque's variation
+#: binds nothing, and larger ones overflow the budgets.
+MAX_VARIATION_FACTOR = 1e6
+
 def add_parser(verbs: Any, scenario_help: str) -> None:
     from . import tune
 
@@ -194,8 +198,8 @@ def _check_options(args: argparse.Namespace) -> None:
         ),
         (
             "--variation-factor",
-            math.isfinite(args.variation_factor) and args.variation_factor > 0,
-            "must be a finite number > 0",
+            0 < args.variation_factor <= MAX_VARIATION_FACTOR,
+            f"must be a number > 0 and at most {MAX_VARIATION_FACTOR:g}",
         ),
     ]
     if args.scenario_out is not None:

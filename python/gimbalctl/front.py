@@ -286,7 +286,8 @@ def plot(points: list[FrontPoint], sample_time: float) -> tuple[Any, Any]:
     axes[0].set_ylabel("best mean total Σ|e| [rad]")
     # Below the panels: inside, it hides curves and the "none feasible" marks.
     handles, names = axes[0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="outside lower center", ncol=min(len(names), 5))
+    if names:  # none when no point was feasible
+        fig.legend(handles, names, loc="outside lower center", ncol=min(len(names), 5))
     return fig, axes
 
 

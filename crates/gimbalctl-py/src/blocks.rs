@@ -105,18 +105,24 @@ pub(crate) struct PyExtendedStateObserver {
 #[pymethods]
 impl PyExtendedStateObserver {
     #[new]
-    #[pyo3(signature = (bandwidth=None, *, form="linear", band=None))]
+    #[pyo3(signature = (bandwidth=None, *, form=None, band=None))]
     fn new(
         bandwidth: Option<&Bound<'_, PyAny>>,
-        form: &str,
+        form: Option<&Bound<'_, PyAny>>,
         band: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let form: String = match form {
+            None => "linear".to_owned(),
+            Some(f) => f
+                .extract()
+                .map_err(|_| config::field_error("form", "must be one of linear, fal"))?,
+        };
         let mut params = gc::EsoParams::<f64>::default();
         if let Some(value) = bandwidth {
             params.bandwidth = config::vector_from(value, "bandwidth")?;
         }
         let band = band.map(|b| config::number(b, "band")).transpose()?;
-        params.form = match (form, band) {
+        params.form = match (form.as_str(), band) {
             ("linear", None) => gc::EsoForm::Linear,
             ("linear", Some(_)) => {
                 return Err(config::field_error("band", "only with form=\"fal\""));
@@ -184,6 +190,18 @@ impl PyExtendedStateObserver {
     }
 }
 
+/// `frozen` of [`PyRbfEstimator::adapt`]: any sequence of three booleans (NumPy's too).
+fn flags(value: &Bound<'_, PyAny>) -> PyResult<[bool; 3]> {
+    let message = "must be 3 booleans (the axes whose weights stay)";
+    let read: Option<Vec<bool>> = value.try_iter().ok().and_then(|items| {
+        items
+            .map(|item| item.ok().and_then(|i| i.extract::<bool>().ok()))
+            .collect()
+    });
+    read.and_then(|v| <[bool; 3]>::try_from(v).ok())
+        .ok_or_else(|| config::field_error("frozen", message))
+}
+
 /// `values` as a vector, refused unless finite and within the core's input magnitude.
 fn bounded(values: [f64; 3], name: &'static str) -> PyResult<gc::Vector3<f64>> {
     let v = vector3(values);
@@ -228,23 +246,19 @@ impl PyRbfEstimator {
     /// One forward-Euler step of the adaptive law (33) at `rates` over `dt`, driven by
     /// `surface_b` = `Bᵀ s` (3 values); axes whose `frozen` entry is true keep their weights.
     /// On an error nothing changes.
-    #[pyo3(signature = (rates, surface_b, dt, frozen=(false, false, false)))]
+    #[pyo3(signature = (rates, surface_b, dt, frozen=None))]
     fn adapt(
         &mut self,
         #[pyo3(from_py_with = arg_rates)] rates: [f64; 3],
         #[pyo3(from_py_with = arg_surface_b)] surface_b: [f64; 3],
         #[pyo3(from_py_with = arg_dt)] dt: f64,
-        frozen: (bool, bool, bool),
+        frozen: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
+        let frozen = frozen.map(flags).transpose()?.unwrap_or([false; 3]);
         gc::math::ensure_control_step(dt, "dt").map_err(to_py_err)?;
         let basis = self.inner.basis(&bounded(rates, "rates")?);
         self.inner
-            .adapt(
-                &basis,
-                &bounded(surface_b, "surface_b")?,
-                dt,
-                [frozen.0, frozen.1, frozen.2],
-            )
+            .adapt(&basis, &bounded(surface_b, "surface_b")?, dt, frozen)
             .map_err(to_py_err)
     }
 

@@ -318,7 +318,9 @@ pub fn loop_params(
             ),
         ));
     }
-    if samples < 1.0 {
+    // A duration under one sample time would still give the sample at t = 0, whose error and
+    // integrals are zero by construction: no run to speak of.
+    if samples < 1.0 || duration < sample_time {
         return Err(field_error(
             &join(path, "duration"),
             format!(
