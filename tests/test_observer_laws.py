@@ -94,6 +94,17 @@ def test_defaults_round_trip() -> None:
         np.testing.assert_array_equal(given["torque"], preset["torque"])
 
 
+@pytest.mark.parametrize("kind", ["gftsmc_eso", "nnftsmc_eso", "stsmc"])
+def test_monte_carlo_perturbs_the_new_laws_model(kind: str) -> None:
+    """Monte Carlo's nominal_inertia reaches the new laws' model as it reaches the others'."""
+    loop = {"reference": {"terms": [[1.0, 0.5]]}, "duration": 0.5}
+    plain, mismatched = (
+        np.asarray(_core.batch({"kind": kind}, loop, runs=4, seed=3, perturbations=p)["iae_sum"])
+        for p in ({}, {"nominal_inertia": 0.3})
+    )
+    assert np.all(np.isfinite(plain)) and not np.allclose(plain, mismatched)
+
+
 @pytest.mark.parametrize("kind", ["gftsmc_eso", "stsmc"])
 def test_tuner_searches_the_new_gains(kind: str) -> None:
     """A short search (one restart of 20 gain sets, 10 polished; STSMC warm-started) finds a

@@ -214,6 +214,7 @@ OPTION_CASES: list[tuple[list[str], tuple[str, ...]]] = [
     (["step", "{file}", "--duration", "1e9"], ("--duration: gives a run too long",)),
     (["bode", "{file}", "--frequencies", "1e-9"], ("--frequencies: gives a run too long",)),
     (["bode", "{file}", "--amplitude", "1e300"], ("--amplitude: too large",)),
+    (["bode", "{file}", "--input", "base"], ("--input: base: needs plant.model",)),
     (["run", "{file}", "--controller", "b"], ("{file}", "controllers.b", "known: a")),
     (["run", "{differentiator}"], ("{differentiator}", "controllers: none to run")),
     (["tune", "{differentiator}", "--quiet"], ("controllers: the scenario has none to tune",)),
@@ -392,6 +393,14 @@ def test_numpy_booleans_are_not_numbers() -> None:
         gimbalctl.ScenarioError, match=r"^arguments: loop\.duration: must be a number"
     ):
         gimbalctl.simulate(controller={"kind": "pid"}, duration=np.bool_(True))
+    time = np.arange(5) * 0.1
+    for key, time_of, values in (
+        ("values", time, np.ones((5, 3), dtype=bool)),
+        ("time", time > 0.15, np.zeros((5, 3))),
+    ):
+        series = {"reference": {"time": time_of, "values": values}}
+        with pytest.raises(gimbalctl.ScenarioError, match=f"reference.{key}: must be numbers"):
+            gimbalctl.simulate(controller={"kind": "pid"}, series=series, duration=0.2)
 
 
 def test_a_run_without_a_sample_is_refused_and_undefined_metrics_say_why(tmp_path: Path) -> None:

@@ -173,6 +173,8 @@ def _as_option(error: ScenarioError, verb: str) -> ScenarioError:
             f"must be longer than the last {responses.FINAL_WINDOW:g} s, over which the "
             "steady-state error is read",
         )
+    if field == "loop.base_motion" and "rigid_body" in message:
+        return ScenarioError("--input", f"base: {message}")
     if field in ("loop.reference", "loop.disturbance", "loop.base_motion"):
         return ScenarioError("--amplitude", f"too large: the excited signal {message}")
     if field == "loop.duration":

@@ -27,6 +27,7 @@ MAX_SEED = 2**31 - 2
 #: binds nothing, and larger ones overflow the budgets.
 MAX_VARIATION_FACTOR = 1e6
 
+
 def add_parser(verbs: Any, scenario_help: str) -> None:
     from . import tune
 

@@ -215,6 +215,11 @@ def _checked(
 def _from_arrays(table: Mapping[str, Any], source: str, field: str) -> dict[str, Any]:
     if "time" not in table:
         raise ScenarioError(source, f"{field}.time: needed beside values (an array of times, s)")
+    for key in ("time", "values"):
+        # Booleans are not numbers here, as nowhere else in a scenario (NumPy would take
+        # True for 1.0).
+        if np.asarray(table[key]).dtype.kind == "b":
+            raise ScenarioError(source, f"{field}.{key}: must be numbers, not booleans")
     try:
         time = np.asarray(table["time"], dtype=float)
         values = np.asarray(table["values"], dtype=float)
