@@ -277,10 +277,11 @@ impl<T: Real, const N: usize> SlidingModeParams<T, N> {
             }
             None => Vector3::zeros(),
         };
+        // With a super-twisting term `root_gain > 0` (checked above) is a reaching law itself.
         if (0..3).any(|i| r.proportional[i] + r.power[i] + r.switching[i] + root[i] <= T::zero()) {
             return Err(Error::invalid(
-                "psi, phi, switching, root_gain",
-                "psi + phi + switching + root_gain > 0 on every axis",
+                "psi, phi, switching",
+                "psi + phi + switching > 0 on every axis",
             ));
         }
         if !(s.singularity_band.is_finite() && s.singularity_band > T::zero()) {
