@@ -292,7 +292,9 @@ def test_cli_lists_and_runs_bundled_scenarios(tmp_path: Path) -> None:
             cwd=tmp_path,
         )
         assert proc.returncode == 2
-        assert "bundled: attitude_locking, differentiator" in proc.stderr, proc.stderr
+        assert "bundled: attitude_locking, beyond_paper_tuned, differentiator" in proc.stderr, (
+            proc.stderr
+        )
     proc = subprocess.run(
         [
             sys.executable,
