@@ -18,14 +18,6 @@ use cortex_m_semihosting::{debug, hprintln};
 use gimbalctl_core::{ControlOutput, Controller, Error, Measurement, Reference, Vector3};
 #[cfg(feature = "ladrc")]
 use gimbalctl_core::{Ladrc, LadrcParams, TorqueLimit};
-#[cfg(any(
-    feature = "nnftsmc",
-    feature = "gftsmc",
-    feature = "gftsmc_eso",
-    feature = "nnftsmc_eso",
-    feature = "stsmc"
-))]
-use {gimbalctl_core::SlidingModeParams, sliding::sliding};
 
 /// Control ticks measured (1 kHz).
 const TICKS: u32 = 200;
@@ -115,7 +107,8 @@ fn report(name: &str, (ok, checksum): (bool, f32)) -> bool {
 ))]
 mod sliding {
     use super::{LIMIT, hprintln, report, run};
-    use gimbalctl_core::{SlidingMode, SlidingModeParams, TorqueLimit};
+    pub use gimbalctl_core::SlidingModeParams;
+    use gimbalctl_core::{SlidingMode, TorqueLimit};
 
     /// Runs `params` as a sliding-mode law and prints its line.
     pub fn sliding(name: &str, mut params: SlidingModeParams<f32, 7>) -> bool {
@@ -133,23 +126,23 @@ fn main() -> ! {
     let mut ok = true;
     #[cfg(feature = "nnftsmc")]
     {
-        ok &= sliding("nnftsmc", SlidingModeParams::nnftsmc());
+        ok &= sliding::sliding("nnftsmc", sliding::SlidingModeParams::nnftsmc());
     }
     #[cfg(feature = "gftsmc")]
     {
-        ok &= sliding("gftsmc", SlidingModeParams::gftsmc());
+        ok &= sliding::sliding("gftsmc", sliding::SlidingModeParams::gftsmc());
     }
     #[cfg(feature = "gftsmc_eso")]
     {
-        ok &= sliding("gftsmc_eso", SlidingModeParams::gftsmc_eso());
+        ok &= sliding::sliding("gftsmc_eso", sliding::SlidingModeParams::gftsmc_eso());
     }
     #[cfg(feature = "nnftsmc_eso")]
     {
-        ok &= sliding("nnftsmc_eso", SlidingModeParams::nnftsmc_eso());
+        ok &= sliding::sliding("nnftsmc_eso", sliding::SlidingModeParams::nnftsmc_eso());
     }
     #[cfg(feature = "stsmc")]
     {
-        ok &= sliding("stsmc", SlidingModeParams::stsmc());
+        ok &= sliding::sliding("stsmc", sliding::SlidingModeParams::stsmc());
     }
     #[cfg(feature = "ladrc")]
     {
