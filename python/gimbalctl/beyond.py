@@ -73,27 +73,20 @@ HYPOTHESIS_FACTOR = 2.0
 def tuned_scenario(folder: Path | None = None) -> Scenario | None:
     """The tuned laws beyond the paper: :data:`TUNED_FILE` in ``folder``, else the bundled one,
     else ``None`` (not tuned yet)."""
-    from .scenario import bundled_dir, load
+    from .scenario import load, shipped
 
-    for directory in (folder, bundled_dir()):
-        if directory is not None and (directory / TUNED_FILE).is_file():
-            return load(directory / TUNED_FILE)
-    return None
+    path = shipped(TUNED_FILE, folder)
+    return None if path is None else load(path)
 
 
 def fronts(folder: Path | None = None) -> list[FrontPoint]:
     """The fronts of the paper's tuned five and of the four beyond (both shipped CSVs, those
     that exist), one list of :class:`gimbalctl.front.FrontPoint`."""
     from . import front
-    from .scenario import bundled_dir
+    from .scenario import shipped
 
-    points: list[FrontPoint] = []
-    for name in (front.SHIPPED_FILE, FRONT_FILE):
-        for directory in (folder, bundled_dir()):
-            if directory is not None and (directory / name).is_file():
-                points += front.read(directory / name)
-                break
-    return points
+    paths = [shipped(name, folder) for name in (front.SHIPPED_FILE, FRONT_FILE)]
+    return [point for path in paths if path is not None for point in front.read(path)]
 
 
 def study(

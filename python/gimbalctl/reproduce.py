@@ -40,7 +40,7 @@ from .comparison import claims as comparison_claims
 from .progress import Progress
 from .report_checks import READINGS, convergence, sensitivity
 from .report_figures import figures
-from .scenario import Scenario, bundled_dir, load
+from .scenario import Scenario, bundled_dir, load, shipped
 from .simulate import SimulationResult, simulate
 from .tune import ERROR_BOUND, held_out_variants
 
@@ -238,8 +238,7 @@ def _clean(value: Any) -> Any:
 
 def _tuned_scenario(folder: Path) -> Scenario:
     """The tuned controllers: ``sine_tracking_tuned.toml`` in ``folder``, else the bundled one."""
-    path = folder / TUNED_FILE
-    return load(path if path.exists() else bundled_dir() / TUNED_FILE)
+    return load(shipped(TUNED_FILE, folder) or bundled_dir() / TUNED_FILE)
 
 
 def run_comparisons(

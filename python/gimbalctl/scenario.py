@@ -419,3 +419,11 @@ def bundled_dir() -> Path:
     if not folder.is_dir():
         raise FileNotFoundError(f"the bundled scenarios folder is missing: {folder}")
     return folder
+
+
+def shipped(name: str, folder: Path | None = None) -> Path | None:
+    """The file ``name`` in ``folder`` if it is there, else the bundled one, else ``None``."""
+    for directory in (folder, bundled_dir()):
+        if directory is not None and (directory / name).is_file():
+            return directory / name
+    return None
